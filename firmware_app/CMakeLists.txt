@@ -1,0 +1,1 @@
+# firmware_app: facecapd, the capture-unit daemon that wires tracker, hal and board together.

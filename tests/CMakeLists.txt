@@ -1,0 +1,42 @@
+# Tests: unit tests per library, data tests on ../shared data, integration tests; labelled for ctest.
+#   unit  - fast, no data files            data - needs FACECAP_DATA
+#   slow  - long data runs (native only)    qemu - the subset also run as ARM code (every bit-exactness test)
+
+add_library(facecap_testmain STATIC common/test_data.cpp)
+target_include_directories(facecap_testmain PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
+target_link_libraries(facecap_testmain PUBLIC GTest::gtest GTest::gmock GTest::gtest_main)
+target_compile_definitions(facecap_testmain PUBLIC FACECAP_DATA_DEFAULT="${FACECAP_DATA}"
+                                                   FACECAP_EVAL_DEFAULT="${FACECAP_EVAL}"
+                                                   FACECAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+facecap_warnings(facecap_testmain)
+
+# facecap_add_test(NAME SOURCES ... LIBS ... LABELS ...)
+function(facecap_add_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE facecap_testmain ${T_LIBS})
+  facecap_warnings(${name})
+  gtest_discover_tests(${name}
+    DISCOVERY_MODE PRE_TEST
+    DISCOVERY_TIMEOUT 120
+    TEST_LIST ${name}_TESTS)
+  # gtest_discover_tests cannot pass a list-valued LABELS property: label the discovered tests from a
+  # second include file, read by ctest after the discovery script has defined ${name}_TESTS.
+  set(_labels_file "${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake")
+  file(WRITE "${_labels_file}"
+       "if(${name}_TESTS)\n  set_tests_properties(\${${name}_TESTS} PROPERTIES LABELS \"${T_LABELS}\")\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${_labels_file}")
+endfunction()
+
+add_subdirectory(tracker)
+add_subdirectory(hal)
+add_subdirectory(board)
+add_subdirectory(firmware_app)
+add_subdirectory(tools)
+
+# The arm64 test binaries must really be ARM code (checked on the ELF header by `file`).
+if(CMAKE_CROSSCOMPILING)
+  add_test(NAME cross.binaries_are_aarch64
+           COMMAND sh -c "file -b \"$<TARGET_FILE:test_tracker_model>\" | grep -q 'ARM aarch64'")
+  set_tests_properties(cross.binaries_are_aarch64 PROPERTIES LABELS "unit;qemu")
+endif()

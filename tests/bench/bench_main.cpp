@@ -1,0 +1,4 @@
+// facecap_bench entry point.
+#include <benchmark/benchmark.h>
+
+BENCHMARK_MAIN();

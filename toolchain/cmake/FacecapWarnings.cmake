@@ -1,0 +1,15 @@
+# Project-wide compile options: strict warnings on project code, deterministic floating point.
+
+# aarch64 GCC contracts a*b+c into FMA by default; forbid it everywhere so float results match x86-64.
+add_compile_options(-ffp-contract=off)
+
+if(FACECAP_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# Applied to every target built from project sources (not to third-party headers, which are SYSTEM).
+function(facecap_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Werror -Wshadow -Wnon-virtual-dtor
+                                           -Wno-error=deprecated-declarations)
+endfunction()

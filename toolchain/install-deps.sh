@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# Installs everything facecap needs to build and test natively and for aarch64 (Debian 12). Idempotent.
+set -euo pipefail
+
+NATIVE=(
+  build-essential cmake ninja-build pkg-config git ca-certificates
+  libeigen3-dev libopencv-core-dev libopencv-imgproc-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
+  libmodbus-dev libgpiod-dev libcamera-dev libturbojpeg0-dev libsystemd-dev
+  g++-aarch64-linux-gnu qemu-user-static
+  mbpoll python3-pymodbus socat valgrind dpkg-dev file
+)
+ARM64=(
+  libopencv-core-dev:arm64 libopencv-imgproc-dev:arm64
+  libgtest-dev:arm64 libgmock-dev:arm64 libbenchmark-dev:arm64
+  libmodbus-dev:arm64 libgpiod-dev:arm64 libcamera-dev:arm64
+  libturbojpeg0-dev:arm64 libsystemd-dev:arm64
+)
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+
+missing=()
+if ! dpkg --print-foreign-architectures | grep -qx arm64; then
+  echo "[install-deps] adding the arm64 architecture"
+  $SUDO dpkg --add-architecture arm64
+  missing=(all)
+fi
+for p in "${NATIVE[@]}" "${ARM64[@]}"; do
+  if ! dpkg-query -W -f='${Status}\n' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "[install-deps] all packages present"
+  exit 0
+fi
+
+echo "[install-deps] installing: ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q
+$SUDO apt-get install -y -q --no-install-recommends "${NATIVE[@]}" "${ARM64[@]}"
+echo "[install-deps] done"

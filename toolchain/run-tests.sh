@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# All tests: installs dependencies, then builds and tests host-asan (everything, natively with ASan+UBSan)
+# and aarch64-release (the 'qemu' subset as ARM code under qemu-aarch64-static). Logs each stage's time.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+stage() {
+  local name="$1"; shift
+  local t0=$SECONDS
+  echo "==== [$(date +%H:%M:%S)] stage: $name"
+  "$@"
+  echo "==== [$(date +%H:%M:%S)] stage: $name done in $((SECONDS - t0)) s"
+}
+
+export FACECAP_DATA="${FACECAP_DATA:-$(cd .. && pwd)/shared/data}"
+# Where the shared data exists, tests that need it must run: a missing file is then a failure, not a skip.
+if [ -d "$FACECAP_DATA" ]; then
+  export FACECAP_REQUIRE_DATA=1
+  echo "FACECAP_DATA=$FACECAP_DATA (required)"
+else
+  echo "FACECAP_DATA=$FACECAP_DATA is absent: data tests will be skipped"
+fi
+export CTEST_PARALLEL_LEVEL="${CTEST_PARALLEL_LEVEL:-2}"
+export CMAKE_BUILD_PARALLEL_LEVEL="${CMAKE_BUILD_PARALLEL_LEVEL:-2}"
+
+total0=$SECONDS
+stage install-deps ./toolchain/install-deps.sh
+stage host-asan cmake --workflow --preset host-asan
+stage aarch64-release cmake --workflow --preset aarch64-release
+echo "==== all stages passed in $((SECONDS - total0)) s"

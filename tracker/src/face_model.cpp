@@ -1,0 +1,189 @@
+// Model equation, weak-perspective and pinhole projection, parameter vector and GSA conversion.
+#include "facecap/tracker/face_model.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Geometry>
+
+#include "facecap/tracker/error.hpp"
+
+namespace facecap::tracker {
+
+Eigen::Matrix3d rotation_matrix(double rx_deg, double ry_deg, double rz_deg) {
+    const double k = std::numbers::pi / 180.0;
+    const double cx = std::cos(rx_deg * k), sx = std::sin(rx_deg * k);
+    const double cy = std::cos(ry_deg * k), sy = std::sin(ry_deg * k);
+    const double cz = std::cos(rz_deg * k), sz = std::sin(rz_deg * k);
+    Eigen::Matrix3d rx, ry, rz;
+    rx << 1, 0, 0, 0, cx, -sx, 0, sx, cx;
+    ry << cy, 0, sy, 0, 1, 0, -sy, 0, cy;
+    rz << cz, -sz, 0, sz, cz, 0, 0, 0, 1;
+    return rx * ry * rz;
+}
+
+Eigen::Matrix3d mirror_matrix() { return Eigen::Vector3d(1, -1, -1).asDiagonal(); }
+
+AuSelection AuSelection::thesis_six(const CandideModel& model) {
+    return parse(model, "AUV11,AUV2,AUV14,AUV0,AUV3,AUV5");
+}
+
+AuSelection AuSelection::parse(const CandideModel& model, std::string_view keys) {
+    std::vector<int> idx;
+    std::string item;
+    std::istringstream ss{std::string(keys)};
+    while (std::getline(ss, item, ',')) {
+        while (!item.empty() && item.front() == ' ') item.erase(item.begin());
+        while (!item.empty() && item.back() == ' ') item.pop_back();
+        if (item.empty()) continue;
+        const int i = model.animation_unit_index(item);
+        if (i < 0) throw std::invalid_argument("unknown animation unit '" + item + "'");
+        for (int j : idx)
+            if (j == i) throw std::invalid_argument("animation unit '" + item + "' listed twice");
+        idx.push_back(i);
+    }
+    return AuSelection(std::move(idx));
+}
+
+std::string AuSelection::to_string(const CandideModel& model) const {
+    std::string out;
+    for (int i : indices_) {
+        if (!out.empty()) out += ',';
+        out += model.animation_units.at(static_cast<std::size_t>(i)).key;
+    }
+    return out;
+}
+
+Eigen::VectorXd FaceParams::to_vector() const {
+    Eigen::VectorXd p(dims());
+    p << pose.rx, pose.ry, pose.rz, pose.scale, pose.tx, pose.ty,
+        Eigen::Map<const Eigen::VectorXd>(alpha.data(), static_cast<Eigen::Index>(alpha.size()));
+    return p;
+}
+
+FaceParams FaceParams::from_vector(const Eigen::VectorXd& p) {
+    if (p.size() < kPoseDims) throw std::invalid_argument("parameter vector shorter than the pose");
+    FaceParams f;
+    f.pose = {p[0], p[1], p[2], p[3], p[4], p[5]};
+    f.alpha.assign(p.data() + kPoseDims, p.data() + p.size());
+    return f;
+}
+
+namespace {
+
+Eigen::Matrix3Xd dense_unit(const DeformationUnit& u, int n) {
+    Eigen::Matrix3Xd d = Eigen::Matrix3Xd::Zero(3, n);
+    for (const auto& disp : u.displacements) d.col(disp.vertex) = disp.delta;
+    return d;
+}
+
+void check_length(const std::vector<double>& v, std::size_t n, const char* what) {
+    if (!v.empty() && v.size() != n)
+        throw std::invalid_argument(std::string(what) + ": expected " + std::to_string(n) + " values, got " +
+                                    std::to_string(v.size()));
+}
+
+}  // namespace
+
+Eigen::Matrix3Xd deform_full(const CandideModel& model, const std::vector<double>& sigma,
+                             const std::vector<double>& alpha) {
+    check_length(sigma, model.shape_units.size(), "shape parameters");
+    check_length(alpha, model.animation_units.size(), "animation parameters");
+    const int n = model.vertex_count();
+    Eigen::Matrix3Xd g(3, n);
+    for (int i = 0; i < n; ++i) g.col(i) = model.vertices[static_cast<std::size_t>(i)];
+    for (std::size_t s = 0; s < sigma.size(); ++s)
+        for (const auto& d : model.shape_units[s].displacements) g.col(d.vertex) += sigma[s] * d.delta;
+    for (std::size_t a = 0; a < alpha.size(); ++a)
+        for (const auto& d : model.animation_units[a].displacements) g.col(d.vertex) += alpha[a] * d.delta;
+    return g;
+}
+
+ShapedModel::ShapedModel(const CandideModel& model, const std::vector<double>& sigma, AuSelection selection)
+    : base_(deform_full(model, sigma, {})), selection_(std::move(selection)) {
+    for (int i : selection_.indices())
+        au_columns_.push_back(dense_unit(model.animation_units.at(static_cast<std::size_t>(i)), model.vertex_count()));
+}
+
+Eigen::Matrix3Xd ShapedModel::deform(const std::vector<double>& alpha) const {
+    if (alpha.size() != au_columns_.size())
+        throw std::invalid_argument("expected " + std::to_string(au_columns_.size()) + " animation values");
+    Eigen::Matrix3Xd g = base_;
+    for (std::size_t k = 0; k < alpha.size(); ++k) g += alpha[k] * au_columns_[k];
+    return g;
+}
+
+Eigen::Matrix2Xd ShapedModel::project(const FaceParams& p) const { return project_weak(deform(p.alpha), p.pose); }
+
+Eigen::Matrix2Xd project_weak(const Eigen::Matrix3Xd& g, const Pose& pose) {
+    const Eigen::Matrix3d mr = mirror_matrix() * rotation_matrix(pose.rx, pose.ry, pose.rz);
+    Eigen::Matrix2Xd out = pose.scale * (mr.topRows<2>() * g);
+    out.row(0).array() += pose.tx;
+    out.row(1).array() += pose.ty;
+    return out;
+}
+
+Eigen::Matrix2Xd project_pinhole(const Eigen::Matrix3Xd& g, const HeadPose3d& head, const PinholeCamera& cam) {
+    const Eigen::Matrix3d mr = mirror_matrix() * rotation_matrix(head.rx, head.ry, head.rz);
+    Eigen::Matrix3Xd xc = head.mm_per_unit * (mr * g);
+    xc.colwise() += head.t_mm;
+    Eigen::Matrix2Xd out(2, g.cols());
+    for (Eigen::Index i = 0; i < g.cols(); ++i) {
+        const double z = xc(2, i);
+        if (!(z > 1e-6)) throw std::domain_error("vertex " + std::to_string(i) + " is behind the camera");
+        out(0, i) = cam.fx * xc(0, i) / z + cam.cx;
+        out(1, i) = cam.fy * xc(1, i) / z + cam.cy;
+    }
+    return out;
+}
+
+Gsa to_gsa(const CandideModel& model, const Pose& pose, const std::vector<double>& sigma,
+           const std::vector<double>& alpha_full) {
+    check_length(sigma, model.shape_units.size(), "shape parameters");
+    check_length(alpha_full, model.animation_units.size(), "animation parameters");
+    Gsa g;
+    g.tx = static_cast<float>(pose.tx);
+    g.ty = static_cast<float>(pose.ty);
+    g.tz = 0;
+    g.rx = static_cast<float>(pose.rx);
+    g.ry = static_cast<float>(pose.ry);
+    g.rz = static_cast<float>(pose.rz);
+    g.zx = g.zy = g.zz = static_cast<float>(pose.scale);
+    g.shape.assign(model.shape_units.size(), 0.0f);
+    g.animation.assign(model.animation_units.size(), 0.0f);
+    for (std::size_t i = 0; i < sigma.size(); ++i) g.shape[i] = static_cast<float>(sigma[i]);
+    for (std::size_t i = 0; i < alpha_full.size(); ++i) g.animation[i] = static_cast<float>(alpha_full[i]);
+    return g;
+}
+
+void from_gsa(const CandideModel& model, const Gsa& gsa, const std::string& source, Pose& pose,
+              std::vector<double>& sigma, std::vector<double>& alpha_full) {
+    if (gsa.shape.size() != model.shape_units.size())
+        throw InputError(source, 0, "has " + std::to_string(gsa.shape.size()) + " shape values, the model has " +
+                                        std::to_string(model.shape_units.size()) + " shape units");
+    if (gsa.animation.size() != model.animation_units.size())
+        throw InputError(source, 0, "has " + std::to_string(gsa.animation.size()) +
+                                        " animation values, the model has " +
+                                        std::to_string(model.animation_units.size()) + " animation units");
+    pose = {gsa.rx, gsa.ry, gsa.rz, gsa.zx, gsa.tx, gsa.ty};
+    sigma.assign(gsa.shape.begin(), gsa.shape.end());
+    alpha_full.assign(gsa.animation.begin(), gsa.animation.end());
+}
+
+std::vector<double> expand_alpha(const CandideModel& model, const AuSelection& sel, const std::vector<double>& alpha) {
+    if (alpha.size() != static_cast<std::size_t>(sel.size()))
+        throw std::invalid_argument("alpha does not match the AU selection");
+    std::vector<double> full(model.animation_units.size(), 0.0);
+    for (int k = 0; k < sel.size(); ++k) full[static_cast<std::size_t>(sel.indices()[static_cast<std::size_t>(k)])] = alpha[static_cast<std::size_t>(k)];
+    return full;
+}
+
+std::vector<double> select_alpha(const AuSelection& sel, const std::vector<double>& alpha_full) {
+    std::vector<double> a;
+    for (int i : sel.indices()) a.push_back(alpha_full.at(static_cast<std::size_t>(i)));
+    return a;
+}
+
+}  // namespace facecap::tracker
