@@ -7,6 +7,8 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+# Every executable in one folder, so a cross build's test can find its native twin by name.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 
 option(FACECAP_BUILD_TESTS "Build the unit and integration tests" ON)
 option(FACECAP_BUILD_BENCH "Build the facecap_bench benchmark executable" ON)

@@ -28,6 +28,27 @@ function(facecap_add_test name)
   set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${_labels_file}")
 endfunction()
 
+# Native build whose executables a cross build's bit-exactness tests compare against.
+set(FACECAP_HOST_BUILD_DIR "${CMAKE_SOURCE_DIR}/build/host-asan" CACHE PATH
+    "Native build tree used by the aarch64 bit-exactness tests")
+
+# facecap_add_bitexact_test(NAME TARGET ARGS ...): TARGET is a program that prints a digest of its
+# fixed-point results. Natively the test checks the program is deterministic (two runs, same output);
+# in a cross build it runs the ARM binary under qemu and the native twin from FACECAP_HOST_BUILD_DIR in
+# the same test and requires identical output (no stored golden file).
+function(facecap_add_bitexact_test name target)
+  if(CMAKE_CROSSCOMPILING)
+    add_test(NAME ${name}
+             COMMAND ${CMAKE_SOURCE_DIR}/toolchain/compare-digests.sh
+                     "${FACECAP_HOST_BUILD_DIR}/bin/${target}" ${FACECAP_QEMU_AARCH64} -cpu ${FACECAP_AARCH64_CPU}
+                     -- $<TARGET_FILE:${target}> ${ARGN})
+  else()
+    add_test(NAME ${name}
+             COMMAND ${CMAKE_SOURCE_DIR}/toolchain/compare-digests.sh "$<TARGET_FILE:${target}>" -- $<TARGET_FILE:${target}> ${ARGN})
+  endif()
+  set_tests_properties(${name} PROPERTIES LABELS "unit;data;qemu;bitexact" ENVIRONMENT "FACECAP_DATA=${FACECAP_DATA}")
+endfunction()
+
 add_subdirectory(tracker)
 add_subdirectory(hal)
 add_subdirectory(board)
