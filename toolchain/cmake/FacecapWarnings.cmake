@@ -12,4 +12,9 @@ endif()
 function(facecap_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Werror -Wshadow -Wnon-virtual-dtor
                                            -Wno-error=deprecated-declarations)
+  if(FACECAP_SANITIZE)
+    # GCC 12 reports false maybe-uninitialized warnings inside libstdc++ (std::regex, std::function)
+    # when ASan instrumentation is on; the same code is clean in every other build.
+    target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized)
+  endif()
 endfunction()
