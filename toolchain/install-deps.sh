@@ -2,13 +2,14 @@
 # Installs everything facecap needs to build and test natively and for aarch64 (Debian 12). Idempotent.
 set -euo pipefail
 
+# python3-serial(-asyncio): pymodbus 3.0's server module imports them (Debian only recommends them).
 NATIVE=(
   build-essential cmake ninja-build pkg-config git ca-certificates
   libeigen3-dev libopencv-core-dev libopencv-imgproc-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
   libmodbus-dev libgpiod-dev libcamera-dev libturbojpeg0-dev libsystemd-dev
   g++-aarch64-linux-gnu qemu-user-static
-  mbpoll python3-pymodbus socat valgrind dpkg-dev file
+  mbpoll python3-pymodbus python3-serial python3-serial-asyncio socat valgrind dpkg-dev file
 )
 ARM64=(
   libopencv-core-dev:arm64 libopencv-imgproc-dev:arm64
