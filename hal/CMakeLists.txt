@@ -1,8 +1,11 @@
 # hal: cameras, GPIO and clocks behind small interfaces, with simulated backends. Knows nothing of faces.
 add_library(facecap_hal
   src/clock.cpp
+  src/file_util.cpp
+  src/image_io.cpp
+  src/y4m.cpp
 )
 add_library(facecap::hal ALIAS facecap_hal)
 target_include_directories(facecap_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(facecap_hal PUBLIC Threads::Threads)
+target_link_libraries(facecap_hal PUBLIC Threads::Threads facecap::opencv PRIVATE PkgConfig::LIBTURBOJPEG)
 facecap_warnings(facecap_hal)

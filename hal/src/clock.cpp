@@ -13,8 +13,12 @@ Nanos read(clockid_t id) {
 }
 }  // namespace
 
-Nanos SystemClock::monotonic_ns() const { return read(CLOCK_MONOTONIC); }
-Nanos SystemClock::realtime_ns() const { return read(CLOCK_REALTIME); }
+Nanos SystemClock::monotonic_ns() const {
+    return read(CLOCK_MONOTONIC);
+}
+Nanos SystemClock::realtime_ns() const {
+    return read(CLOCK_REALTIME);
+}
 
 void SystemClock::sleep_until(Nanos deadline) {
     timespec ts{};

@@ -12,7 +12,7 @@ namespace facecap::hal {
 using Nanos = std::int64_t;
 
 class Clock {
-public:
+  public:
     virtual ~Clock() = default;
     virtual Nanos monotonic_ns() const = 0;
     virtual Nanos realtime_ns() const = 0;
@@ -22,7 +22,7 @@ public:
 
 // The system's CLOCK_MONOTONIC and CLOCK_REALTIME.
 class SystemClock final : public Clock {
-public:
+  public:
     Nanos monotonic_ns() const override;
     Nanos realtime_ns() const override;
     void sleep_until(Nanos deadline) override;
@@ -31,7 +31,7 @@ public:
 // Time that moves only when told to. With auto_advance, sleep_until jumps time forward to the deadline,
 // so a paced source runs as fast as it is consumed while timestamps still follow the configured rate.
 class VirtualClock final : public Clock {
-public:
+  public:
     explicit VirtualClock(Nanos start_ns = 0, Nanos realtime_offset_ns = 1'700'000'000'000'000'000LL,
                           bool auto_advance = true);
     Nanos monotonic_ns() const override;
@@ -40,7 +40,7 @@ public:
     void advance(Nanos delta_ns);
     void set(Nanos now_ns);
 
-private:
+  private:
     mutable std::mutex mu_;
     std::condition_variable cv_;
     Nanos now_;
