@@ -4,6 +4,16 @@ add_library(facecap_tracker
   src/candide_model.cpp
   src/gsa.cpp
   src/face_model.cpp
+  src/normalized_face.cpp
+  src/bary_lut.cpp
+  src/warp_float.cpp
+  src/warp_fixed.cpp
+  src/warp_neon.cpp
+  src/render.cpp
+  src/overlay.cpp
+  src/landmarks.cpp
+  src/error_measure.cpp
+  src/adapt.cpp
 )
 add_library(facecap::tracker ALIAS facecap_tracker)
 target_include_directories(facecap_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -3,3 +3,8 @@ facecap_add_test(test_tracker_model
   SOURCES test_wfm.cpp test_gsa.cpp test_face_model.cpp
   LIBS facecap::tracker
   LABELS "unit;data;qemu")
+
+facecap_add_test(test_tracker_adapt
+  SOURCES test_adapt.cpp
+  LIBS facecap::tracker
+  LABELS "data")

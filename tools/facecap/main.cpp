@@ -1,44 +1,74 @@
-// facecap: host command line for models and parameter files.
+// facecap: the host command line (model inspection, adapt, train, track, eval).
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 
-#include <CLI/CLI.hpp>
+#include <opencv2/core.hpp>
 
+#include "commands.hpp"
+#include "facecap/hal/image_io.hpp"
 #include "facecap/tracker/candide_model.hpp"
 #include "facecap/tracker/error.hpp"
 #include "facecap/tracker/gsa.hpp"
 
-namespace ft = facecap::tracker;
+namespace facecap::tools {
+
+std::string data_dir() {
+    if (const char* v = std::getenv("FACECAP_DATA"); v && *v) return v;
+    return FACECAP_DEFAULT_DATA;
+}
+
+std::string default_wfm() { return data_dir() + "/candide3/candide3.wfm"; }
+
+void register_model(CLI::App& app, std::function<int()>& action) {
+    auto wfm = std::make_shared<std::string>();
+    auto* m = app.add_subcommand("model", "Validate a CANDIDE-3 .wfm file and list its units");
+    m->add_option("wfm", *wfm, "the .wfm file")->default_val(default_wfm());
+    m->callback([wfm, &action] {
+        action = [wfm] {
+            const auto model = tracker::CandideModel::load(*wfm);
+            std::printf("%s: %s, %d vertices, %d faces, %zu animation units, %zu shape units\n", wfm->c_str(),
+                        model.version.c_str(), model.vertex_count(), model.face_count(), model.animation_units.size(),
+                        model.shape_units.size());
+            for (std::size_t i = 0; i < model.animation_units.size(); ++i)
+                std::printf("  AU %2zu %-28s %s\n", i, model.animation_units[i].key.c_str(),
+                            model.animation_units[i].name.c_str());
+            for (std::size_t i = 0; i < model.shape_units.size(); ++i)
+                std::printf("  SU %2zu %-28s %s\n", i, model.shape_units[i].key.c_str(), model.shape_units[i].name.c_str());
+            return 0;
+        };
+    });
+    auto gsa = std::make_shared<std::string>();
+    auto* g = app.add_subcommand("gsa", "Validate a .gsa file and print it");
+    g->add_option("gsa", *gsa, "the .gsa file")->required();
+    g->callback([gsa, &action] {
+        action = [gsa] {
+            std::fputs(tracker::format_gsa(tracker::read_gsa(*gsa)).c_str(), stdout);
+            return 0;
+        };
+    });
+}
+
+}  // namespace facecap::tools
 
 int main(int argc, char** argv) {
+    namespace t = facecap::tools;
     CLI::App app{"facecap: CANDIDE-3 facial tracking tools"};
     app.require_subcommand(1);
-
-    std::string wfm_path;
-    auto* model_cmd = app.add_subcommand("model", "Validate a CANDIDE-3 .wfm file and list its units");
-    model_cmd->add_option("wfm", wfm_path, "the .wfm file")->required();
-
-    std::string gsa_path;
-    auto* gsa_cmd = app.add_subcommand("gsa", "Validate a .gsa file and print its values");
-    gsa_cmd->add_option("gsa", gsa_path, "the .gsa file")->required();
-
+    std::function<int()> action;
+    t::register_model(app, action);
+    t::register_adapt(app, action);
     CLI11_PARSE(app, argc, argv);
     try {
-        if (*model_cmd) {
-            const auto m = ft::CandideModel::load(wfm_path);
-            std::printf("%s: %s, %d vertices, %d faces, %zu animation units, %zu shape units\n", wfm_path.c_str(),
-                        m.version.c_str(), m.vertex_count(), m.face_count(), m.animation_units.size(),
-                        m.shape_units.size());
-            for (std::size_t i = 0; i < m.animation_units.size(); ++i)
-                std::printf("  AU %2zu %-24s %s\n", i, m.animation_units[i].key.c_str(), m.animation_units[i].name.c_str());
-            for (std::size_t i = 0; i < m.shape_units.size(); ++i)
-                std::printf("  SU %2zu %-24s %s\n", i, m.shape_units[i].key.c_str(), m.shape_units[i].name.c_str());
-        } else if (*gsa_cmd) {
-            std::fputs(ft::format_gsa(ft::read_gsa(gsa_path)).c_str(), stdout);
-        }
-    } catch (const ft::InputError& e) {
+        return action ? action() : 0;
+    } catch (const facecap::tracker::InputError& e) {
         std::cerr << "facecap: " << e.what() << "\n";
-        return 2;
+    } catch (const facecap::hal::ImageError& e) {
+        std::cerr << "facecap: " << e.what() << "\n";
+    } catch (const cv::Exception& e) {
+        std::cerr << "facecap: " << e.msg << "\n";
+    } catch (const std::exception& e) {
+        std::cerr << "facecap: " << e.what() << "\n";
     }
-    return 0;
+    return 2;
 }

@@ -1,0 +1,19 @@
+// Sub-command registration for the `facecap` host CLI.
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+namespace facecap::tools {
+
+// Each register_* adds a sub-command; when it is chosen its callback stores the work in `action`.
+void register_model(CLI::App& app, std::function<int()>& action);
+void register_adapt(CLI::App& app, std::function<int()>& action);
+
+// FACECAP_DATA (environment, else the configure-time default) and the CANDIDE-3 model inside it.
+std::string data_dir();
+std::string default_wfm();
+
+}  // namespace facecap::tools

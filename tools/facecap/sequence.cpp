@@ -1,0 +1,154 @@
+// Image sequences for the host tools.
+#include "sequence.hpp"
+
+#include <algorithm>
+#include <fstream>
+#include <map>
+#include <set>
+#include <stdexcept>
+
+#include "facecap/hal/image_io.hpp"
+
+namespace facecap::tools {
+namespace fs = std::filesystem;
+
+namespace {
+bool is_image_ext(const std::string& e) { return e == ".jpg" || e == ".jpeg" || e == ".pgm" || e == ".ppm"; }
+bool is_landmark_ext(const std::string& e) { return e == ".pts" || e == ".asf"; }
+
+std::string lower(std::string s) {
+    for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return s;
+}
+
+int parse_int(const std::string& s, const std::string& spec) {
+    std::size_t used = 0;
+    int v = 0;
+    try {
+        v = std::stoi(s, &used);
+    } catch (const std::exception&) {
+        used = 0;
+    }
+    if (used != s.size() || s.empty()) throw std::invalid_argument("bad --frames '" + spec + "': '" + s + "' is not an integer");
+    return v;
+}
+}  // namespace
+
+FrameSelection parse_frames(const std::string& spec) {
+    FrameSelection f;
+    std::vector<std::string> parts;
+    std::size_t pos = 0;
+    while (true) {
+        const std::size_t c = spec.find(':', pos);
+        parts.push_back(spec.substr(pos, c == std::string::npos ? std::string::npos : c - pos));
+        if (c == std::string::npos) break;
+        pos = c + 1;
+    }
+    if (parts.size() > 3) throw std::invalid_argument("bad --frames '" + spec + "': expected START:STOP:STEP");
+    if (parts.size() == 1) {
+        f.start = parse_int(parts[0], spec);
+        f.stop = f.start + 1;
+        return f;
+    }
+    if (!parts[0].empty()) f.start = parse_int(parts[0], spec);
+    if (!parts[1].empty()) f.stop = parse_int(parts[1], spec);
+    if (parts.size() == 3 && !parts[2].empty()) f.step = parse_int(parts[2], spec);
+    if (f.start < 0 || f.step <= 0 || (f.stop >= 0 && f.stop < f.start))
+        throw std::invalid_argument("bad --frames '" + spec + "': need 0 <= START <= STOP and STEP > 0");
+    return f;
+}
+
+std::string person_of(const std::string& stem) {
+    const std::size_t p = stem.find_first_of("-_");
+    return p == std::string::npos ? stem : stem.substr(0, p);
+}
+
+Sequence Sequence::open(const fs::path& path, const FrameSelection& frames, const std::optional<fs::path>& list_file) {
+    Sequence seq;
+    seq.path_ = path;
+    std::vector<SequenceItem> all;
+    if (fs::is_regular_file(path) && lower(path.extension().string()) == ".y4m") {
+        seq.y4m_ = true;
+        hal::Y4mReader reader(path);
+        const std::string base = path.stem().string();
+        cv::Mat scratch;
+        for (int i = 0; reader.read(scratch); ++i) {
+            char buf[32];
+            std::snprintf(buf, sizeof buf, "_%05d", i);
+            SequenceItem it;
+            it.stem = base + buf;
+            it.y4m_index = i;
+            all.push_back(it);
+        }
+    } else if (fs::is_directory(path)) {
+        const bool split = fs::is_directory(path / "images");
+        const fs::path img_dir = split ? path / "images" : path;
+        const fs::path pts_dir = split ? path / "points" : path;
+        std::map<std::string, SequenceItem> by_stem;
+        for (const auto& e : fs::directory_iterator(img_dir)) {
+            if (!e.is_regular_file() || !is_image_ext(lower(e.path().extension().string()))) continue;
+            SequenceItem& it = by_stem[e.path().stem().string()];
+            it.stem = e.path().stem().string();
+            it.image = e.path();
+        }
+        if (fs::is_directory(pts_dir)) {
+            for (const auto& e : fs::directory_iterator(pts_dir)) {
+                if (!e.is_regular_file() || !is_landmark_ext(lower(e.path().extension().string()))) continue;
+                auto it = by_stem.find(e.path().stem().string());
+                if (it != by_stem.end()) it->second.landmarks = e.path();
+            }
+        }
+        for (auto& [stem, it] : by_stem) all.push_back(std::move(it));
+    } else {
+        throw std::runtime_error(path.string() + ": not a sequence directory or .y4m file");
+    }
+    if (all.empty()) throw std::runtime_error(path.string() + ": no frames found");
+
+    if (list_file) {
+        std::ifstream f(*list_file);
+        if (!f) throw std::runtime_error(list_file->string() + ": cannot open the list file");
+        std::map<std::string, std::size_t> index;
+        for (std::size_t i = 0; i < all.size(); ++i) index[all[i].stem] = i;
+        std::string line;
+        int n = 0;
+        while (std::getline(f, line)) {
+            ++n;
+            while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+            if (line.empty() || line[0] == '#') continue;
+            auto it = index.find(line);
+            if (it == index.end())
+                throw std::runtime_error(list_file->string() + ":" + std::to_string(n) + ": no frame with stem '" + line + "' in " +
+                                         path.string());
+            seq.items_.push_back(all[it->second]);
+        }
+    } else {
+        const int stop = frames.stop < 0 ? static_cast<int>(all.size()) : std::min<int>(frames.stop, static_cast<int>(all.size()));
+        for (int i = frames.start; i < stop; i += frames.step) seq.items_.push_back(all[static_cast<std::size_t>(i)]);
+    }
+    if (seq.items_.empty()) throw std::runtime_error(path.string() + ": the frame selection is empty");
+    return seq;
+}
+
+cv::Mat Sequence::load_image(const SequenceItem& item) const {
+    if (y4m_) {
+        // Sequential access is the common case: keep the reader open and only rewind when going back.
+        if (!y4m_reader_) y4m_reader_ = std::make_shared<hal::Y4mReader>(path_);
+        if (static_cast<int>(y4m_reader_->frames_read()) > item.y4m_index) y4m_reader_->rewind();
+        cv::Mat out;
+        while (static_cast<int>(y4m_reader_->frames_read()) <= item.y4m_index)
+            if (!y4m_reader_->read(out))
+                throw hal::ImageError(path_.string(), "frame " + std::to_string(item.y4m_index) + " missing");
+        return out.clone();
+    }
+    return hal::read_luma(item.image);
+}
+
+tracker::Landmarks Sequence::load_landmarks(const SequenceItem& item, std::optional<tracker::Markup> markup,
+                                            const cv::Size& size) const {
+    if (!item.landmarks) throw std::runtime_error(item.stem + ": no landmark file (.pts/.asf) next to the image");
+    const std::string ext = lower(item.landmarks->extension().string());
+    if (ext == ".asf") return tracker::read_asf(*item.landmarks, size.width, size.height);
+    return tracker::read_pts(*item.landmarks, markup.value_or(tracker::Markup::Fgnet68));
+}
+
+}  // namespace facecap::tools
