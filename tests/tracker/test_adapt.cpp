@@ -78,8 +78,11 @@ TEST(Adapt, HeadPoseEstimateSignOfYawOnImm) {
         opt.aus = ft::AuSelection::thesis_six(model);
         ft::PersonShape mean_shape{std::vector<double>(14, 0.0), std::vector<double>(3, 0.0)};
         const ft::ImageFit f = ft::fit_image(model, mean_shape, lm, opt);
-        if (type == '3') EXPECT_LT(f.pose.ry, -10.0) << stem;
-        if (type == '4') EXPECT_GT(f.pose.ry, 10.0) << stem;
+        if (type == '3') {
+            EXPECT_LT(f.pose.ry, -10.0) << stem;
+        } else {
+            EXPECT_GT(f.pose.ry, 10.0) << stem;
+        }
         ++n;
     }
     ASSERT_GT(n, 50);
