@@ -1,6 +1,7 @@
 // JPEG (libjpeg-turbo) and binary PGM/PPM reading and writing as luma cv::Mat.
 #include "facecap/hal/image_io.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cstring>
@@ -266,6 +267,23 @@ cv::Mat decode_luma(const std::uint8_t* data, std::size_t size, const std::strin
         throw ImageError(name, "unsupported format for a single image: Y4M (read it with Y4mReader)");
     if (size >= 2 && data[0] == 'B' && data[1] == 'M') throw ImageError(name, "unsupported format: BMP");
     throw ImageError(name, "unsupported format: not JPEG, PGM (P5) or PPM (P6)");
+}
+
+std::vector<std::filesystem::path> list_image_files(const std::filesystem::path& dir) {
+    std::error_code ec;
+    if (!std::filesystem::is_directory(dir, ec))
+        throw ImageError(dir.string(),
+                         std::filesystem::exists(dir, ec) ? "not a directory" : "directory not found");
+    std::vector<std::filesystem::path> files;
+    for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+        if (!entry.is_regular_file(ec)) continue;
+        std::string ext = entry.path().extension().string();
+        for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+        if (ext == ".jpg" || ext == ".jpeg" || ext == ".pgm" || ext == ".ppm") files.push_back(entry.path());
+    }
+    if (ec) throw ImageError(dir.string(), "cannot list: " + ec.message());
+    std::sort(files.begin(), files.end());
+    return files;
 }
 
 cv::Mat read_luma(const std::filesystem::path& file) {

@@ -6,22 +6,13 @@
 #include <turbojpeg.h>
 
 #include "facecap/hal/image_io.hpp"
+#include "hal_test_util.hpp"
 #include "test_data.hpp"
 
 using namespace facecap::hal;
 namespace fs = std::filesystem;
 
 namespace {
-
-// A fresh directory per test under the build's temp area.
-fs::path temp_dir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    fs::path d = fs::temp_directory_path() / ("facecap_hal_" + std::string(info->test_suite_name()) + "_" +
-                                              info->name() + "_" + std::to_string(::getpid()));
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-}
 
 void write_bytes(const fs::path& p, const std::string& bytes) {
     std::ofstream f(p, std::ios::binary);
@@ -93,7 +84,7 @@ TEST(ReadLuma, ConsecutiveFramesDifferButAreClose) {
 
 TEST(ReadLuma, TruncatedJpegIsRefused) {
     FACECAP_REQUIRE_DATA("talking_face/images/franck_00000.jpg");
-    const fs::path dir = temp_dir();
+    const fs::path dir = facecap::test::fresh_temp_dir();
     const std::string bytes = facecap::test::read_file(franck(0));
     const fs::path half = dir / "half.jpg";
     write_bytes(half, bytes.substr(0, bytes.size() / 2));
@@ -105,7 +96,7 @@ TEST(ReadLuma, TruncatedJpegIsRefused) {
 
 TEST(ReadLuma, CorruptJpegIsRefused) {
     FACECAP_REQUIRE_DATA("talking_face/images/franck_00000.jpg");
-    const fs::path dir = temp_dir();
+    const fs::path dir = facecap::test::fresh_temp_dir();
     std::string bytes = facecap::test::read_file(franck(0));
     // Destroy the frame header (SOF0 marker FF C0 and what follows).
     std::string no_sof = bytes;
@@ -127,7 +118,7 @@ TEST(ReadLuma, CorruptJpegIsRefused) {
 }
 
 TEST(ReadLuma, MissingEmptyDirectoryAndUnsupported) {
-    const fs::path dir = temp_dir();
+    const fs::path dir = facecap::test::fresh_temp_dir();
     expect_image_error([&] { read_luma(dir / "nope.jpg"); }, dir / "nope.jpg", "file not found");
     expect_image_error([&] { read_luma(dir); }, dir, "directory");
     write_bytes(dir / "empty.pgm", "");
@@ -141,7 +132,7 @@ TEST(ReadLuma, MissingEmptyDirectoryAndUnsupported) {
 }
 
 TEST(Pgm, EightBitRoundTripWithStride) {
-    const fs::path dir = temp_dir();
+    const fs::path dir = facecap::test::fresh_temp_dir();
     cv::Mat big(40, 50, CV_8UC1);
     cv::randu(big, 0, 256);
     const cv::Mat view = big(cv::Rect(3, 5, 31, 17));  // a view with stride
@@ -152,7 +143,7 @@ TEST(Pgm, EightBitRoundTripWithStride) {
 }
 
 TEST(Pgm, SixteenBitIsScaled) {
-    const fs::path dir = temp_dir();
+    const fs::path dir = facecap::test::fresh_temp_dir();
     cv::Mat w(1, 4, CV_16UC1);
     w.at<std::uint16_t>(0) = 0;
     w.at<std::uint16_t>(1) = 65535;
@@ -173,7 +164,7 @@ TEST(Pgm, SixteenBitIsScaled) {
 }
 
 TEST(Pgm, TruncatedAndBadHeaders) {
-    const fs::path dir = temp_dir();
+    const fs::path dir = facecap::test::fresh_temp_dir();
     write_bytes(dir / "t.pgm", "P5\n4 4\n255\n0123456789");
     expect_image_error([&] { read_luma(dir / "t.pgm"); }, dir / "t.pgm", "truncated PGM");
     write_bytes(dir / "h.pgm", "P5\n4");
@@ -187,7 +178,7 @@ TEST(Pgm, TruncatedAndBadHeaders) {
 }
 
 TEST(Ppm, LumaUsesBt601IntegerWeights) {
-    const fs::path dir = temp_dir();
+    const fs::path dir = facecap::test::fresh_temp_dir();
     cv::Mat bgr(1, 5, CV_8UC3);
     bgr.at<cv::Vec3b>(0) = {0, 0, 255};      // red
     bgr.at<cv::Vec3b>(1) = {0, 255, 0};      // green
@@ -206,7 +197,7 @@ TEST(Ppm, LumaUsesBt601IntegerWeights) {
 }
 
 TEST(Jpeg, WriteReadRoundTrip) {
-    const fs::path dir = temp_dir();
+    const fs::path dir = facecap::test::fresh_temp_dir();
     cv::Mat g(64, 96, CV_8UC1);
     for (int y = 0; y < g.rows; ++y)
         for (int x = 0; x < g.cols; ++x) g.at<std::uint8_t>(y, x) = static_cast<std::uint8_t>(x * 2 + y);
@@ -243,7 +234,7 @@ TEST(Jpeg, DecoderReusesTheBuffer) {
 
 TEST(Y4m, MonoAnd420RoundTripOfRealFrames) {
     FACECAP_REQUIRE_DATA("talking_face/images/franck_00002.jpg");
-    const fs::path dir = temp_dir();
+    const fs::path dir = facecap::test::fresh_temp_dir();
     std::vector<cv::Mat> frames;
     for (int i = 0; i < 3; ++i) frames.push_back(read_luma(franck(i)));
     for (auto chroma : {Y4mWriter::Chroma::mono, Y4mWriter::Chroma::yuv420}) {
@@ -317,7 +308,7 @@ TEST(Y4m, HeaderParsing) {
 }
 
 TEST(Y4m, HighBitDepthAndHandWrittenStream) {
-    const fs::path dir = temp_dir();
+    const fs::path dir = facecap::test::fresh_temp_dir();
     // 2x2 mono10: 1023 -> 255, 512 -> 128, 4 -> 1, 0 -> 0 (little-endian samples).
     std::string s = "YUV4MPEG2 W2 H2 F60:1 Cmono10\nFRAME Ixyz\n";
     s += std::string("\xFF\x03\x00\x02\x04\x00\x00\x00", 8);
@@ -334,7 +325,7 @@ TEST(Y4m, HighBitDepthAndHandWrittenStream) {
 }
 
 TEST(Y4m, TruncatedAndBadStreams) {
-    const fs::path dir = temp_dir();
+    const fs::path dir = facecap::test::fresh_temp_dir();
     write_bytes(dir / "t.y4m", "YUV4MPEG2 W4 H2 Cmono\nFRAME\n12345678FRAME\n1234");
     {
         Y4mReader r(dir / "t.y4m");

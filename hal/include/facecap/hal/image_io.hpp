@@ -69,6 +69,10 @@ void write_pgm(const std::filesystem::path& file, const cv::Mat& grey);
 // Binary PPM (P6) from CV_8UC3 BGR.
 void write_ppm(const std::filesystem::path& file, const cv::Mat& bgr);
 
+// The image files (.jpg, .jpeg, .pgm, .ppm, any case) directly in `dir`, sorted by name. Throws
+// ImageError when `dir` is not a directory.
+std::vector<std::filesystem::path> list_image_files(const std::filesystem::path& dir);
+
 // ---- Y4M (YUV4MPEG2) -----------------------------------------------------------------------------
 
 // The stream header. Only progressive streams are read (I tag p or ?, or absent).

@@ -1,0 +1,150 @@
+// The sim GPIO: presses from a scripted timeline (frame n, time t, end of stream), a control socket and
+// injected raw edges, debounced and timed on the Clock.
+#include <algorithm>
+
+#include "facecap/hal/control_socket.hpp"
+#include "facecap/hal/internal/backends.hpp"
+#include "facecap/hal/internal/gpio_base.hpp"
+#include "facecap/hal/sim_gpio.hpp"
+
+namespace facecap::hal {
+namespace {
+
+class SimGpioImpl final : public SimGpio {
+  public:
+    explicit SimGpioImpl(const GpioOptions& o) : clock_(o.clock), debouncer_(o.debounce_ns) {
+        if (!clock_) throw GpioError("sim gpio: no Clock given");
+        try {
+            script_ = parse_gpio_script(o.sim_script);
+        } catch (const std::invalid_argument& e) {
+            throw GpioError(std::string("sim gpio: ") + e.what());
+        }
+        fired_.assign(script_.size(), false);
+        t0_ = clock_->monotonic_ns();
+        led_since_ = t0_;
+        if (!o.sim_socket.empty()) {
+            try {
+                socket_ = std::make_unique<ControlSocket>(o.sim_socket);
+            } catch (const ControlSocketError& e) {
+                throw GpioError(std::string("sim gpio: ") + e.what());
+            }
+            socket_->add_command("press", [this](std::string_view) {
+                events_.push(ButtonEvent::Kind::press, clock_->monotonic_ns(), "socket");
+                return std::string("ok");
+            });
+            socket_->add_command("status", [this](std::string_view) {
+                return "led=" + std::string(led_state_name(led())) +
+                       " presses=" + std::to_string(events_.presses());
+            });
+        }
+    }
+
+    ~SimGpioImpl() override { socket_.reset(); }  // stop the socket thread before the members it uses go
+
+    std::string_view backend() const override { return "sim"; }
+
+    std::optional<ButtonEvent> poll_event() override {
+        collect(clock_->monotonic_ns());
+        return events_.pop();
+    }
+
+    std::optional<ButtonEvent> wait_event(Nanos timeout_ns) override {
+        if (auto e = poll_event()) return e;
+        const Nanos now = clock_->monotonic_ns();
+        if (const auto due = next_due(); due && *due <= now + timeout_ns) {
+            clock_->sleep_until(*due);
+            if (auto e = poll_event()) return e;
+        }
+        return events_.wait(timeout_ns);
+    }
+
+    void set_led(LedState s) override {
+        std::lock_guard lock(mu_);
+        if (s != led_) led_since_ = clock_->monotonic_ns();
+        led_ = s;
+    }
+    LedState led() const override {
+        std::lock_guard lock(mu_);
+        return led_;
+    }
+    std::uint64_t press_count() const override { return events_.presses(); }
+
+    void on_frame(std::uint64_t sequence) override {
+        std::lock_guard lock(mu_);
+        // `<=`: a press scripted for a frame the camera dropped still happens at the next one.
+        for (std::size_t i = 0; i < script_.size(); ++i)
+            if (!fired_[i] && script_[i].when == ScriptedPress::When::frame && script_[i].frame <= sequence)
+                fire(i);
+    }
+
+    void on_end_of_stream() override {
+        std::lock_guard lock(mu_);
+        for (std::size_t i = 0; i < script_.size(); ++i)
+            if (!fired_[i] && script_[i].when == ScriptedPress::When::end) fire(i);
+    }
+
+    ControlSocket* control_socket() override { return socket_.get(); }
+
+    void inject_edge(bool pressed) override {
+        std::lock_guard lock(mu_);
+        debouncer_.edge(pressed, clock_->monotonic_ns());
+    }
+
+  private:
+    void fire(std::size_t i) {
+        fired_[i] = true;
+        events_.push(ButtonEvent::Kind::press, clock_->monotonic_ns(), "script:" + script_[i].label);
+    }
+
+    // Scripted times that have come, and settled edges, in time order.
+    void collect(Nanos now) {
+        std::lock_guard lock(mu_);
+        std::vector<std::size_t> due;
+        for (std::size_t i = 0; i < script_.size(); ++i)
+            if (!fired_[i] && script_[i].when == ScriptedPress::When::time && t0_ + script_[i].time_ns <= now)
+                due.push_back(i);
+        std::stable_sort(due.begin(), due.end(),
+                         [&](auto a, auto b) { return script_[a].time_ns < script_[b].time_ns; });
+        for (auto i : due) {
+            fired_[i] = true;
+            events_.push(ButtonEvent::Kind::press, t0_ + script_[i].time_ns, "script:" + script_[i].label);
+        }
+        if (auto e = debouncer_.poll(now)) events_.push(e->first, e->second, "edge");
+    }
+
+    std::optional<Nanos> next_due() {
+        std::lock_guard lock(mu_);
+        std::optional<Nanos> due = debouncer_.deadline();
+        for (std::size_t i = 0; i < script_.size(); ++i)
+            if (!fired_[i] && script_[i].when == ScriptedPress::When::time) {
+                const Nanos t = t0_ + script_[i].time_ns;
+                if (!due || t < *due) due = t;
+            }
+        return due;
+    }
+
+    Clock* clock_;
+    mutable std::mutex mu_;
+    std::vector<ScriptedPress> script_;
+    std::vector<bool> fired_;
+    Debouncer debouncer_;
+    Nanos t0_ = 0;
+    LedState led_ = LedState::off;
+    Nanos led_since_ = 0;
+    internal::GpioBase events_;
+    std::unique_ptr<ControlSocket> socket_;
+};
+
+}  // namespace
+
+std::unique_ptr<SimGpio> make_sim_gpio(const GpioOptions& options) {
+    return std::make_unique<SimGpioImpl>(options);
+}
+
+namespace internal {
+std::unique_ptr<Gpio> make_sim_gpio(const GpioOptions& options) {
+    return hal::make_sim_gpio(options);
+}
+}  // namespace internal
+
+}  // namespace facecap::hal

@@ -1,0 +1,260 @@
+// GPIO: debouncing, LED patterns, the sim timeline (frame n, time t, end of stream), the control
+// socket, and the gpiod backend's errors when no chip is present.
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "facecap/hal/control_socket.hpp"
+#include "facecap/hal/gpio.hpp"
+#include "facecap/hal/sim_gpio.hpp"
+#include "hal_test_util.hpp"
+
+using namespace facecap::hal;
+constexpr Nanos ms = 1'000'000;
+
+TEST(Debouncer, BouncingPressGivesOnePress) {
+    Debouncer d(30 * ms);
+    int presses = 0, releases = 0;
+    Nanos press_time = -1;
+    auto drain = [&](Nanos now) {
+        while (auto e = d.poll(now)) {
+            if (e->first == ButtonEvent::Kind::press) {
+                ++presses;
+                press_time = e->second;
+            } else {
+                ++releases;
+            }
+        }
+    };
+    // Contact bounce: 9 edges within 8 ms, each poll inside the window sees nothing settled.
+    Nanos t = 100 * ms;
+    bool level = false;
+    for (int i = 0; i < 9; ++i) {
+        level = !level;
+        d.edge(level, t);
+        drain(t);
+        t += ms;
+    }
+    EXPECT_TRUE(level);
+    EXPECT_EQ(presses, 0);
+    ASSERT_TRUE(d.deadline());
+    EXPECT_EQ(*d.deadline(), 108 * ms + 30 * ms);
+    drain(137 * ms);
+    EXPECT_EQ(presses, 0);
+    drain(138 * ms);
+    EXPECT_EQ(presses, 1);
+    EXPECT_EQ(press_time, 108 * ms);
+    EXPECT_FALSE(d.deadline());
+    // A glitch shorter than the window while held changes nothing.
+    d.edge(false, 300 * ms);
+    d.edge(true, 302 * ms);
+    drain(400 * ms);
+    EXPECT_EQ(presses, 1);
+    EXPECT_EQ(releases, 0);
+    // Bouncing release.
+    for (int i = 0; i < 5; ++i) d.edge(i % 2 == 0 ? false : true, (500 + i) * ms);
+    drain(600 * ms);
+    EXPECT_EQ(releases, 1);
+    EXPECT_FALSE(d.pressed());
+}
+
+TEST(Debouncer, ZeroWindowIsImmediate) {
+    Debouncer d(0);
+    d.edge(true, 5);
+    auto e = d.poll(5);
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->first, ButtonEvent::Kind::press);
+}
+
+TEST(Led, Patterns) {
+    EXPECT_FALSE(led_level(LedState::off, 0));
+    EXPECT_TRUE(led_level(LedState::tracking, 123 * ms));
+    EXPECT_TRUE(led_level(LedState::idle, 50 * ms));
+    EXPECT_FALSE(led_level(LedState::idle, 500 * ms));
+    EXPECT_TRUE(led_level(LedState::idle, 2050 * ms));
+    EXPECT_TRUE(led_level(LedState::error, 100 * ms));
+    EXPECT_FALSE(led_level(LedState::error, 200 * ms));
+    EXPECT_EQ(led_state_name(LedState::tracking), "tracking");
+}
+
+TEST(GpioScript, Parse) {
+    auto s = parse_gpio_script("start@frame:0, stop@end");
+    ASSERT_EQ(s.size(), 2u);
+    EXPECT_EQ(s[0].when, ScriptedPress::When::frame);
+    EXPECT_EQ(s[0].frame, 0u);
+    EXPECT_EQ(s[0].label, "start");
+    EXPECT_EQ(s[1].when, ScriptedPress::When::end);
+    s = parse_gpio_script(" t:1.5s ,x@t:250ms,frame:42, t:2");
+    ASSERT_EQ(s.size(), 4u);
+    EXPECT_EQ(s[0].time_ns, 1'500'000'000);
+    EXPECT_EQ(s[0].label, "press");
+    EXPECT_EQ(s[1].time_ns, 250 * ms);
+    EXPECT_EQ(s[2].frame, 42u);
+    EXPECT_EQ(s[3].time_ns, 2'000'000'000);
+    EXPECT_TRUE(parse_gpio_script("").empty());
+    for (const char* bad :
+         {"start@frame:x", "frame:-1", "t:abc", "@end", "soon", "a,,b", "t:-2s", "b@d@end"}) {
+        try {
+            parse_gpio_script(bad);
+            ADD_FAILURE() << "accepted " << bad;
+        } catch (const std::invalid_argument& e) {
+            EXPECT_NE(std::string(e.what()).find("gpio script"), std::string::npos) << e.what();
+        }
+    }
+}
+
+TEST(SimGpio, StartAtFirstFrameStopAfterLast) {
+    VirtualClock clock;
+    GpioOptions o;
+    o.clock = &clock;
+    o.sim_script = "start@frame:0, stop@end";
+    auto gpio = create_gpio("sim", o);
+    EXPECT_FALSE(gpio->poll_event());
+    clock.advance(40 * ms);
+    gpio->on_frame(0);
+    auto e = gpio->poll_event();
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->origin, "script:start");
+    EXPECT_EQ(e->time_ns, 40 * ms);
+    EXPECT_EQ(e->presses, 1u);
+    for (std::uint64_t n = 1; n < 10; ++n) gpio->on_frame(n);
+    EXPECT_FALSE(gpio->poll_event());
+    gpio->on_end_of_stream();
+    e = gpio->poll_event();
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->origin, "script:stop");
+    EXPECT_EQ(gpio->press_count(), 2u);
+    gpio->on_end_of_stream();
+    EXPECT_FALSE(gpio->poll_event());
+}
+
+TEST(SimGpio, PressesAtTimesInVirtualTime) {
+    VirtualClock clock(1000 * ms, 0, true);
+    GpioOptions o;
+    o.clock = &clock;
+    o.sim_script = "a@t:2s, b@t:500ms, c@frame:5";
+    auto gpio = create_gpio("sim", o);
+    clock.advance(499 * ms);
+    EXPECT_FALSE(gpio->poll_event());
+    clock.advance(ms);
+    auto e = gpio->poll_event();
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->origin, "script:b");
+    EXPECT_EQ(e->time_ns, 1500 * ms);
+    // Waiting sleeps on the Clock to the next scripted time (auto-advancing virtual clock: instantly).
+    e = gpio->wait_event(10'000 * ms);
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->origin, "script:a");
+    EXPECT_EQ(clock.monotonic_ns(), 3000 * ms);
+    gpio->on_frame(7);  // frame 5 was dropped: the press still happens
+    e = gpio->poll_event();
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->origin, "script:c");
+}
+
+TEST(SimGpio, BouncingInjectedEdgesGiveOnePress) {
+    VirtualClock clock;
+    GpioOptions o;
+    o.clock = &clock;
+    o.debounce_ns = 20 * ms;
+    auto gpio = make_sim_gpio(o);
+    for (int i = 0; i < 12; ++i) {
+        gpio->inject_edge(i % 2 == 0);
+        EXPECT_FALSE(gpio->poll_event());
+        clock.advance(ms / 2);
+    }
+    gpio->inject_edge(true);
+    clock.advance(19 * ms);
+    EXPECT_FALSE(gpio->poll_event());
+    clock.advance(ms);
+    auto e = gpio->poll_event();
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->kind, ButtonEvent::Kind::press);
+    EXPECT_EQ(e->origin, "edge");
+    EXPECT_FALSE(gpio->poll_event());
+    EXPECT_EQ(gpio->press_count(), 1u);
+}
+
+TEST(SimGpio, ControlSocketPressAndStatus) {
+    const auto dir = facecap::test::fresh_temp_dir();
+    const auto sock = dir / "ctl.sock";
+    VirtualClock clock;
+    GpioOptions o;
+    o.clock = &clock;
+    o.sim_socket = sock.string();
+    auto gpio = create_gpio("sim", o);
+    gpio->set_led(LedState::idle);
+    EXPECT_EQ(control_socket_request(sock, "status"), "led=idle presses=0");
+    EXPECT_EQ(control_socket_request(sock, "press"), "ok");
+    // The reply is sent after the press is queued, so the application sees it now.
+    auto e = gpio->poll_event();
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->origin, "socket");
+    gpio->set_led(LedState::tracking);
+    EXPECT_EQ(control_socket_request(sock, "status"), "led=tracking presses=1");
+    EXPECT_EQ(control_socket_request(sock, "jump"), "error unknown command 'jump' (try help)");
+    // The application adds its own commands.
+    ASSERT_NE(gpio->control_socket(), nullptr);
+    gpio->control_socket()->add_command(
+        "start-training", [](std::string_view args) { return "training " + std::string(args); });
+    EXPECT_EQ(control_socket_request(sock, "start-training  take 3"), "training take 3");
+    EXPECT_EQ(control_socket_request(sock, "help"), "commands: help press start-training status");
+    gpio.reset();
+    EXPECT_FALSE(std::filesystem::exists(sock));
+    EXPECT_THROW(control_socket_request(sock, "status"), ControlSocketError);
+}
+
+TEST(ControlSocket, SeveralLinesOnOneConnectionAndBadPaths) {
+    const auto dir = facecap::test::fresh_temp_dir();
+    {
+        ControlSocket s(dir / "a.sock");
+        int count = 0;
+        s.add_command("inc", [&](std::string_view) { return std::to_string(++count); });
+        // A stale socket file from a crashed run is replaced.
+        EXPECT_EQ(control_socket_request(dir / "a.sock", "inc"), "1");
+        EXPECT_EQ(control_socket_request(dir / "a.sock", "inc"), "2");
+        EXPECT_THROW(s.add_command("Bad Name", nullptr), std::invalid_argument);
+    }
+    std::ofstream(dir / "file") << "important";
+    try {
+        ControlSocket s(dir / "file");
+        FAIL();
+    } catch (const ControlSocketError& e) {
+        EXPECT_NE(std::string(e.what()).find("not a socket"), std::string::npos) << e.what();
+    }
+    EXPECT_TRUE(std::filesystem::exists(dir / "file"));
+    EXPECT_THROW(ControlSocket(dir / "no" / "dir.sock"), ControlSocketError);
+    EXPECT_THROW(ControlSocket(std::string(200, 'x')), ControlSocketError);
+}
+
+TEST(GpiodGpio, NoChipGivesAClearError) {
+    GpioOptions o;
+    o.chip = "gpiochip-none-such";
+    o.button_line = 17;
+    try {
+        auto g = create_gpio("gpiod", o);
+        FAIL() << "opened a chip that does not exist";
+    } catch (const GpioError& e) {
+        EXPECT_NE(std::string(e.what()).find("gpio chip gpiochip-none-such"), std::string::npos) << e.what();
+    }
+    try {
+        create_gpio("relay", o);
+        FAIL();
+    } catch (const GpioError& e) {
+        EXPECT_STREQ(e.what(), "unknown gpio backend 'relay' (known: gpiod, sim)");
+    }
+}
+
+TEST(GpiodGpio, RealChipIfPresent) {
+    if (!std::filesystem::exists("/dev/gpiochip0")) GTEST_SKIP() << "no /dev/gpiochip0";
+    GpioOptions o;
+    o.chip = "gpiochip0";
+    o.button_line = 100000;
+    try {
+        create_gpio("gpiod", o);
+        FAIL();
+    } catch (const GpioError& e) {
+        EXPECT_NE(std::string(e.what()).find("button line 100000 does not exist"), std::string::npos)
+            << e.what();
+    }
+}
