@@ -1,1 +1,2 @@
 # firmware_app: facecapd, the capture-unit daemon that wires tracker, hal and board together.
+add_subdirectory(session)

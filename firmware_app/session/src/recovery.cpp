@@ -1,0 +1,281 @@
+// Start-up recovery: closes every unclosed session as recovered, whatever state its files are in.
+#include "facecap/session/recovery.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <ctime>
+
+#include "facecap/session/internal/files.hpp"
+#include "facecap/session/internal/session_files.hpp"
+#include "facecap/session/internal/yaml_lite.hpp"
+#include "facecap/session/recorder.hpp"
+#include "facecap/session/rows_file.hpp"
+#include "facecap/session/session_id.hpp"
+
+namespace facecap::session {
+
+namespace fs = std::filesystem;
+using internal::YamlNode;
+
+namespace {
+
+std::int64_t clock_ns(clockid_t id) {
+    timespec ts{};
+    clock_gettime(id, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// Copies the header and the valid rows of a damaged rows file into a fresh one and swaps it in; the
+// original stays beside it as frames.csv.damaged.
+bool rewrite_rows(const internal::Io& io, const fs::path& rows, const std::vector<std::string>& au_names,
+                  std::vector<std::string>& notes) {
+    std::string text = rows_header(au_names) + "\n";
+    scan_rows_file(rows, [&](const FrameRow&, std::string_view line) {
+        text.append(line);
+        text += '\n';
+    });
+    fs::path damaged = rows;
+    damaged += ".damaged";
+    ::unlink(damaged.c_str());
+    if (::link(rows.c_str(), damaged.c_str()) == 0) {
+        notes.push_back("kept the damaged original as " + damaged.filename().string());
+    }
+    std::string problem;
+    if (internal::atomic_write(io, rows, text, &problem) != 0) {
+        notes.push_back("could not rewrite frames.csv: " + problem);
+        return false;
+    }
+    notes.push_back("rewrote frames.csv with the valid rows only");
+    return true;
+}
+
+// Appends lines to events.log, first ending a cut-off last line so every line stays whole.
+bool append_events(const internal::Io& io, const fs::path& file, const std::vector<std::string>& lines) {
+    internal::Fd fd(::open(file.c_str(), O_RDWR | O_CREAT | O_APPEND | O_CLOEXEC, 0644));
+    if (!fd.valid()) return false;
+    std::string text;
+    struct stat st {};
+    if (::fstat(fd.get(), &st) == 0 && st.st_size > 0) {
+        char last = 0;
+        if (::pread(fd.get(), &last, 1, st.st_size - 1) == 1 && last != '\n') text += '\n';
+    }
+    const std::int64_t real = clock_ns(CLOCK_REALTIME), mono = clock_ns(CLOCK_MONOTONIC);
+    for (const auto& l : lines) text += internal::event_line(real, mono, l);
+    return internal::write_all(io, fd.get(), text) == 0 && internal::fsync_fd(io, fd.get()) == 0;
+}
+
+bool recover_dir(const fs::path& dir, RecoveredSession& out) {
+    const internal::Io io = internal::Io::system();
+    out = RecoveredSession{};
+    out.dir = dir;
+    out.session_id = dir.filename().string();
+    auto& notes = out.notes;
+
+    // The manifest decides whether there is anything to do.
+    const fs::path manifest_path = dir / internal::kManifestFile;
+    fs::path manifest_tmp = manifest_path;
+    manifest_tmp += ".tmp";
+    std::string text;
+    bool have_manifest = internal::read_file(manifest_path, text);
+    internal::YamlParse mp = have_manifest ? internal::parse_yaml(text) : internal::YamlParse{};
+    const std::string status = mp.root.get("status");
+    if (mp.complete && (status == "closed" || status == "recovered")) return false;
+    if (!mp.complete) {
+        // A crash while the manifest was first written can leave only its complete temporary copy.
+        std::string tmp_text;
+        if (internal::read_file(manifest_tmp, tmp_text)) {
+            internal::YamlParse tp = internal::parse_yaml(tmp_text);
+            if (tp.complete && tp.root.get("status") == "open") {
+                mp = std::move(tp);
+                notes.push_back("manifest.yaml" + std::string(have_manifest ? " damaged" : " missing") +
+                                ": used the complete manifest.yaml.tmp");
+                have_manifest = true;
+            }
+        }
+    }
+    if (!have_manifest) {
+        out.manifest_damaged = true;
+        notes.push_back("manifest.yaml missing: rebuilt from the other files");
+    } else if (!mp.complete) {
+        out.manifest_damaged = true;
+        notes.push_back("manifest.yaml damaged (" + mp.problem +
+                        "): kept what came before, rebuilt the rest");
+    }
+    for (const char* name : {"manifest.yaml.tmp", "summary.json.tmp", "frames.csv.tmp"}) {
+        if (::unlink((dir / name).c_str()) == 0)
+            notes.push_back("removed the unfinished " + std::string(name));
+    }
+    ::unlink((dir / internal::kReserveFile).c_str());  // free the reserved space for the writes below
+    YamlNode manifest = std::move(mp.root);
+    if (manifest.kind != YamlNode::Kind::Map) manifest = YamlNode::new_map();
+    std::string id = manifest.get("session_id");
+    if (!id.empty() && id == out.session_id) {
+        out.session_id = id;
+    } else if (!id.empty()) {
+        notes.push_back("manifest names session " + id + ", folder is " + out.session_id +
+                        ": kept the folder name");
+    }
+
+    // Rows: keep every complete, valid row; cut off or rewrite the rest.
+    const fs::path rows_path = dir / internal::kRowsFile;
+    internal::RowTally tally;
+    RowsScan scan = scan_rows_file(rows_path, [&](const FrameRow& row, std::string_view) { tally.add(row); });
+    notes.insert(notes.end(), scan.notes.begin(), scan.notes.end());
+    out.rows_kept = scan.rows;
+    out.lines_dropped = scan.lines_dropped;
+    out.bytes_dropped = scan.bytes_dropped;
+    std::vector<std::string> au_names = scan.au_names;
+    if (!scan.header_ok) {
+        if (const YamlNode* list = manifest.find("au_names"); list && list->kind == YamlNode::Kind::List)
+            au_names = list->list;
+    }
+    if (scan.file_found && (!scan.header_ok || scan.damage_before_end)) {
+        if (!rewrite_rows(io, rows_path, au_names, notes)) out.ok = false;
+    } else if (scan.file_found && scan.tail_bytes > 0) {
+        if (::truncate(rows_path.c_str(), static_cast<off_t>(scan.valid_end)) == 0) {
+            internal::Fd fd(::open(rows_path.c_str(), O_WRONLY | O_CLOEXEC));
+            if (fd.valid()) internal::fsync_fd(io, fd.get());
+            notes.push_back("cut frames.csv back to its last complete row (byte " +
+                            std::to_string(scan.valid_end) + ")");
+        } else {
+            out.ok = false;
+            notes.push_back(internal::errno_message(rows_path, "truncate failed", errno));
+        }
+    } else if (!scan.file_found) {
+        std::string problem;
+        if (internal::atomic_write(io, rows_path, rows_header(au_names) + "\n", &problem) != 0) {
+            out.ok = false;
+            notes.push_back("could not create frames.csv: " + problem);
+        } else {
+            notes.push_back("created an empty frames.csv");
+        }
+    }
+
+    // Summary from what survived.
+    Summary& s = out.summary;
+    s.session_id = out.session_id;
+    s.status = "recovered";
+    tally.fill(s);
+    s.transports = internal::read_transports(dir / internal::kTransportsFile, notes);
+
+    const std::int64_t now_real = clock_ns(CLOCK_REALTIME);
+    std::vector<std::string> events = notes;
+    events.push_back("session recovered: kept " + std::to_string(out.rows_kept) + " rows, dropped " +
+                     std::to_string(out.lines_dropped) + " damaged lines and " +
+                     std::to_string(out.bytes_dropped) + " bytes of frames.csv");
+    if (!append_events(io, dir / internal::kEventsFile, events)) {
+        out.ok = false;
+        notes.push_back("could not append to events.log");
+    }
+
+    std::string problem;
+    s.files_ok = true;
+    if (internal::atomic_write(io, dir / internal::kSummaryFile, summary_json(s), &problem) != 0) {
+        s.files_ok = false;
+        notes.push_back(problem);
+    }
+
+    if (!manifest.find("format")) manifest.set("format", YamlNode::plain("1"));
+    manifest.set("session_id", YamlNode::str(out.session_id));
+    manifest.set("status", YamlNode::plain("recovered"));
+    if (!manifest.find("au_names")) manifest.set("au_names", YamlNode::new_list(au_names));
+    if (tally.rows) {
+        YamlNode stop = YamlNode::new_map();
+        stop.set("realtime_ns", YamlNode::integer(tally.last_real));
+        stop.set("utc", YamlNode::str(format_utc(tally.last_real)));
+        stop.set("mono_ns", YamlNode::integer(tally.last_mono));
+        stop.set("source", YamlNode::str("last recorded frame"));
+        manifest.set("stop", std::move(stop));
+        YamlNode frames = YamlNode::new_map();
+        frames.set("first_seq", YamlNode::uinteger(tally.first_seq));
+        frames.set("last_seq", YamlNode::uinteger(tally.last_seq));
+        frames.set("first_mono_ns", YamlNode::integer(tally.first_mono));
+        frames.set("last_mono_ns", YamlNode::integer(tally.last_mono));
+        frames.set("last_realtime_ns", YamlNode::integer(tally.last_real));
+        manifest.set("frames", std::move(frames));
+    }
+    put_summary_in_manifest(manifest, s);
+    YamlNode rec = YamlNode::new_map();
+    rec.set("realtime_ns", YamlNode::integer(now_real));
+    rec.set("utc", YamlNode::str(format_utc(now_real)));
+    rec.set("rows_kept", YamlNode::uinteger(out.rows_kept));
+    rec.set("lines_dropped", YamlNode::uinteger(out.lines_dropped));
+    rec.set("bytes_dropped", YamlNode::uinteger(out.bytes_dropped));
+    rec.set("manifest_damaged", YamlNode::plain(out.manifest_damaged ? "true" : "false"));
+    rec.set("notes", YamlNode::new_list(notes));
+    manifest.set("recovery", std::move(rec));
+    if (s.files_ok &&
+        internal::atomic_write(io, manifest_path, internal::emit_yaml(manifest), &problem) != 0) {
+        s.files_ok = false;  // still open: tried again at the next start
+        notes.push_back(problem);
+    }
+    if (!s.files_ok) out.ok = false;
+    return true;
+}
+
+}  // namespace
+
+bool recover_session_dir(const fs::path& dir, RecoveredSession& out) noexcept {
+    try {
+        return recover_dir(dir, out);
+    } catch (const std::exception& e) {
+        out.ok = false;
+        try {
+            out.notes.push_back(std::string("recovery stopped: ") + e.what());
+        } catch (...) {
+        }
+        return true;
+    } catch (...) {
+        out.ok = false;
+        return true;
+    }
+}
+
+std::vector<RecoveredSession> recover_sessions(
+    const fs::path& sessions_root, const std::function<void(std::string_view line)>& log) noexcept {
+    std::vector<RecoveredSession> done;
+    auto say = [&](const std::string& line) {
+        if (!log) return;
+        try {
+            log(line);
+        } catch (...) {
+        }
+    };
+    try {
+        std::error_code ec;
+        if (!fs::exists(sessions_root, ec)) return done;
+        std::vector<fs::path> dirs;
+        for (auto it = fs::directory_iterator(sessions_root, ec); !ec && it != fs::directory_iterator();
+             it.increment(ec)) {
+            std::error_code ec2;
+            if (!it->is_directory(ec2)) continue;
+            const fs::path& p = it->path();
+            bool looks_like_session = parse_session_id(p.filename().string()).has_value() ||
+                                      fs::exists(p / internal::kManifestFile, ec2) ||
+                                      fs::exists(p / internal::kRowsFile, ec2);
+            if (looks_like_session) dirs.push_back(p);
+        }
+        if (ec) say(sessions_root.string() + ": cannot list all sessions: " + ec.message());
+        std::sort(dirs.begin(), dirs.end());
+        for (const auto& dir : dirs) {
+            RecoveredSession r;
+            if (!recover_session_dir(dir, r)) continue;
+            say("session " + r.session_id + " recovered: " + std::to_string(r.rows_kept) + " rows kept, " +
+                std::to_string(r.lines_dropped) + " damaged lines and " + std::to_string(r.bytes_dropped) +
+                " bytes dropped" + (r.ok ? "" : " (files not all written; retried at next start)"));
+            for (const auto& n : r.notes) say("  " + r.session_id + ": " + n);
+            done.push_back(std::move(r));
+        }
+    } catch (const std::exception& e) {
+        say(std::string("session recovery stopped: ") + e.what());
+    } catch (...) {
+        say("session recovery stopped");
+    }
+    return done;
+}
+
+}  // namespace facecap::session
