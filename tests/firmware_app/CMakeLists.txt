@@ -3,3 +3,28 @@ facecap_add_test(test_session_state SOURCES test_session_state_machine.cpp LIBS 
 facecap_add_test(test_session_latency SOURCES test_session_latency.cpp LIBS facecap::session LABELS "unit;qemu")
 facecap_add_test(test_recorder SOURCES test_recorder.cpp LIBS facecap::session LABELS "unit;qemu")
 facecap_add_test(test_recorder_recovery SOURCES test_recorder_recovery.cpp LIBS facecap::session LABELS "unit;qemu")
+
+# downstream (firmware_app/downstream): packet, senders, control server; peers are real processes on loopback.
+facecap_add_test(test_downstream_packet
+  SOURCES test_downstream_packet.cpp
+  LIBS facecap::downstream
+  LABELS "unit;qemu")
+facecap_add_test(test_downstream_sender
+  SOURCES test_downstream_sender.cpp
+  LIBS facecap::downstream
+  LABELS "unit;qemu")
+facecap_add_test(test_downstream_control
+  SOURCES test_downstream_control.cpp
+  LIBS facecap::downstream PkgConfig::LIBMODBUS
+  LABELS "unit;qemu")
+add_executable(facecap_test_modbus_peer modbus_peer.cpp)
+target_link_libraries(facecap_test_modbus_peer PRIVATE PkgConfig::LIBMODBUS)
+facecap_warnings(facecap_test_modbus_peer)
+# Needs /usr/bin/python3 with pymodbus, mbpoll and socat (toolchain/install-deps.sh).
+facecap_add_test(test_downstream_peers
+  SOURCES test_downstream_peers.cpp child_process.cpp
+  LIBS facecap::downstream PkgConfig::LIBMODBUS
+  LABELS "unit;integration")
+target_compile_definitions(test_downstream_peers PRIVATE
+  FACECAP_MODBUS_PEER="$<TARGET_FILE:facecap_test_modbus_peer>")
+add_dependencies(test_downstream_peers facecap_test_modbus_peer)

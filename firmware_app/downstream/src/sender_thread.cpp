@@ -1,0 +1,210 @@
+// SenderThread: bounded drop-oldest queue, connect with capped exponential backoff, optional rate decimation.
+#include "facecap/downstream/sender_thread.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+
+namespace facecap::downstream {
+
+using Clock = std::chrono::steady_clock;
+
+std::chrono::milliseconds backoff_delay(int failures, std::chrono::milliseconds initial,
+                                        std::chrono::milliseconds max) {
+    auto delay = std::max(initial, std::chrono::milliseconds(1));
+    for (int i = 1; i < failures && delay < max; ++i) delay *= 2;
+    return std::min(delay, max);
+}
+
+std::string to_json(const std::string& name, const SenderStats& stats) {
+    std::string escaped;
+    for (char c : name) {
+        if (c == '"' || c == '\\') {
+            escaped += '\\';
+            escaped += c;
+        } else if (static_cast<unsigned char>(c) < 0x20) {
+            char buffer[8];
+            std::snprintf(buffer, sizeof buffer, "\\u%04x", static_cast<unsigned>(c));
+            escaped += buffer;
+        } else {
+            escaped += c;
+        }
+    }
+    char numbers[320];
+    std::snprintf(numbers, sizeof numbers,
+                  "\"sent\":%llu,\"lost\":%llu,\"decimated\":%llu,\"offered\":%llu,\"connects\":%llu,"
+                  "\"connect_failures\":%llu}",
+                  static_cast<unsigned long long>(stats.sent), static_cast<unsigned long long>(stats.lost),
+                  static_cast<unsigned long long>(stats.decimated),
+                  static_cast<unsigned long long>(stats.offered),
+                  static_cast<unsigned long long>(stats.connects),
+                  static_cast<unsigned long long>(stats.connect_failures));
+    return "{\"name\":\"" + escaped + "\"," + numbers;
+}
+
+namespace {
+SenderConfig checked(SenderConfig config) {
+    if (config.queue_capacity == 0)
+        throw std::invalid_argument("SenderConfig: queue_capacity must be at least 1");
+    if (!(config.max_rate_hz >= 0)) throw std::invalid_argument("SenderConfig: max_rate_hz must be >= 0");
+    if (config.backoff_max < config.backoff_initial)
+        throw std::invalid_argument("SenderConfig: backoff_max is below backoff_initial");
+    return config;
+}
+std::unique_ptr<Transport> non_null(std::unique_ptr<Transport> transport) {
+    if (!transport) throw std::invalid_argument("SenderThread: no transport");
+    return transport;
+}
+}  // namespace
+
+SenderThread::SenderThread(std::unique_ptr<Transport> transport, SenderConfig config)
+    : transport_(non_null(std::move(transport))),
+      config_(checked(config)),
+      name_(transport_->name()),
+      ring_(config_.queue_capacity) {
+    thread_ = std::thread([this] { run(); });
+}
+
+SenderThread::~SenderThread() {
+    stop();
+}
+
+bool SenderThread::offer(const ParamPacket& packet) {
+    Image image;
+    encode_into(packet, image);
+    return offer_encoded(image);
+}
+
+bool SenderThread::offer_encoded(std::span<const std::uint8_t> bytes) {
+    {
+        std::lock_guard lock(mu_);
+        ++stats_.offered;
+        if (stopping_ || bytes.size() != kPacketSize) {
+            ++stats_.lost;
+            return false;
+        }
+        const std::size_t capacity = ring_.size();
+        if (count_ == capacity) {  // full: the oldest makes room
+            head_ = (head_ + 1) % capacity;
+            --count_;
+            ++stats_.lost;
+        }
+        std::memcpy(ring_[(head_ + count_) % capacity].data(), bytes.data(), kPacketSize);
+        ++count_;
+    }
+    cv_.notify_one();
+    return true;
+}
+
+void SenderThread::stop() {
+    std::lock_guard stop_lock(stop_mu_);
+    {
+        std::lock_guard lock(mu_);
+        if (!stopping_) {
+            stopping_ = true;
+            drain_deadline_ = Clock::now() + config_.drain_timeout;
+        }
+    }
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+}
+
+SenderStats SenderThread::stats() const {
+    std::lock_guard lock(mu_);
+    SenderStats copy = stats_;
+    copy.queued = count_;
+    return copy;
+}
+
+void SenderThread::run() {
+    std::vector<std::uint8_t> buffer(kPacketSize);
+    const std::size_t capacity = ring_.size();
+    const auto interval = config_.max_rate_hz > 0
+                              ? std::chrono::duration_cast<Clock::duration>(
+                                    std::chrono::duration<double>(1.0 / config_.max_rate_hz))
+                              : Clock::duration::zero();
+    int failures = 0;
+    Clock::time_point retry_at{};
+    Clock::time_point next_slot{};
+
+    std::unique_lock lock(mu_);
+    for (;;) {
+        const bool up = transport_->connected();
+        // Draining at stop: while packets wait and time is left; a down link gets one more connect attempt
+        // only if one is due anyway (stop never sits out a backoff).
+        if (stopping_ && (count_ == 0 || Clock::now() >= drain_deadline_ || (!up && Clock::now() < retry_at)))
+            break;
+
+        if (!up) {
+            if (Clock::now() < retry_at) {
+                cv_.wait_until(lock, retry_at, [this] { return stopping_; });
+                continue;
+            }
+            lock.unlock();
+            const bool ok = transport_->connect();
+            const std::string error = ok ? std::string() : transport_->last_error();
+            lock.lock();
+            if (ok) {
+                ++stats_.connects;
+                failures = 0;
+            } else {
+                ++stats_.connect_failures;
+                stats_.last_error = error;
+                retry_at =
+                    Clock::now() + backoff_delay(++failures, config_.backoff_initial, config_.backoff_max);
+            }
+            stats_.connected = ok;
+            continue;
+        }
+
+        if (count_ == 0) {
+            cv_.wait(lock, [this] { return stopping_ || count_ > 0; });
+            continue;
+        }
+        // Rate rule: wait for the next slot (not when stopping: the final frame goes out at once).
+        if (interval > Clock::duration::zero() && !stopping_ && Clock::now() < next_slot) {
+            cv_.wait_until(lock, next_slot, [this] { return stopping_; });
+            continue;
+        }
+
+        std::size_t index;
+        if (interval > Clock::duration::zero()) {  // the newest; everything older is superseded
+            index = (head_ + count_ - 1) % capacity;
+            stats_.decimated += count_ - 1;
+            head_ = 0;
+            count_ = 0;
+        } else {  // the oldest, in order
+            index = head_;
+            head_ = (head_ + 1) % capacity;
+            --count_;
+        }
+        std::memcpy(buffer.data(), ring_[index].data(), kPacketSize);
+        lock.unlock();
+
+        const auto started = Clock::now();
+        const bool ok = transport_->send(buffer);
+        const bool still_up = transport_->connected();
+        const std::string error = ok ? std::string() : transport_->last_error();
+
+        lock.lock();
+        next_slot = started + interval;
+        if (ok) {
+            ++stats_.sent;
+        } else {
+            ++stats_.lost;
+            stats_.last_error = error;
+            stats_.connected = still_up;
+            retry_at = Clock::now();  // a link that just broke is retried at once, then with backoff
+        }
+    }
+    stats_.lost += count_;  // never sent: link down or drain time over
+    head_ = 0;
+    count_ = 0;
+    lock.unlock();
+    transport_->disconnect();
+    lock.lock();
+    stats_.connected = false;
+}
+
+}  // namespace facecap::downstream
