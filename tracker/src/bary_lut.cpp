@@ -11,13 +11,17 @@ namespace facecap::tracker {
 
 namespace {
 
-std::int32_t to_q30(double w) { return static_cast<std::int32_t>(std::llround(std::ldexp(w, kLutWeightBits))); }
+std::int32_t to_q30(double w) {
+    return static_cast<std::int32_t>(std::llround(std::ldexp(w, kLutWeightBits)));
+}
 
 }  // namespace
 
 BaryLut BaryLut::build(const NormalizedFace& face) {
-    if (face.triangle_count() > 65535) throw std::invalid_argument("too many triangles for a 16-bit triangle id");
-    if (face.width() > 32767 || face.height() > 32767) throw std::invalid_argument("normalised face too large");
+    if (face.triangle_count() > 65535)
+        throw std::invalid_argument("too many triangles for a 16-bit triangle id");
+    if (face.width() > 32767 || face.height() > 32767)
+        throw std::invalid_argument("normalised face too large");
     BaryLut lut;
     lut.width_ = face.width();
     lut.height_ = face.height();
@@ -72,7 +76,8 @@ BaryLut BaryLut::build(const NormalizedFace& face) {
                 ++x;
             }
             s.length = static_cast<std::int16_t>(x - s.x_begin);
-            longest_span[static_cast<std::size_t>(k)] = std::max(longest_span[static_cast<std::size_t>(k)], int{s.length});
+            longest_span[static_cast<std::size_t>(k)] =
+                std::max(longest_span[static_cast<std::size_t>(k)], int{s.length});
             lut.spans_.push_back(s);
         }
     }
@@ -102,7 +107,8 @@ cv::Mat BaryLut::to_image(std::span<const float> samples, float background) cons
         throw std::invalid_argument("expected " + std::to_string(pixel_xy_.size()) + " samples, got " +
                                     std::to_string(samples.size()));
     cv::Mat img(height_, width_, CV_32FC1, cv::Scalar(background));
-    for (std::size_t i = 0; i < samples.size(); ++i) img.at<float>(pixel_xy_[i][1], pixel_xy_[i][0]) = samples[i];
+    for (std::size_t i = 0; i < samples.size(); ++i)
+        img.at<float>(pixel_xy_[i][1], pixel_xy_[i][0]) = samples[i];
     return img;
 }
 

@@ -25,7 +25,8 @@ void check_image(const cv::Mat& image) {
 bool to_point(const Eigen::Matrix2Xd& v, int i, cv::Point& p) {
     const double x = v(0, i), y = v(1, i);
     if (!(std::abs(x) < kLimit && std::abs(y) < kLimit)) return false;  // also rejects NaN
-    p = cv::Point(static_cast<int>(std::lround(x * (1 << kShift))), static_cast<int>(std::lround(y * (1 << kShift))));
+    p = cv::Point(static_cast<int>(std::lround(x * (1 << kShift))),
+                  static_cast<int>(std::lround(y * (1 << kShift))));
     return true;
 }
 
@@ -62,9 +63,11 @@ void draw_points(cv::Mat& image, const Eigen::Matrix2Xd& vertices, const cv::Sca
                  const std::vector<int>& which) {
     check_image(image);
     auto draw = [&](int i) {
-        if (i < 0 || i >= vertices.cols()) throw std::invalid_argument("draw_points: no vertex " + std::to_string(i));
+        if (i < 0 || i >= vertices.cols())
+            throw std::invalid_argument("draw_points: no vertex " + std::to_string(i));
         cv::Point p;
-        if (to_point(vertices, i, p)) cv::circle(image, p, radius << kShift, colour, cv::FILLED, cv::LINE_AA, kShift);
+        if (to_point(vertices, i, p))
+            cv::circle(image, p, radius << kShift, colour, cv::FILLED, cv::LINE_AA, kShift);
     };
     if (which.empty())
         for (int i = 0; i < vertices.cols(); ++i) draw(i);

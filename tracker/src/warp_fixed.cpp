@@ -70,13 +70,15 @@ int warp_neon(const FrameGeometry& g, const TriangleSetup* setups, const BaryLut
             x += s.step_x;
             y += s.step_y;
             if (++n == kBlock) {
-                outside += internal::sample_block_neon(g, xs, ys, n, out + done, valid ? valid + done : nullptr);
+                outside +=
+                    internal::sample_block_neon(g, xs, ys, n, out + done, valid ? valid + done : nullptr);
                 done += n;
                 n = 0;
             }
         }
     }
-    if (n > 0) outside += internal::sample_block_neon(g, xs, ys, n, out + done, valid ? valid + done : nullptr);
+    if (n > 0)
+        outside += internal::sample_block_neon(g, xs, ys, n, out + done, valid ? valid + done : nullptr);
     return outside;
 }
 #endif
@@ -85,15 +87,21 @@ int warp_neon(const FrameGeometry& g, const TriangleSetup* setups, const BaryLut
 
 const char* to_string(WarpStatus status) {
     switch (status) {
-        case WarpStatus::Ok: return "ok";
-        case WarpStatus::BadFrame: return "frame is not CV_8UC1 of 2x2 to 8192x8192 pixels";
-        case WarpStatus::BadVertices: return "vertex count does not match the lookup table";
-        case WarpStatus::KernelUnavailable: return "warp kernel not available on this CPU";
+        case WarpStatus::Ok:
+            return "ok";
+        case WarpStatus::BadFrame:
+            return "frame is not CV_8UC1 of 2x2 to 8192x8192 pixels";
+        case WarpStatus::BadVertices:
+            return "vertex count does not match the lookup table";
+        case WarpStatus::KernelUnavailable:
+            return "warp kernel not available on this CPU";
     }
     return "unknown warp status";
 }
 
-const char* to_string(WarpKernel kernel) { return kernel == WarpKernel::Neon ? "neon" : "scalar"; }
+const char* to_string(WarpKernel kernel) {
+    return kernel == WarpKernel::Neon ? "neon" : "scalar";
+}
 
 bool warp_kernel_available(WarpKernel kernel) {
 #if defined(__aarch64__)
@@ -112,11 +120,12 @@ WarpKernel best_warp_kernel() {
 #endif
 }
 
-WarpResult warp_fixed(const cv::Mat& frame, std::span<const std::int32_t> src_vertices_q16, const BaryLut& lut,
-                      std::int16_t* out, std::uint8_t* valid, WarpKernel kernel) {
+WarpResult warp_fixed(const cv::Mat& frame, std::span<const std::int32_t> src_vertices_q16,
+                      const BaryLut& lut, std::int16_t* out, std::uint8_t* valid, WarpKernel kernel) {
     if (!warp_kernel_available(kernel)) return {WarpStatus::KernelUnavailable, 0};
     if (!frame_ok(frame)) return {WarpStatus::BadFrame, 0};
-    if (src_vertices_q16.size() != 2 * static_cast<std::size_t>(lut.vertex_count())) return {WarpStatus::BadVertices, 0};
+    if (src_vertices_q16.size() != 2 * static_cast<std::size_t>(lut.vertex_count()))
+        return {WarpStatus::BadVertices, 0};
 
     std::array<TriangleSetup, kStackTriangles> stack_setups;
     std::vector<TriangleSetup> heap_setups;
@@ -126,7 +135,8 @@ WarpResult warp_fixed(const cv::Mat& frame, std::span<const std::int32_t> src_ve
         setups = heap_setups.data();
     }
     const auto tris = lut.triangles();
-    for (std::size_t t = 0; t < tris.size(); ++t) setups[t] = internal::setup_triangle(tris[t], src_vertices_q16);
+    for (std::size_t t = 0; t < tris.size(); ++t)
+        setups[t] = internal::setup_triangle(tris[t], src_vertices_q16);
 
     const FrameGeometry g = geometry(frame);
     WarpResult r;

@@ -1,4 +1,5 @@
-// NEON second pass of the fixed-point warp (aarch64 only): the same integer arithmetic, four pixels at a time.
+// NEON second pass of the fixed-point warp (aarch64 only): the same integer arithmetic, four pixels at a
+// time.
 #include "facecap/tracker/internal/warp_fixed_impl.hpp"
 
 #if defined(__aarch64__)
@@ -17,7 +18,8 @@ int sample_block_neon(const FrameGeometry& g, const std::int32_t* xs, const std:
     const int32x4_t xmax = vdupq_n_s32(g.xmax_q), ymax = vdupq_n_s32(g.ymax_q);
     const int32x4_t xclamp = vdupq_n_s32(g.xclamp_q), yclamp = vdupq_n_s32(g.yclamp_q);
     const int32x4_t stride = vdupq_n_s32(static_cast<std::int32_t>(g.stride));
-    const uint32x4_t frac_mask = vdupq_n_u32(kOne - 1), one = vdupq_n_u32(kOne), byte_mask = vdupq_n_u32(0xff);
+    const uint32x4_t frac_mask = vdupq_n_u32(kOne - 1), one = vdupq_n_u32(kOne),
+                     byte_mask = vdupq_n_u32(0xff);
     uint32x4_t outside = vdupq_n_u32(0);
     int i = 0;
     for (; i + 4 <= n; i += 4) {
@@ -30,10 +32,11 @@ int sample_block_neon(const FrameGeometry& g, const std::int32_t* xs, const std:
         const uint32x4_t fx = vandq_u32(vreinterpretq_u32_s32(vshrq_n_s32(x, kDrop)), frac_mask);
         const uint32x4_t fy = vandq_u32(vreinterpretq_u32_s32(vshrq_n_s32(y, kDrop)), frac_mask);
         const int32x4_t offset = vmlaq_s32(vshrq_n_s32(x, 16), vshrq_n_s32(y, 16), stride);
-        // Gather: one 16-bit load gives a pixel and its right neighbour (little endian: left in the low byte).
+        // Gather: one 16-bit load gives a pixel and its right neighbour (little endian: left in the low
+        // byte).
         alignas(8) std::uint16_t top[4], bottom[4];
-        const std::int32_t o[4] = {vgetq_lane_s32(offset, 0), vgetq_lane_s32(offset, 1), vgetq_lane_s32(offset, 2),
-                                   vgetq_lane_s32(offset, 3)};
+        const std::int32_t o[4] = {vgetq_lane_s32(offset, 0), vgetq_lane_s32(offset, 1),
+                                   vgetq_lane_s32(offset, 2), vgetq_lane_s32(offset, 3)};
         for (int k = 0; k < 4; ++k) {
             std::memcpy(&top[k], g.base + o[k], 2);
             std::memcpy(&bottom[k], g.base + o[k] + g.stride, 2);

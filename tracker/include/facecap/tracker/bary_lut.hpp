@@ -21,7 +21,7 @@ struct LutSpan {
     std::int16_t y = 0;
     std::int16_t x_begin = 0;
     std::int16_t length = 0;
-    std::uint16_t triangle = 0;  // local triangle index (NormalizedFace::triangles())
+    std::uint16_t triangle = 0;    // local triangle index (NormalizedFace::triangles())
     std::int32_t first_pixel = 0;  // mask index of the span's first pixel
     // Weights of vertices 0 and 1 at the first pixel, Q2.30; vertex 2's is kLutWeightOne - w0 - w1.
     std::int32_t w0_q30 = 0, w1_q30 = 0;
@@ -35,7 +35,7 @@ struct LutTriangle {
 };
 
 class BaryLut {
-public:
+  public:
     // Computed once per normalised face from its owner raster.
     static BaryLut build(const NormalizedFace& face);
 
@@ -56,7 +56,7 @@ public:
     cv::Mat to_image(std::span<const float> samples, float background = 0) const;
     std::vector<float> from_image(const cv::Mat& image) const;
 
-private:
+  private:
     int width_ = 0, height_ = 0, vertex_count_ = 0;
     std::vector<LutSpan> spans_;
     std::vector<LutTriangle> triangles_;

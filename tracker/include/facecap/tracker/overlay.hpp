@@ -10,9 +10,9 @@
 
 namespace facecap::tracker {
 
-// Draws every edge of the model's faces (or only of `faces`, indices into model.faces) once, anti-aliased with
-// sub-pixel vertex positions, onto a CV_8UC1 or CV_8UC3 image. Throws std::invalid_argument on a wrong image
-// type or a vertex count that does not match the model.
+// Draws every edge of the model's faces (or only of `faces`, indices into model.faces) once, anti-aliased
+// with sub-pixel vertex positions, onto a CV_8UC1 or CV_8UC3 image. Throws std::invalid_argument on a wrong
+// image type or a vertex count that does not match the model.
 void draw_wireframe(cv::Mat& image, const Eigen::Matrix2Xd& vertices, const CandideModel& model,
                     const cv::Scalar& colour, int thickness = 1, const std::vector<int>& faces = {});
 // Filled dots at the given vertices (all if `which` is empty).

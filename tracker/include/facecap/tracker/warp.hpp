@@ -55,8 +55,9 @@ WarpResult warp_float_bilinear(const cv::Mat& frame, const Eigen::Matrix2Xd& src
 
 // Fixed-point bilinear: src_vertices_q16 is 2 x N Q16.16, interleaved (x0, y0, x1, y1, ...); out holds
 // lut.pixel_count() samples, grey x 16. Bit-identical between kernels and between x86-64 and aarch64.
-WarpResult warp_fixed(const cv::Mat& frame, std::span<const std::int32_t> src_vertices_q16, const BaryLut& lut,
-                      std::int16_t* out, std::uint8_t* valid = nullptr, WarpKernel kernel = best_warp_kernel());
+WarpResult warp_fixed(const cv::Mat& frame, std::span<const std::int32_t> src_vertices_q16,
+                      const BaryLut& lut, std::int16_t* out, std::uint8_t* valid = nullptr,
+                      WarpKernel kernel = best_warp_kernel());
 
 // Image pixels to Q16.16, rounded to nearest and clamped to +-kMaxVertexPx; NaN becomes -kMaxVertexPx, so
 // samples from it count as out of frame.

@@ -1,4 +1,5 @@
-// Exact triangle rasteriser on Q16.16 integer vertices with the top-left fill rule (shared by the LUT and renderer).
+// Exact triangle rasteriser on Q16.16 integer vertices with the top-left fill rule (shared by the LUT and
+// renderer).
 #pragma once
 
 #include <algorithm>
@@ -13,15 +14,21 @@ struct RasterTriangle {
     std::int64_t area2() const { return (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]); }
 };
 
-inline std::int64_t to_q16(double v) { return std::llround(v * 65536.0); }
+inline std::int64_t to_q16(double v) {
+    return std::llround(v * 65536.0);
+}
 
-// Edge i -> j is "owned" (a pixel centre exactly on it is inside) if it goes up, or is horizontal going right.
-// The reversed edge of a neighbour gets the opposite answer, so a pixel on a shared edge belongs to one side.
-inline bool owns_edge(std::int64_t dx, std::int64_t dy) { return dy < 0 || (dy == 0 && dx > 0); }
+// Edge i -> j is "owned" (a pixel centre exactly on it is inside) if it goes up, or is horizontal going
+// right. The reversed edge of a neighbour gets the opposite answer, so a pixel on a shared edge belongs to
+// one side.
+inline bool owns_edge(std::int64_t dx, std::int64_t dy) {
+    return dy < 0 || (dy == 0 && dx > 0);
+}
 
-// Calls on_pixel(x, y, e0, e1, e2) for every pixel centre (x, y) of a width x height grid inside the triangle,
-// where e_i = the edge function opposite vertex i (Q32 units; e0 + e1 + e2 = area2, e_i / area2 = weight of
-// vertex i). Does nothing for area2 <= 0. Coordinates must stay within +-2^30 (Q16.16 of +-16384 px).
+// Calls on_pixel(x, y, e0, e1, e2) for every pixel centre (x, y) of a width x height grid inside the
+// triangle, where e_i = the edge function opposite vertex i (Q32 units; e0 + e1 + e2 = area2, e_i / area2 =
+// weight of vertex i). Does nothing for area2 <= 0. Coordinates must stay within +-2^30 (Q16.16 of +-16384
+// px).
 template <class OnPixel>
 void rasterize(const RasterTriangle& t, int width, int height, OnPixel&& on_pixel) {
     const std::int64_t area2 = t.area2();

@@ -1,4 +1,5 @@
-// Shared integer pieces of the fixed-point warp: triangle setup, span coordinates, the scalar bilinear sample.
+// Shared integer pieces of the fixed-point warp: triangle setup, span coordinates, the scalar bilinear
+// sample.
 #pragma once
 
 #include <algorithm>
@@ -23,9 +24,9 @@ struct TriangleSetup {
 struct FrameGeometry {
     const std::uint8_t* base;
     std::ptrdiff_t stride;
-    std::int32_t xmax_q;        // (cols - 1) << 16: larger coordinates are out of frame
+    std::int32_t xmax_q;  // (cols - 1) << 16: larger coordinates are out of frame
     std::int32_t ymax_q;
-    std::int32_t xclamp_q;      // xmax_q - 1: clamped coordinates keep x0 + 1 inside the frame
+    std::int32_t xclamp_q;  // xmax_q - 1: clamped coordinates keep x0 + 1 inside the frame
     std::int32_t yclamp_q;
 };
 
@@ -36,10 +37,14 @@ inline std::int32_t round_q30(std::int64_t v) {
     return static_cast<std::int32_t>((v + (std::int64_t{1} << 29)) >> 30);
 }
 
-inline std::int32_t clamp_vertex(std::int32_t v) { return std::clamp(v, -kVertexClampQ, kVertexClampQ); }
+inline std::int32_t clamp_vertex(std::int32_t v) {
+    return std::clamp(v, -kVertexClampQ, kVertexClampQ);
+}
 
 inline TriangleSetup setup_triangle(const LutTriangle& t, std::span<const std::int32_t> v) {
-    const auto sx = [&](int i) { return clamp_vertex(v[2 * static_cast<std::size_t>(t.vertices[static_cast<std::size_t>(i)])]); };
+    const auto sx = [&](int i) {
+        return clamp_vertex(v[2 * static_cast<std::size_t>(t.vertices[static_cast<std::size_t>(i)])]);
+    };
     const auto sy = [&](int i) {
         return clamp_vertex(v[2 * static_cast<std::size_t>(t.vertices[static_cast<std::size_t>(i)]) + 1]);
     };
