@@ -7,7 +7,7 @@ NATIVE=(
   build-essential cmake ninja-build pkg-config git ca-certificates
   libeigen3-dev libopencv-core-dev libopencv-imgproc-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
-  libmodbus-dev libgpiod-dev libcamera-dev libturbojpeg0-dev libsystemd-dev
+  libmodbus-dev libgpiod-dev libcamera-dev libturbojpeg0-dev libsystemd-dev zlib1g-dev
   g++-aarch64-linux-gnu qemu-user-static
   mbpoll python3-pymodbus python3-serial python3-serial-asyncio socat valgrind dpkg-dev file
 )
@@ -15,7 +15,7 @@ ARM64=(
   libopencv-core-dev:arm64 libopencv-imgproc-dev:arm64
   libgtest-dev:arm64 libgmock-dev:arm64 libbenchmark-dev:arm64
   libmodbus-dev:arm64 libgpiod-dev:arm64 libcamera-dev:arm64
-  libturbojpeg0-dev:arm64 libsystemd-dev:arm64
+  libturbojpeg0-dev:arm64 libsystemd-dev:arm64 zlib1g-dev:arm64
 )
 
 SUDO=""

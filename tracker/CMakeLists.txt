@@ -14,8 +14,12 @@ add_library(facecap_tracker
   src/landmarks.cpp
   src/error_measure.cpp
   src/adapt.cpp
+  src/texture_model.cpp
+  src/training.cpp
+  src/quantized.cpp
+  src/bundle.cpp
 )
 add_library(facecap::tracker ALIAS facecap_tracker)
 target_include_directories(facecap_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(facecap_tracker PUBLIC Eigen3::Eigen facecap::opencv)
+target_link_libraries(facecap_tracker PUBLIC Eigen3::Eigen facecap::opencv PRIVATE ZLIB::ZLIB)
 facecap_warnings(facecap_tracker)

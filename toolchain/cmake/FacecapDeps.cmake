@@ -27,6 +27,9 @@ pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
 pkg_check_modules(LIBTURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
+# zlib: CRC-32 of model bundles.
+find_package(ZLIB REQUIRED)
+
 find_package(CLI11 CONFIG REQUIRED)
 
 if(FACECAP_BUILD_TESTS)

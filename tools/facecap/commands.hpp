@@ -11,6 +11,7 @@ namespace facecap::tools {
 // Each register_* adds a sub-command; when it is chosen its callback stores the work in `action`.
 void register_model(CLI::App& app, std::function<int()>& action);
 void register_adapt(CLI::App& app, std::function<int()>& action);
+void register_train(CLI::App& app, std::function<int()>& action);
 
 // FACECAP_DATA (environment, else the configure-time default) and the CANDIDE-3 model inside it.
 std::string data_dir();

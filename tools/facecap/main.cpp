@@ -58,6 +58,7 @@ int main(int argc, char** argv) {
     std::function<int()> action;
     t::register_model(app, action);
     t::register_adapt(app, action);
+    t::register_train(app, action);
     CLI11_PARSE(app, argc, argv);
     try {
         return action ? action() : 0;

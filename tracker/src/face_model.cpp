@@ -107,6 +107,13 @@ ShapedModel::ShapedModel(const CandideModel& model, const std::vector<double>& s
         au_columns_.push_back(dense_unit(model.animation_units.at(static_cast<std::size_t>(i)), model.vertex_count()));
 }
 
+ShapedModel::ShapedModel(const CandideModel& model, Eigen::Matrix3Xd base, AuSelection selection)
+    : base_(std::move(base)), selection_(std::move(selection)) {
+    if (base_.cols() != model.vertex_count()) throw std::invalid_argument("base shape does not match the model");
+    for (int i : selection_.indices())
+        au_columns_.push_back(dense_unit(model.animation_units.at(static_cast<std::size_t>(i)), model.vertex_count()));
+}
+
 Eigen::Matrix3Xd ShapedModel::deform(const std::vector<double>& alpha) const {
     if (alpha.size() != au_columns_.size())
         throw std::invalid_argument("expected " + std::to_string(au_columns_.size()) + " animation values");

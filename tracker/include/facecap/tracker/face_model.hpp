@@ -62,6 +62,8 @@ struct FaceParams {
 class ShapedModel {
 public:
     ShapedModel(const CandideModel& model, const std::vector<double>& sigma, AuSelection selection);
+    // From an explicit person base shape (3 x N), e.g. shape units plus person-specific terms.
+    ShapedModel(const CandideModel& model, Eigen::Matrix3Xd base, AuSelection selection);
 
     int vertex_count() const { return static_cast<int>(base_.cols()); }
     const AuSelection& selection() const { return selection_; }
