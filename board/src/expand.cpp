@@ -20,16 +20,28 @@ std::string expand_variables(std::string_view value, const VariableLookup& looku
             continue;
         }
         if (i + 1 >= value.size() || value[i + 1] != '{')
-            throw std::invalid_argument("'$' must start ${NAME} or be written $$ in '" + std::string(value) + "'");
-        const std::size_t end = value.find('}', i + 2);
-        if (end == std::string_view::npos)
+            throw std::invalid_argument("'$' must start ${NAME} or be written $$ in '" + std::string(value) +
+                                        "'");
+        // The reference ends at the matching '}' (a default may itself hold ${...}).
+        std::size_t end = i + 2;
+        for (int depth = 1; end < value.size(); ++end) {
+            if (value[end] == '{' && value[end - 1] == '$') ++depth;
+            if (value[end] == '}' && --depth == 0) break;
+        }
+        if (end >= value.size())
             throw std::invalid_argument("unterminated ${ in '" + std::string(value) + "'");
-        const std::string_view name = value.substr(i + 2, end - i - 2);
+        std::string_view name = value.substr(i + 2, end - i - 2);
+        std::optional<std::string_view> fallback;
+        if (const auto sep = name.find(":-"); sep != std::string_view::npos) {
+            fallback = name.substr(sep + 2);
+            name = name.substr(0, sep);
+        }
         if (name.empty()) throw std::invalid_argument("empty ${} in '" + std::string(value) + "'");
         for (char c : name)
             if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_'))
                 throw std::invalid_argument("bad variable name '" + std::string(name) + "'");
         auto v = lookup(name);
+        if ((!v || v->empty()) && fallback) v = expand_variables(*fallback, lookup);
         if (!v) throw std::invalid_argument("variable ${" + std::string(name) + "} is not set");
         out += *v;
         i = end;

@@ -3,3 +3,11 @@ facecap_add_test(test_board_expand
   SOURCES test_expand.cpp
   LIBS facecap::board
   LABELS "unit;qemu")
+facecap_add_test(test_board_config
+  SOURCES test_board_config.cpp
+  LIBS facecap::board
+  LABELS "unit;data")
+facecap_add_test(test_board_calibration
+  SOURCES test_calibration.cpp
+  LIBS facecap::board
+  LABELS "unit;qemu")

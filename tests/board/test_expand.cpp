@@ -25,6 +25,16 @@ TEST(Expand, Replaces) {
     EXPECT_EQ(expand_variables("plain", l), "plain");
 }
 
+TEST(Expand, Fallbacks) {
+    auto l = table({{"HOME", "/h"}});
+    EXPECT_EQ(expand_variables("${RUN:-/tmp}/x.sock", l), "/tmp/x.sock");
+    EXPECT_EQ(expand_variables("${HOME:-/tmp}/x", l), "/h/x");
+    EXPECT_EQ(expand_variables("${A:-${HOME}/d}", l), "/h/d");
+    EXPECT_EQ(expand_variables("${A:-}", l), "");
+    EXPECT_THROW(expand_variables("${A:-${B}}", l), std::invalid_argument);
+    EXPECT_THROW(expand_variables("${A:-x", l), std::invalid_argument);
+}
+
 TEST(Expand, Errors) {
     auto l = table({});
     EXPECT_THROW(expand_variables("${NOPE}", l), std::invalid_argument);
