@@ -6,6 +6,8 @@ add_executable(facecap
   facecap/person_file.cpp
   facecap/cmd_adapt.cpp
   facecap/cmd_train.cpp
+  facecap/cmd_track.cpp
+  facecap/cmd_eval.cpp
 )
 target_link_libraries(facecap PRIVATE facecap::tracker facecap::hal CLI11::CLI11)
 target_compile_definitions(facecap PRIVATE FACECAP_DEFAULT_DATA="${FACECAP_DATA}")

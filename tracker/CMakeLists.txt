@@ -18,6 +18,13 @@ add_library(facecap_tracker
   src/training.cpp
   src/quantized.cpp
   src/bundle.cpp
+  src/markers_criteria.cpp
+  src/markers.cpp
+  src/tracker.cpp
+  src/tracker_float.cpp
+  src/tracker_fixed.cpp
+  src/fixed_dot.cpp
+  src/smoothing.cpp
 )
 add_library(facecap::tracker ALIAS facecap_tracker)
 target_include_directories(facecap_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

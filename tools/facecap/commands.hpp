@@ -12,6 +12,8 @@ namespace facecap::tools {
 void register_model(CLI::App& app, std::function<int()>& action);
 void register_adapt(CLI::App& app, std::function<int()>& action);
 void register_train(CLI::App& app, std::function<int()>& action);
+void register_track(CLI::App& app, std::function<int()>& action);
+void register_eval(CLI::App& app, std::function<int()>& action);
 
 // FACECAP_DATA (environment, else the configure-time default) and the CANDIDE-3 model inside it.
 std::string data_dir();

@@ -233,6 +233,7 @@ std::vector<std::uint8_t> serialize_bundle(const ModelBundle& b) {
         w.f64(v.cx);
         w.f64(v.condition);
         w.i32(v.images);
+        w.f64(v.train_residual);
         const QuantizedView& q = b.quantized.at(i);
         write_rows(w, q.mean);
         write_rows(w, q.modes_q);
@@ -345,6 +346,8 @@ ModelBundle parse_bundle(const std::vector<std::uint8_t>& bytes, const std::stri
         v.cx = r.f64(vw + " cx");
         v.condition = r.f64(vw + " condition");
         v.images = r.i32(vw + " images");
+        v.train_residual = r.f64(vw + " training residual");
+        if (!(v.train_residual > 0)) r.fail(vw + ": training residual must be positive");
         QuantizedView q;
         q.pixels = pixels;
         q.modes = modes;

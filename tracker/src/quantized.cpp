@@ -43,12 +43,13 @@ QuantizedView quantize_view(const ViewModel& view) {
     qv.modes = tm.mode_count();
     qv.params = static_cast<int>(view.update.rows());
     qv.mean = quantize_rows(tm.mean.data(), 1, qv.pixels, true);
-    // Eigen matrices are column-major: modes is pixels x m, so its columns are the rows of X^T.
-    qv.modes_q = quantize_rows(tm.modes.data(), qv.modes, qv.pixels, false);
+    // Eigen matrices are column-major: modes (pixels x m) is laid out as X^T row-major.
+    qv.modes_q = quantize_rows(tm.modes.data(), qv.modes, qv.pixels, true);
     const Eigen::MatrixXd x = tm.modes.cast<double>();
     const Eigen::MatrixXd u = view.update.cast<double>();
     const Eigen::MatrixXd u_prime = u - (u * x) * x.transpose();
     const Eigen::MatrixXf u_prime_f = u_prime.cast<float>();
+    // U' (params x pixels, column-major): element (k, i) at i * params + k.
     qv.update = quantize_rows(u_prime_f.data(), qv.params, qv.pixels, false);
 
     // Constants from the dequantised tables, so the fast formulas match the tables actually used.

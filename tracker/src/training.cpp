@@ -69,6 +69,9 @@ ViewModel train_view(const CandideModel& model, const std::vector<TrainingSample
     if (opt.progress) opt.progress("view " + std::to_string(static_cast<int>(spec.yaw)) + ": " + std::to_string(used.size()) +
                                    " images warped");
     v.texture = build_texture_model(textures, opt.modes, opt.variance);
+    double res = 0;
+    for (const auto& t : textures) res += static_cast<double>(v.texture.residual(t).squaredNorm());
+    v.train_residual = res / static_cast<double>(textures.size());
 
     // G_j = mean over images and k of (j(p + k h q_j) - j(p - k h q_j)) / (2 k h), projected off the texture
     // space: r = (I - X X^T)(j - x-bar) is linear in j, so the projection is done once at the end.

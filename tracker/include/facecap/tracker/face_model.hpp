@@ -68,6 +68,8 @@ public:
     int vertex_count() const { return static_cast<int>(base_.cols()); }
     const AuSelection& selection() const { return selection_; }
     const Eigen::Matrix3Xd& base() const { return base_; }
+    // Dense displacement field (3 x N) of selected unit k.
+    const Eigen::Matrix3Xd& au_column(int k) const { return au_columns_[static_cast<std::size_t>(k)]; }
 
     // g-bar + S sigma + A alpha in model units (3 x N).
     Eigen::Matrix3Xd deform(const std::vector<double>& alpha) const;

@@ -53,6 +53,7 @@ struct ViewModel {
     double cx = 1;             // error coefficient (4.4): 1 / pixel count unless measured otherwise
     double condition = 0;      // of G (largest / smallest singular value)
     int images = 0;            // training images used
+    double train_residual = 0;  // mean ||r||^2 of the training images at their fitted parameters
 };
 
 struct TrainOptions {

@@ -1,0 +1,91 @@
+// The per-frame Active Appearance Algorithm (thesis 3.7) with view switching (4.3) and loss recovery (3.11).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "facecap/tracker/bundle.hpp"
+#include "facecap/tracker/face_model.hpp"
+
+namespace facecap::tracker {
+
+enum class TrackState : std::uint8_t { Tracking = 0, Lost = 1, Recovering = 2 };
+const char* to_string(TrackState s);
+
+enum class TrackerKind { Float, Fixed };
+const char* to_string(TrackerKind k);
+
+struct TrackerConfig {
+    int max_iterations = 20;  // thesis 3.7
+    int max_halvings = 3;     // k = 1, 2, 3
+    // Loss: the relative residual ||r||^2 above lost_factor x the view's training residual (mean of the
+    // training images at their fitted parameters), or the face leaving the frame.
+    double lost_factor = 4.0;
+    double max_out_of_frame = 0.25;  // fraction of samples outside the frame that counts as lost
+    bool recover = true;
+    int recovery_starts = 9;  // multi-start search size when lost
+};
+
+struct TrackResult {
+    FaceParams params;
+    TrackState state = TrackState::Tracking;
+    int view = 0;           // index into the bundle's views
+    double residual = 0;    // e = c_x ||r||^2 of the accepted parameters (4.4)
+    double relative = 0;    // ||r||^2 / the view's training residual: the quality score (1 = as in training)
+    int iterations = 0;     // accepted AAA iterations
+    int evaluations = 0;    // warps done (including rejected steps and recovery)
+    int out_of_frame = 0;   // samples clamped at the frame border
+};
+
+class Tracker {
+public:
+    virtual ~Tracker() = default;
+    // Starts (or restarts) from known parameters, e.g. a GSA or a landmark fit of the first frame.
+    void reset(const FaceParams& p);
+    // Tracks one CV_8UC1 frame from the previous result.
+    TrackResult track(const cv::Mat& frame);
+    // One AAA run from `start` on `frame` with a given view (no view switching, no recovery).
+    TrackResult fit(const cv::Mat& frame, const FaceParams& start, int view);
+    // Residual energy e = c_x ||r||^2 of the parameters, and the update dp = U r it gives.
+    double evaluate(const cv::Mat& frame, int view, const Eigen::VectorXd& p, Eigen::VectorXd& dp, int* out_of_frame = nullptr);
+
+    const ModelBundle& bundle() const { return bundle_; }
+    const TrackerConfig& config() const { return config_; }
+    const FaceParams& current() const { return current_; }
+    int view() const { return view_; }
+    // The view for a yaw, with hysteresis: stay in `current` while the yaw is inside its range.
+    int choose_view(double yaw, int current) const;
+    const Eigen::Matrix2Xd& project(const Eigen::VectorXd& p);  // image vertices at p (the implementation's projection)
+
+protected:
+    Tracker(const ModelBundle& bundle, TrackerConfig config);
+    virtual double evaluate_impl(const cv::Mat& frame, int view, const Eigen::VectorXd& p, Eigen::VectorXd& dp,
+                                 int& out_of_frame) = 0;
+    virtual void project_impl(const Eigen::VectorXd& p, Eigen::Matrix2Xd& out) = 0;
+
+    const ModelBundle& bundle_;
+    TrackerConfig config_;
+    ShapedModel shaped_;
+    std::vector<double> train_residual_;  // per view: ||r||^2 of the training images (mean)
+    Eigen::Matrix2Xd vertices_;
+
+private:
+    TrackResult recover(const cv::Mat& frame);
+    FaceParams current_;
+    FaceParams last_good_;
+    int view_ = 0;
+    bool lost_ = false;
+};
+
+// Both implementations keep a reference to the bundle: it must outlive the tracker.
+std::unique_ptr<Tracker> make_tracker(const ModelBundle& bundle, TrackerKind kind, TrackerConfig config = {});
+
+// Deterministic weak-perspective projection used by the fixed-point path: scalar loops, table-free
+// trigonometry from basic IEEE operations only.
+void project_deterministic(const ShapedModel& shaped, const Eigen::VectorXd& p, Eigen::Matrix2Xd& out);
+
+}  // namespace facecap::tracker

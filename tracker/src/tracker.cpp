@@ -1,0 +1,208 @@
+// AAA iteration loop, view choice, loss detection and multi-start recovery, shared by both implementations.
+#include "facecap/tracker/tracker.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include "facecap/tracker/internal/det_math.hpp"
+
+namespace facecap::tracker {
+
+const char* to_string(TrackState s) {
+    switch (s) {
+        case TrackState::Tracking: return "tracking";
+        case TrackState::Lost: return "lost";
+        case TrackState::Recovering: return "recovering";
+    }
+    return "?";
+}
+
+const char* to_string(TrackerKind k) { return k == TrackerKind::Float ? "float" : "fixed"; }
+
+Tracker::Tracker(const ModelBundle& bundle, TrackerConfig config)
+    : bundle_(bundle), config_(config), shaped_(bundle.model, bundle.base(), bundle.selection) {
+    for (const auto& v : bundle.views) train_residual_.push_back(v.train_residual);
+    vertices_.resize(2, bundle.model.vertex_count());
+    current_ = last_good_ = bundle.mean_params;
+    view_ = choose_view(current_.pose.ry, -1);
+}
+
+void Tracker::reset(const FaceParams& p) {
+    current_ = last_good_ = p;
+    view_ = choose_view(p.pose.ry, -1);
+    lost_ = false;
+}
+
+int Tracker::choose_view(double yaw, int current) const {
+    const auto& views = bundle_.views;
+    if (current >= 0 && current < static_cast<int>(views.size()) && yaw >= views[current].spec.yaw_min &&
+        yaw <= views[current].spec.yaw_max)
+        return current;
+    int best = 0;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < static_cast<int>(views.size()); ++i) {
+        const auto& s = views[static_cast<std::size_t>(i)].spec;
+        const bool inside = yaw >= s.yaw_min && yaw <= s.yaw_max;
+        const double d = std::abs(yaw - s.yaw) - (inside ? 1000.0 : 0.0);
+        if (d < best_d) best_d = d, best = i;
+    }
+    return best;
+}
+
+const Eigen::Matrix2Xd& Tracker::project(const Eigen::VectorXd& p) {
+    project_impl(p, vertices_);
+    return vertices_;
+}
+
+double Tracker::evaluate(const cv::Mat& frame, int view, const Eigen::VectorXd& p, Eigen::VectorXd& dp, int* oof) {
+    int o = 0;
+    if (!(p[3] > 0)) {  // a non-positive scale is no face
+        dp.setZero(p.size());
+        if (oof) *oof = 0;
+        return std::numeric_limits<double>::infinity();
+    }
+    const double e = evaluate_impl(frame, view, p, dp, o);
+    if (oof) *oof = o;
+    return e;
+}
+
+TrackResult Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view) {
+    TrackResult res;
+    res.view = view;
+    Eigen::VectorXd p = start.to_vector();
+    Eigen::VectorXd dp(p.size()), dp2(p.size()), cand(p.size());
+    int oof = 0;
+    double e = evaluate(frame, view, p, dp, &oof);
+    res.evaluations = 1;
+    for (int it = 0; it < config_.max_iterations; ++it) {
+        bool accepted = false;
+        double step = 1.0;
+        for (int k = 0; k <= config_.max_halvings; ++k, step *= 0.5) {
+            cand = p + step * dp;
+            int oof2 = 0;
+            const double e2 = evaluate(frame, view, cand, dp2, &oof2);
+            ++res.evaluations;
+            if (e2 <= e) {
+                p.swap(cand);
+                dp.swap(dp2);
+                e = e2;
+                oof = oof2;
+                accepted = true;
+                break;
+            }
+        }
+        if (!accepted) break;
+        ++res.iterations;
+        if (dp.isZero(0)) break;
+    }
+    res.params = FaceParams::from_vector(p);
+    res.residual = e;
+    const double cx = bundle_.views[static_cast<std::size_t>(view)].cx;
+    res.relative = e / (cx * train_residual_[static_cast<std::size_t>(view)]);
+    res.out_of_frame = oof;
+    return res;
+}
+
+TrackResult Tracker::track(const cv::Mat& frame) {
+    view_ = choose_view(current_.pose.ry, view_);
+    TrackResult res = fit(frame, current_, view_);
+    const int next_view = choose_view(res.params.pose.ry, view_);
+    if (next_view != view_) {
+        // The yaw left this view's range: continue in the neighbouring view from where we are.
+        const int evals = res.evaluations;
+        view_ = next_view;
+        res = fit(frame, res.params, view_);
+        res.evaluations += evals;
+    }
+    const int pixels = bundle_.views[static_cast<std::size_t>(view_)].lut.pixel_count();
+    const bool bad = !(res.relative <= config_.lost_factor) ||
+                     res.out_of_frame > config_.max_out_of_frame * pixels;
+    if (!bad) {
+        res.state = lost_ ? TrackState::Recovering : TrackState::Tracking;
+        lost_ = false;
+        current_ = last_good_ = res.params;
+        return res;
+    }
+    if (config_.recover) {
+        TrackResult r = recover(frame);
+        r.evaluations += res.evaluations;
+        if (r.state == TrackState::Recovering) {
+            lost_ = false;
+            current_ = last_good_ = r.params;
+            view_ = r.view;
+            return r;
+        }
+        res.evaluations = r.evaluations;
+    }
+    // Lost: report the last good parameters and start from them next time.
+    lost_ = true;
+    res.state = TrackState::Lost;
+    current_ = last_good_;
+    return res;
+}
+
+TrackResult Tracker::recover(const cv::Mat& frame) {
+    // Starts around the last good pose and at the model's mean pose placed where the face was.
+    std::vector<FaceParams> starts;
+    const FaceParams& g = last_good_;
+    starts.push_back(g);
+    FaceParams mean = bundle_.mean_params;
+    mean.pose.tx = g.pose.tx, mean.pose.ty = g.pose.ty, mean.pose.scale = g.pose.scale;
+    starts.push_back(mean);
+    starts.push_back(bundle_.mean_params);
+    const double d = 0.25 * g.pose.scale;  // ~ a third of the eye distance
+    for (auto [dx, dy] : {std::pair{d, 0.0}, {-d, 0.0}, {0.0, d}, {0.0, -d}}) {
+        FaceParams s = mean;
+        s.pose.tx += dx, s.pose.ty += dy;
+        starts.push_back(s);
+    }
+    for (double f : {0.85, 1.15}) {
+        FaceParams s = mean;
+        s.pose.scale *= f;
+        starts.push_back(s);
+    }
+    if (static_cast<int>(starts.size()) > config_.recovery_starts) starts.resize(static_cast<std::size_t>(config_.recovery_starts));
+
+    TrackResult best;
+    best.relative = std::numeric_limits<double>::infinity();
+    int evals = 0;
+    for (const auto& s : starts) {
+        const int view = choose_view(s.pose.ry, -1);
+        TrackResult r = fit(frame, s, view);
+        evals += r.evaluations;
+        const int pixels = bundle_.views[static_cast<std::size_t>(view)].lut.pixel_count();
+        if (r.out_of_frame > config_.max_out_of_frame * pixels) continue;
+        if (r.relative < best.relative) best = r;
+    }
+    best.evaluations = evals;
+    best.state = best.relative <= config_.lost_factor ? TrackState::Recovering : TrackState::Lost;
+    return best;
+}
+
+void project_deterministic(const ShapedModel& shaped, const Eigen::VectorXd& p, Eigen::Matrix2Xd& out) {
+    double sx, cx, sy, cy, sz, cz;
+    internal::det_sincos_deg(p[0], sx, cx);
+    internal::det_sincos_deg(p[1], sy, cy);
+    internal::det_sincos_deg(p[2], sz, cz);
+    // Rows 0 and 1 of M Rx Ry Rz with M = diag(1, -1, -1), written out.
+    const double r00 = cy * cz, r01 = -cy * sz, r02 = sy;
+    const double r10 = -(sx * sy * cz + cx * sz), r11 = -(-sx * sy * sz + cx * cz), r12 = -(-sx * cy);
+    const double s = p[3], tx = p[4], ty = p[5];
+    const Eigen::Matrix3Xd& base = shaped.base();
+    const int n = static_cast<int>(base.cols());
+    const int k = static_cast<int>(p.size()) - FaceParams::kPoseDims;
+    for (int i = 0; i < n; ++i) {
+        double x = base(0, i), y = base(1, i), z = base(2, i);
+        for (int a = 0; a < k; ++a) {
+            const double al = p[FaceParams::kPoseDims + a];
+            const Eigen::Matrix3Xd& col = shaped.au_column(a);
+            x += al * col(0, i);
+            y += al * col(1, i);
+            z += al * col(2, i);
+        }
+        out(0, i) = s * (r00 * x + r01 * y + r02 * z) + tx;
+        out(1, i) = s * (r10 * x + r11 * y + r12 * z) + ty;
+    }
+}
+
+}  // namespace facecap::tracker
