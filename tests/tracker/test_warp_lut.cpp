@@ -138,11 +138,12 @@ TEST_P(Lut, MaskCountEqualsAnIndependentRasterisation) {
     EXPECT_EQ(independent, lut.pixel_count()) << boundary << " pixel centres lie on an edge";
 }
 
-TEST_P(Lut, NoPixelIsCoveredTwiceWhereTrianglesDoNotOverlap) {
+// Frontal models only: views overlap by design and resolve it by depth (NormFace.ViewOwnerIsTheNearestFace).
+class FlatLut : public Lut {};
+
+TEST_P(FlatLut, NoPixelIsCoveredTwice) {
     // The top-left rule splits shared edges and vertices: over all triangles, each pixel is rasterised at
-    // most once for the flat frontal models, and the sum equals the mask. (Views overlap by design:
-    // z-buffer.)
-    if (GetParam().yaw != 0) GTEST_SKIP() << "views resolve overlaps by depth";
+    // most once, and the sum equals the mask.
     cv::Mat count(face.height(), face.width(), CV_32SC1, cv::Scalar(0));
     int skin_pixels = 0;
     for (int i = 0; i < lut.pixel_count(); ++i)
@@ -217,6 +218,10 @@ TEST_P(Lut, MaskHasNoHolesExceptRemovedSurfaces) {
     RecordProperty("eye_holes", eye_holes);
 }
 
+INSTANTIATE_TEST_SUITE_P(Models, FlatLut, ::testing::ValuesIn(kVariants, kVariants + 4),
+                         [](const ::testing::TestParamInfo<Variant>& param_info) {
+                             return std::string(param_info.param.name);
+                         });
 INSTANTIATE_TEST_SUITE_P(Models, Lut, ::testing::ValuesIn(kVariants),
                          [](const ::testing::TestParamInfo<Variant>& param_info) {
                              std::string n = param_info.param.name;
