@@ -148,10 +148,14 @@ struct RawConnection {
 
 // A Modbus TCP request frame: MBAP + unit 1 + PDU.
 std::vector<std::uint8_t> frame(std::uint16_t transaction, const std::vector<std::uint8_t>& pdu) {
-    std::vector<std::uint8_t> f = {
-        static_cast<std::uint8_t>(transaction >> 8),      static_cast<std::uint8_t>(transaction),    0, 0,
-        static_cast<std::uint8_t>((pdu.size() + 1) >> 8), static_cast<std::uint8_t>(pdu.size() + 1), 1};
-    f.insert(f.end(), pdu.begin(), pdu.end());
+    const std::size_t length = pdu.size() + 1;  // unit id + PDU
+    std::vector<std::uint8_t> f(7 + pdu.size());
+    f[0] = static_cast<std::uint8_t>(transaction >> 8);
+    f[1] = static_cast<std::uint8_t>(transaction);
+    f[4] = static_cast<std::uint8_t>(length >> 8);
+    f[5] = static_cast<std::uint8_t>(length);
+    f[6] = 1;
+    for (std::size_t i = 0; i < pdu.size(); ++i) f[7 + i] = pdu[i];
     return f;
 }
 

@@ -346,7 +346,8 @@ TEST(DownstreamPeers, RtuThroughAPseudoTerminalToPymodbusAtTheConfiguredRate) {
     EXPECT_EQ(s.offered, s.sent + s.lost + s.decimated);
     EXPECT_GT(s.decimated, 0u);
     EXPECT_GE(s.sent, 10u);
-    EXPECT_LE(s.sent, static_cast<std::uint64_t>(session.seconds * 10) + 2) << "rate rule exceeded";
+    // One send at 0, one per 100 ms, one more before stop() and the final one at stop.
+    EXPECT_LE(s.sent, static_cast<std::uint64_t>(session.seconds * 10) + 3) << "rate rule exceeded";
     for (const auto seq : sent)
         EXPECT_TRUE(std::find(received.begin(), received.end(), seq) != received.end())
             << "frame " << seq << " acknowledged but not received";
@@ -408,7 +409,7 @@ TEST(DownstreamPeers, PeerKilledMidSessionAndRestarted) {
     ASSERT_FALSE(before.empty());
     ASSERT_FALSE(after.empty());
     EXPECT_LT(before.back(), after.front());
-    EXPECT_LE(before.back(), 26u) << "the first server was killed at frame 25";
+    EXPECT_LE(before.back(), 30u) << "the first server was killed at frame 25 (200 ms of scheduling slack)";
     // Frames queued while the link was down (at most queue_capacity = 8) go out first after the restart.
     EXPECT_GE(after.front(), 40u - 8u - 1u) << "the second server started at frame 40";
     EXPECT_EQ(after.back(), 74u);

@@ -199,8 +199,9 @@ TEST(DownstreamSender, RateLimitSpacesTheSends) {
     const double seconds = std::chrono::duration<double>(Clock::now() - start).count();
     sender.stop();
     const auto s = sender.stats();
-    // Sends are at least 40 ms apart (plus the final one at stop): an upper bound that slowness cannot break.
-    EXPECT_LE(s.sent, static_cast<std::uint64_t>(seconds * 25) + 2);
+    // Sends start at least 40 ms apart: one at 0, one per 40 ms, one more before stop() and the final one at
+    // stop, an upper bound that slowness cannot break.
+    EXPECT_LE(s.sent, static_cast<std::uint64_t>(seconds * 25) + 3);
     EXPECT_GE(s.sent, 2u);
     EXPECT_GT(s.decimated, 0u);
     expect_counts_add_up(s);

@@ -146,9 +146,9 @@ void ControlServer::Impl::run() {
             const auto deadline = it->buffer.empty() ? it->last_activity + config.idle_timeout
                                                      : it->frame_started + config.frame_timeout;
             if (now >= deadline) {
+                count(&ControlServerStats::malformed);  // counted before the client can see the close
                 ::close(it->fd);
                 it = clients.erase(it);
-                count(&ControlServerStats::malformed);
                 continue;
             }
             next_deadline = std::min(next_deadline, deadline);
@@ -194,8 +194,8 @@ void ControlServer::Impl::accept_client() {
         allowed.empty() || (peer.sin_family == AF_INET &&
                             std::find(allowed.begin(), allowed.end(), peer.sin_addr.s_addr) != allowed.end());
     if (!on_list || static_cast<int>(clients.size()) >= config.max_clients) {
-        ::close(fd);
         count(&ControlServerStats::refused);
+        ::close(fd);
         return;
     }
     Client client;
