@@ -6,6 +6,7 @@ add_executable(facecap
   facecap/person_file.cpp
   facecap/cmd_adapt.cpp
   facecap/cmd_train.cpp
+  facecap/cmd_markers.cpp
   facecap/cmd_track.cpp
   facecap/cmd_eval.cpp
 )

@@ -5,7 +5,7 @@ facecap_add_test(test_tracker_model
   LABELS "unit;data;qemu")
 
 facecap_add_test(test_tracker_adapt
-  SOURCES test_adapt.cpp
+  SOURCES test_adapt.cpp test_landmarks.cpp
   LIBS facecap::tracker
   LABELS "data")
 
@@ -20,3 +20,27 @@ add_executable(warp_digest warp_digest.cpp warp_test_support.cpp)
 target_link_libraries(warp_digest PRIVATE facecap::tracker facecap::hal)
 facecap_warnings(warp_digest)
 facecap_add_bitexact_test(bitexact.warp_fixed warp_digest "${FACECAP_DATA}" 200)
+
+# Virtual markers: one source, the synthetic tests (fast, also under qemu) and the Talking Face tests apart.
+facecap_add_test(test_tracker_markers
+  SOURCES test_markers.cpp
+  LIBS facecap::tracker facecap::hal
+  LABELS "unit;qemu")
+facecap_add_test(test_tracker_markers_data
+  SOURCES test_markers.cpp
+  LIBS facecap::tracker facecap::hal
+  LABELS "data")
+target_compile_definitions(test_tracker_markers_data PRIVATE FACECAP_MARKERS_DATA_TESTS=1)
+
+# Training and tracking on real Talking Face frames (one bundle trained per test process).
+add_library(facecap_tracker_fixture STATIC tracker_fixture.cpp)
+target_link_libraries(facecap_tracker_fixture PUBLIC facecap::tracker facecap::hal facecap_testmain)
+facecap_warnings(facecap_tracker_fixture)
+facecap_add_test(test_tracker_training
+  SOURCES test_training.cpp
+  LIBS facecap_tracker_fixture
+  LABELS "data")
+facecap_add_test(test_tracker_aaa
+  SOURCES test_tracker.cpp
+  LIBS facecap_tracker_fixture
+  LABELS "data")

@@ -45,73 +45,65 @@ std::string utc_date(fs::file_time_type t) {
 
 int run(const Options& o) {
     const auto t0 = std::chrono::steady_clock::now();
-    ft::ModelBundle b;
+    std::string wfm_text;
     {
         std::ifstream f(o.wfm, std::ios::binary);
         if (!f) throw std::runtime_error(o.wfm + ": cannot open the model file");
         std::ostringstream ss;
         ss << f.rdbuf();
-        b.wfm_text = ss.str();
+        wfm_text = ss.str();
     }
-    b.model = ft::CandideModel::parse(b.wfm_text, o.wfm);
+    const ft::CandideModel model = ft::CandideModel::parse(wfm_text, o.wfm);
     const PersonFile persons = read_person_file(fs::path(o.fits) / "persons.yaml");
-    b.aus = persons.aus;
-    b.selection = ft::AuSelection::parse(b.model, b.aus);
-    b.name = o.name.empty() ? fs::path(o.out).stem().string() : o.name;
+    const ft::AuSelection selection = ft::AuSelection::parse(model, persons.aus);
 
     const Sequence seq = Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames),
                                         o.list.empty() ? std::nullopt : std::optional<fs::path>(o.list));
     std::vector<ft::TrainingSample> samples;
     fs::file_time_type newest{};
-    Eigen::VectorXd mean_p;
     for (const auto& it : seq.items()) {
         const fs::path gsa_path = fs::path(o.fits) / (it.stem + ".gsa");
         const ft::Gsa gsa = ft::read_gsa(gsa_path);
         newest = std::max(newest, fs::last_write_time(gsa_path));
         ft::Pose pose;
         std::vector<double> sigma, alpha_full;
-        ft::from_gsa(b.model, gsa, gsa_path.string(), pose, sigma, alpha_full);
-        const std::string person = persons.persons.count(person_of(it.stem)) ? person_of(it.stem) : std::string("all");
-        auto pit = persons.persons.find(person);
+        ft::from_gsa(model, gsa, gsa_path.string(), pose, sigma, alpha_full);
+        auto pit = persons.persons.find(person_of(it.stem));
+        if (pit == persons.persons.end()) pit = persons.persons.find("all");
         if (pit == persons.persons.end())
             throw std::runtime_error(o.fits + "/persons.yaml: no shape for person '" + person_of(it.stem) + "'");
         ft::TrainingSample s;
         s.name = it.stem;
         s.frame = seq.load_image(it);
-        s.base = ft::person_base(b.model, pit->second);
+        s.base = ft::person_base(model, pit->second);
         s.params.pose = pose;
-        s.params.alpha = ft::select_alpha(b.selection, alpha_full);
-        const Eigen::VectorXd p = s.params.to_vector();
-        mean_p = mean_p.size() ? Eigen::VectorXd(mean_p + p) : p;
+        s.params.alpha = ft::select_alpha(selection, alpha_full);
         samples.push_back(std::move(s));
     }
-    b.mean_params = ft::FaceParams::from_vector(mean_p / static_cast<double>(samples.size()));
     // One person: its shape. Several (a generic model): the mean shape.
-    b.shape.sigma.assign(b.model.shape_units.size(), 0.0);
-    b.shape.asym.assign(ft::asymmetric_term_names().size(), 0.0);
-    for (const auto& [name, shape] : persons.persons)
-        for (std::size_t i = 0; i < shape.sigma.size() && i < b.shape.sigma.size(); ++i) {
-            b.shape.sigma[i] += shape.sigma[i] / static_cast<double>(persons.persons.size());
-            if (i < shape.asym.size()) b.shape.asym[i] += shape.asym[i] / static_cast<double>(persons.persons.size());
-        }
-    b.created = utc_date(newest);
-
-    ft::TrainOptions topt;
-    topt.aus = b.selection;
-    topt.modes = o.modes;
-    topt.variance = o.variance;
-    topt.steps.steps = o.steps;
-    b.steps = topt.steps;
-    topt.progress = [](const std::string& line) { std::fprintf(stderr, "train: %s\n", line.c_str()); };
-    ft::NormalizedFaceOptions face_opt;
-    face_opt.component_sensitive = o.components;
-    for (double yaw : parse_views(o.views)) {
-        b.views.push_back(ft::train_view(b.model, samples, ft::ViewSpec::for_yaw(yaw), face_opt, topt));
-        b.quantized.push_back(ft::quantize_view(b.views.back()));
-        const auto& v = b.views.back();
-        std::printf("train: view %+.0f: %d images, %d pixels, %d modes (%.1f %% of the variance), cond(G) %.1f\n", yaw,
-                    v.images, v.lut.pixel_count(), v.texture.mode_count(), 100 * v.texture.variance_explained, v.condition);
+    ft::PersonShape shape;
+    shape.sigma.assign(model.shape_units.size(), 0.0);
+    shape.asym.assign(ft::asymmetric_term_names().size(), 0.0);
+    const double np = static_cast<double>(persons.persons.size());
+    for (const auto& [name, ps] : persons.persons) {
+        for (std::size_t i = 0; i < ps.sigma.size() && i < shape.sigma.size(); ++i) shape.sigma[i] += ps.sigma[i] / np;
+        for (std::size_t i = 0; i < ps.asym.size() && i < shape.asym.size(); ++i) shape.asym[i] += ps.asym[i] / np;
     }
+
+    ft::BundleOptions bopt;
+    bopt.name = o.name.empty() ? fs::path(o.out).stem().string() : o.name;
+    bopt.created = utc_date(newest);
+    bopt.views = parse_views(o.views);
+    bopt.face.component_sensitive = o.components;
+    bopt.train.modes = o.modes;
+    bopt.train.variance = o.variance;
+    bopt.train.steps.steps = o.steps;
+    bopt.train.progress = [](const std::string& line) { std::fprintf(stderr, "train: %s\n", line.c_str()); };
+    const ft::ModelBundle b = ft::train_bundle(wfm_text, persons.aus, shape, samples, bopt);
+    for (const auto& v : b.views)
+        std::printf("train: view %+.0f: %d images, %d pixels, %d modes (%.1f %% of the variance), cond(G) %.1f\n",
+                    v.spec.yaw, v.images, v.lut.pixel_count(), v.texture.mode_count(), 100 * v.texture.variance_explained,
+                    v.condition);
     ft::save_bundle(o.out, b);
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::printf("train: wrote %s (%zu views, AUs %s) in %.1f s\n", o.out.c_str(), b.views.size(), b.aus.c_str(), secs);

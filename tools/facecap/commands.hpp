@@ -12,6 +12,7 @@ namespace facecap::tools {
 void register_model(CLI::App& app, std::function<int()>& action);
 void register_adapt(CLI::App& app, std::function<int()>& action);
 void register_train(CLI::App& app, std::function<int()>& action);
+void register_markers(CLI::App& app, std::function<int()>& action);
 void register_track(CLI::App& app, std::function<int()>& action);
 void register_eval(CLI::App& app, std::function<int()>& action);
 

@@ -59,6 +59,7 @@ int main(int argc, char** argv) {
     t::register_model(app, action);
     t::register_adapt(app, action);
     t::register_train(app, action);
+    t::register_markers(app, action);
     t::register_track(app, action);
     t::register_eval(app, action);
     CLI11_PARSE(app, argc, argv);

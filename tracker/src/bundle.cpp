@@ -365,6 +365,30 @@ ModelBundle parse_bundle(const std::vector<std::uint8_t>& bytes, const std::stri
     return b;
 }
 
+ModelBundle train_bundle(const std::string& wfm_text, const std::string& aus, const PersonShape& shape,
+                         const std::vector<TrainingSample>& samples, const BundleOptions& options) {
+    ModelBundle b;
+    b.name = options.name;
+    b.created = options.created;
+    b.wfm_text = wfm_text;
+    b.model = CandideModel::parse(wfm_text, "geometry");
+    b.aus = aus;
+    b.selection = AuSelection::parse(b.model, aus);
+    b.shape = shape;
+    if (samples.empty()) throw std::invalid_argument("train_bundle: no training samples");
+    Eigen::VectorXd mean = Eigen::VectorXd::Zero(FaceParams::kPoseDims + b.selection.size());
+    for (const auto& s : samples) mean += s.params.to_vector();
+    b.mean_params = FaceParams::from_vector(mean / static_cast<double>(samples.size()));
+    TrainOptions topt = options.train;
+    topt.aus = b.selection;
+    b.steps = topt.steps;
+    for (double yaw : options.views) {
+        b.views.push_back(train_view(b.model, samples, ViewSpec::for_yaw(yaw), options.face, topt));
+        b.quantized.push_back(quantize_view(b.views.back()));
+    }
+    return b;
+}
+
 ModelBundle load_bundle(const std::filesystem::path& path) {
     std::ifstream f(path, std::ios::binary);
     if (!f) throw InputError(path.string(), 0, "cannot open the model bundle");

@@ -258,9 +258,37 @@ std::vector<MarkerStatus> MarkerTracker::track(const cv::Mat& frame) {
         Eigen::Vector2d step(best_dx, best_dy);
         if (o.subpixel) {
             auto at = [&](int dx, int dy) { return surface[static_cast<std::size_t>((dy + g.reach) * side + dx + g.reach)]; };
-            if (std::abs(best_dx) < g.reach)
+            const bool interior_x = std::abs(best_dx) < g.reach, interior_y = std::abs(best_dy) < g.reach;
+            bool done = false;
+            if (interior_x && interior_y) {
+                // Least-squares paraboloid a + b x + c y + dxx x^2 + e x y + dyy y^2 over the 3 x 3 neighbourhood;
+                // its vertex, if it is a maximum within one pixel. Fitting the cross term matters: per-axis
+                // parabolas were biased by up to 0.3 px on diagonal NCC peaks (docs/markers.md).
+                double s3[3][3];
+                for (int v = -1; v <= 1; ++v)
+                    for (int u = -1; u <= 1; ++u) s3[v + 1][u + 1] = at(best_dx + u, best_dy + v);
+                double b = 0, c = 0, dxx = 0, dyy = 0, e = 0;
+                for (int v = -1; v <= 1; ++v) {
+                    b += (s3[v + 1][2] - s3[v + 1][0]) / 6;
+                    dxx += (s3[v + 1][2] - 2 * s3[v + 1][1] + s3[v + 1][0]) / 6;
+                }
+                for (int u = -1; u <= 1; ++u) {
+                    c += (s3[2][u + 1] - s3[0][u + 1]) / 6;
+                    dyy += (s3[2][u + 1] - 2 * s3[1][u + 1] + s3[0][u + 1]) / 6;
+                }
+                e = (s3[2][2] - s3[2][0] - s3[0][2] + s3[0][0]) / 4;
+                const double det = 4 * dxx * dyy - e * e;
+                if (dxx < 0 && det > 0) {
+                    const double ux = (-2 * dyy * b + e * c) / det, uy = (-2 * dxx * c + e * b) / det;
+                    if (std::abs(ux) <= 1 && std::abs(uy) <= 1) {
+                        step += Eigen::Vector2d(ux, uy);
+                        done = true;
+                    }
+                }
+            }
+            if (!done && interior_x)
                 step.x() += detail::parabolic_peak(at(best_dx - 1, best_dy), best, at(best_dx + 1, best_dy));
-            if (std::abs(best_dy) < g.reach)
+            if (!done && interior_y)
                 step.y() += detail::parabolic_peak(at(best_dx, best_dy - 1), best, at(best_dx, best_dy + 1));
         }
         points_[i] += step;

@@ -32,6 +32,17 @@ struct ModelBundle {
     Eigen::Matrix3Xd base() const { return person_base(model, shape); }
 };
 
+// Trains every view and fills a bundle: the geometry from `wfm_text`, the tracked units `aus`, the person's
+// shape, the mean of the samples' parameters, float and quantised tables per view.
+struct BundleOptions {
+    std::vector<double> views{0.0};
+    NormalizedFaceOptions face;
+    TrainOptions train;  // train.aus is set from `aus`
+    std::string name, created;
+};
+ModelBundle train_bundle(const std::string& wfm_text, const std::string& aus, const PersonShape& shape,
+                         const std::vector<TrainingSample>& samples, const BundleOptions& options);
+
 // Writes atomically (temporary file + rename). Deterministic: the same bundle gives the same bytes.
 void save_bundle(const std::filesystem::path& path, const ModelBundle& bundle);
 std::vector<std::uint8_t> serialize_bundle(const ModelBundle& bundle);

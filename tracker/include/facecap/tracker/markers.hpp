@@ -39,7 +39,7 @@ struct MarkerOptions {
     int search_size = 25;  // odd, > patch_size; the area that holds every candidate patch (thesis: 25 x 25),
                            // so the displacement searched is +-(search_size - patch_size) / 2 per axis
     TemplateUpdate update = TemplateUpdate::Fixed;  // chosen from the Talking Face measurement (docs/markers.md)
-    bool subpixel = true;  // parabolic fit through the best score and its two neighbours, per axis
+    bool subpixel = true;  // paraboloid fit to the 3 x 3 scores around the best (per-axis parabolas as fallback)
     int mi_bins = 8;       // MutualInfo: equal-population bins per patch (8 x 8 joint cells for 225 pixels)
     int profile_length = 15;         // Profile: pixels per profile (n), odd; n - 1 derivatives each
     int profile_learn_frames = 10;   // Profile: frames (init included) whose tracked profiles form the model

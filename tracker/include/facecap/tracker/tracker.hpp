@@ -24,7 +24,7 @@ struct TrackerConfig {
     int max_halvings = 3;     // k = 1, 2, 3
     // Loss: the relative residual ||r||^2 above lost_factor x the view's training residual (mean of the
     // training images at their fitted parameters), or the face leaving the frame.
-    double lost_factor = 4.0;
+    double lost_factor = 30.0;
     double max_out_of_frame = 0.25;  // fraction of samples outside the frame that counts as lost
     bool recover = true;
     int recovery_starts = 9;  // multi-start search size when lost
