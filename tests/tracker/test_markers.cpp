@@ -1,5 +1,6 @@
-// Tests of the skin-texture virtual markers: criteria on synthetic textures with known sub-pixel shifts, border
-// loss, invariances, the profile model on edges, the error measure, and NCC tracking on Talking Face frames.
+// Tests of the skin-texture virtual markers: criteria on synthetic textures with known sub-pixel shifts,
+// border loss, invariances, the profile model on edges, the error measure, and NCC tracking on Talking Face
+// frames.
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -23,7 +24,7 @@ namespace {
 // A smooth aperiodic-looking texture: a sum of 24 plane waves (wavelengths 5..23 px, random directions and
 // phases from a fixed-seed LCG), evaluated analytically so a shifted copy has no interpolation error.
 class Texture {
-public:
+  public:
     explicit Texture(std::uint32_t seed) {
         std::uint32_t s = seed;
         auto uniform = [&s] {
@@ -33,8 +34,9 @@ public:
         for (int k = 0; k < 24; ++k) {
             const double wavelength = 5 + 18 * uniform();
             const double angle = 2 * M_PI * uniform();
-            waves_.push_back({2 * M_PI / wavelength * std::cos(angle), 2 * M_PI / wavelength * std::sin(angle),
-                              2 * M_PI * uniform(), 6 + 6 * uniform()});
+            waves_.push_back({2 * M_PI / wavelength * std::cos(angle),
+                              2 * M_PI / wavelength * std::sin(angle), 2 * M_PI * uniform(),
+                              6 + 6 * uniform()});
         }
     }
     double operator()(double x, double y) const {
@@ -42,7 +44,8 @@ public:
         for (const auto& w : waves_) v += w.amp * std::sin(w.kx * x + w.ky * y + w.phase);
         return v;
     }
-    // The texture moved by (dx, dy): pixel (x, y) shows texture point (x - dx, y - dy). out = offset + gain * t.
+    // The texture moved by (dx, dy): pixel (x, y) shows texture point (x - dx, y - dy). out = offset + gain *
+    // t.
     cv::Mat render(int w, int h, double dx, double dy, double gain = 1, double offset = 128) const {
         cv::Mat img(h, w, CV_8UC1);
         for (int y = 0; y < h; ++y)
@@ -51,7 +54,7 @@ public:
         return img;
     }
 
-private:
+  private:
     struct Wave {
         double kx, ky, phase, amp;
     };
@@ -89,7 +92,8 @@ TEST_P(SubpixelShift, RecoversAKnownSubpixelShift) {
             worst = std::max(worst, (st[i].position - (pts[i] + shift)).norm());
             EXPECT_GT(st[i].confidence, 0.0);
         }
-        EXPECT_LT(worst, GetParam().tolerance_px) << ft::criterion_name(opt.criterion) << " shift " << shift.transpose();
+        EXPECT_LT(worst, GetParam().tolerance_px)
+            << ft::criterion_name(opt.criterion) << " shift " << shift.transpose();
     }
 }
 
@@ -98,7 +102,9 @@ INSTANTIATE_TEST_SUITE_P(Criteria, SubpixelShift,
                                            ShiftCase{ft::MarkerCriterion::MutualInfo, 0.5},
                                            ShiftCase{ft::MarkerCriterion::N4L1, 0.3},
                                            ShiftCase{ft::MarkerCriterion::Profile, 0.3}),
-                         [](const auto& param_info) { return std::string(ft::criterion_name(param_info.param.criterion)); });
+                         [](const auto& param_info) {
+                             return std::string(ft::criterion_name(param_info.param.criterion));
+                         });
 
 TEST(Markers, WithoutSubpixelTheShiftIsRoundedToWholePixels) {
     const Texture tex(12345);
@@ -224,8 +230,8 @@ TEST(Markers, MutualInformationMatchesUnderAMonotoneRemapWhereL1DoesNot) {
     EXPECT_EQ(mi_ok, 9) << "MI should find every marker under a monotone remap";
     EXPECT_LE(l1_ok, 6) << "N4 + L1 compares grey-level differences, which the contrast stretch changes";
 
-    // The rank binning makes MI exactly invariant to a strictly increasing remap of a patch (this patch's grey
-    // levels stay inside the range where remap_grey does not saturate).
+    // The rank binning makes MI exactly invariant to a strictly increasing remap of a patch (this patch's
+    // grey levels stay inside the range where remap_grey does not saturate).
     const cv::Mat a8 = frame0(cv::Rect(60, 60, 15, 15)).clone();
     cv::Mat a, b;
     a8.convertTo(a, CV_32F);
@@ -266,7 +272,8 @@ TEST(Markers, ProfileModelFollowsTheStrongEdgeNotTheWeakOne) {
     opt.criterion = ft::MarkerCriterion::Profile;
     ft::MarkerTracker tracker(opt);
     tracker.init(edge_image(50.0, 56.0), {{50.0, 60.0}});
-    // Both edges move right by 3.4 px; the weak one then sits 2.6 px from the old position, the strong one 3.4.
+    // Both edges move right by 3.4 px; the weak one then sits 2.6 px from the old position, the strong
+    // one 3.4.
     const cv::Mat moved = edge_image(53.4, 59.4);
     const auto st = tracker.track(moved);
     EXPECT_FALSE(st[0].lost);
@@ -385,8 +392,11 @@ TEST(Markers, ErrorMeasureAndPointSubsets) {
 
 #else  // FACECAP_MARKERS_DATA_TESTS: Talking Face tests (label data)
 
-constexpr double kMeanBound = 1.0;   // TODO set from measurement
-constexpr double kPointBound = 1.0;
+// Measured (Debug and Release, x86-64): worst per-frame mean 0.0164, worst single corner 0.0341; the bounds
+// are those times 1.5. Leaving the markers at their frame-0 positions gives a worst mean of 0.122 over these
+// frames.
+constexpr double kMeanBound = 0.025;
+constexpr double kPointBound = 0.05;
 
 // Real data: NCC (default options) started on the ground truth of frame 0 tracks the four eye corners through
 // frames 0-49. Bound: measured worst normalised error over the 4 corners and 50 frames (docs/markers.md) plus
@@ -405,19 +415,24 @@ TEST(MarkersData, NccEyeCornersStayNearTheGroundTruthOnTalkingFace) {
     for (int i : corners) start.push_back(gt0.points[static_cast<std::size_t>(i)]);
     ft::MarkerTracker tracker(ft::MarkerOptions{});
     tracker.init(facecap::hal::read_luma(dir / "images" / (stem(0) + ".jpg")), start);
-    double worst_mean = 0, worst_point = 0;
+    double worst_mean = 0, worst_point = 0, worst_static = 0;
     for (int k = 1; k < 50; ++k) {
         const auto st = tracker.track(facecap::hal::read_luma(dir / "images" / (stem(k) + ".jpg")));
         for (const auto& s : st) EXPECT_FALSE(s.lost) << "frame " << k;
-        const auto e = ft::marker_error(tracker.points(), ft::read_pts(dir / "points" / (stem(k) + ".pts")), corners);
+        const ft::Landmarks gt = ft::read_pts(dir / "points" / (stem(k) + ".pts"));
+        const auto e = ft::marker_error(tracker.points(), gt, corners);
         worst_mean = std::max(worst_mean, e.error);
         worst_point = std::max(worst_point, e.max_error);
+        worst_static = std::max(worst_static, ft::marker_error(start, gt, corners).error);
     }
     RecordProperty("worst_mean_error", std::to_string(worst_mean));
     RecordProperty("worst_point_error", std::to_string(worst_point));
-    std::printf("worst mean %.5f worst point %.5f\n", worst_mean, worst_point);
+    std::printf("eye corners, frames 1-49: worst mean %.5f, worst corner %.5f, not moving %.5f\n", worst_mean,
+                worst_point, worst_static);
     EXPECT_LT(worst_mean, kMeanBound);
     EXPECT_LT(worst_point, kPointBound);
+    // The tracking does real work: the head moves enough that standing still is several times worse.
+    EXPECT_GT(worst_static, 4 * worst_mean);
 }
 
 #endif

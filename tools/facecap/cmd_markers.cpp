@@ -1,5 +1,5 @@
-// `facecap markers`: skin-texture virtual markers (thesis chapter 2) started on the first frame's ground truth,
-// tracked through a sequence with one or all criteria; per-frame positions, error and drift.
+// `facecap markers`: skin-texture virtual markers (thesis chapter 2) started on the first frame's ground
+// truth, tracked through a sequence with one or all criteria; per-frame positions, error and drift.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -55,12 +55,14 @@ double slope(const std::vector<double>& x, const std::vector<double>& y) {
     mx /= n;
     my /= n;
     double sxy = 0, sxx = 0;
-    for (std::size_t i = 0; i < x.size(); ++i) sxy += (x[i] - mx) * (y[i] - my), sxx += (x[i] - mx) * (x[i] - mx);
+    for (std::size_t i = 0; i < x.size(); ++i)
+        sxy += (x[i] - mx) * (y[i] - my), sxx += (x[i] - mx) * (x[i] - mx);
     return sxx > 0 ? sxy / sxx : 0;
 }
 
 int run(const Options& o) {
-    const Sequence seq = Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames));
+    const Sequence seq =
+        Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames));
     const FrameSelection sel = o.frames.empty() ? FrameSelection{} : parse_frames(o.frames);
 
     std::vector<ft::MarkerCriterion> criteria;
@@ -69,7 +71,9 @@ int run(const Options& o) {
                     ft::MarkerCriterion::Profile};
     } else {
         const auto c = ft::parse_criterion(o.criterion);
-        if (!c) throw std::invalid_argument("--criterion must be ncc, mi, n4l1, profile or all, got '" + o.criterion + "'");
+        if (!c)
+            throw std::invalid_argument("--criterion must be ncc, mi, n4l1, profile or all, got '" +
+                                        o.criterion + "'");
         criteria = {*c};
     }
     std::vector<ft::TemplateUpdate> updates;
@@ -112,7 +116,8 @@ int run(const Options& o) {
         std::fprintf(r->points_csv, "frame,image");
         for (int i : indices) std::fprintf(r->points_csv, ",p%dx,p%dy,p%dlost", i, i, i);
         std::fputc('\n', r->points_csv);
-        std::fprintf(r->error_csv, "frame,image,error,max_point_error,step_error,lost,mean_confidence,track_ms\n");
+        std::fprintf(r->error_csv,
+                     "frame,image,error,max_point_error,step_error,lost,mean_confidence,track_ms\n");
         r->tracker.init(first, start);
         r->previous = start;
     }
@@ -142,8 +147,8 @@ int run(const Options& o) {
             const auto& pts = r->tracker.points();
             const auto& st = r->tracker.status();
             const ft::MarkerFrameError e = ft::marker_error(pts, gt, indices);
-            // Step error: this frame's marker motion against the ground truth's motion (registration error of one
-            // step, before accumulation), over the markers still tracked.
+            // Step error: this frame's marker motion against the ground truth's motion (registration error of
+            // one step, before accumulation), over the markers still tracked.
             double step = 0, conf = 0;
             int live = 0, lost = 0;
             for (std::size_t i = 0; i < pts.size(); ++i) {
@@ -161,8 +166,8 @@ int run(const Options& o) {
             for (std::size_t i = 0; i < pts.size(); ++i)
                 std::fprintf(r->points_csv, ",%.3f,%.3f,%d", pts[i].x(), pts[i].y(), st[i].lost ? 1 : 0);
             std::fputc('\n', r->points_csv);
-            std::fprintf(r->error_csv, "%d,%s,%.5f,%.5f,%.5f,%d,%.4f,%.3f\n", frame_no, items[k].stem.c_str(), e.error,
-                         e.max_error, step, lost, conf, ms);
+            std::fprintf(r->error_csv, "%d,%s,%.5f,%.5f,%.5f,%d,%.4f,%.3f\n", frame_no, items[k].stem.c_str(),
+                         e.error, e.max_error, step, lost, conf, ms);
             ft::FrameScore fs_;
             fs_.fitted = true;
             fs_.error = e.error;
@@ -175,16 +180,18 @@ int run(const Options& o) {
         previous_truth = truth;
     }
 
-    // Summary: error statistics, error at frames 100/250/499 when selected, drift = slope of the error over the
-    // frame index (per 100 frames), time per tracked frame.
+    // Summary: error statistics, error at frames 100/250/499 when selected, drift = slope of the error over
+    // the frame index (per 100 frames), time per tracked frame.
     std::FILE* sum = open_for_write(fs::path(o.out) / "summary.csv");
-    std::fprintf(sum, "run,frames,points,mean,median,p90,max,e100,e250,e499,drift_per_100,lost,ms_per_frame\n");
-    std::printf("markers: %zu frames (%d..%d step %d), %zu points, patch %d search %d%s; mean JPEG decode %.2f ms\n",
-                items.size(), sel.start, sel.start + static_cast<int>(items.size() - 1) * sel.step, sel.step,
-                indices.size(), o.patch, o.search, o.no_subpixel ? ", no sub-pixel" : "",
-                1000 * decode_seconds / static_cast<double>(items.size()));
-    std::printf("%-18s %7s %7s %7s %7s %7s %7s %7s %9s %5s %8s\n", "run", "mean", "median", "p90", "max", "@100", "@250",
-                "@499", "drift/100", "lost", "ms/frame");
+    std::fprintf(sum,
+                 "run,frames,points,mean,median,p90,max,e100,e250,e499,drift_per_100,lost,ms_per_frame\n");
+    std::printf(
+        "markers: %zu frames (%d..%d step %d), %zu points, patch %d search %d%s; mean JPEG decode %.2f ms\n",
+        items.size(), sel.start, sel.start + static_cast<int>(items.size() - 1) * sel.step, sel.step,
+        indices.size(), o.patch, o.search, o.no_subpixel ? ", no sub-pixel" : "",
+        1000 * decode_seconds / static_cast<double>(items.size()));
+    std::printf("%-18s %7s %7s %7s %7s %7s %7s %7s %9s %5s %8s\n", "run", "mean", "median", "p90", "max",
+                "@100", "@250", "@499", "drift/100", "lost", "ms/frame");
     for (auto& r : runs) {
         const ft::ErrorSummary s = ft::summarize(r->scores);
         auto at = [&](int f) -> double {
@@ -196,10 +203,11 @@ int run(const Options& o) {
         for (const auto& sc : r->scores) y.push_back(sc.error);
         const double drift = 100 * slope(r->frame_index, y);
         const double ms = r->tracked_frames ? 1000 * r->track_seconds / r->tracked_frames : 0;
-        std::fprintf(sum, "%s,%d,%zu,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%d,%.3f\n", r->name.c_str(), s.frames,
-                     indices.size(), s.mean, s.median, s.p90, s.max, at(100), at(250), at(499), drift, r->lost_at_end, ms);
-        std::printf("%-18s %7.4f %7.4f %7.4f %7.4f %7.4f %7.4f %7.4f %9.4f %5d %8.2f\n", r->name.c_str(), s.mean,
-                    s.median, s.p90, s.max, at(100), at(250), at(499), drift, r->lost_at_end, ms);
+        std::fprintf(sum, "%s,%d,%zu,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%d,%.3f\n", r->name.c_str(),
+                     s.frames, indices.size(), s.mean, s.median, s.p90, s.max, at(100), at(250), at(499),
+                     drift, r->lost_at_end, ms);
+        std::printf("%-18s %7.4f %7.4f %7.4f %7.4f %7.4f %7.4f %7.4f %9.4f %5d %8.2f\n", r->name.c_str(),
+                    s.mean, s.median, s.p90, s.max, at(100), at(250), at(499), drift, r->lost_at_end, ms);
     }
     std::fclose(sum);
     return 0;
@@ -209,7 +217,8 @@ int run(const Options& o) {
 
 void register_markers(CLI::App& app, std::function<int()>& action) {
     auto o = std::make_shared<Options>();
-    auto* c = app.add_subcommand("markers", "Track skin-texture virtual markers from the first frame's ground truth");
+    auto* c = app.add_subcommand("markers",
+                                 "Track skin-texture virtual markers from the first frame's ground truth");
     c->add_option("--sequence", o->sequence, "DIR with images/ and points/ (.pts, fgnet68)")->required();
     c->add_option("--frames", o->frames, "START:STOP:STEP by position in the sorted stems (STOP exclusive)");
     c->add_option("--criterion", o->criterion, "ncc|mi|n4l1|profile|all")
@@ -221,7 +230,8 @@ void register_markers(CLI::App& app, std::function<int()>& action) {
     c->add_option("--search", o->search, "search area side (odd, > patch)");
     c->add_option("--mi-bins", o->mi_bins, "mutual information: equal-population bins per patch");
     c->add_option("--profile-length", o->profile_length, "profile criterion: pixels per profile (odd)");
-    c->add_option("--profile-learn", o->profile_learn, "profile criterion: frames whose profiles form the model");
+    c->add_option("--profile-learn", o->profile_learn,
+                  "profile criterion: frames whose profiles form the model");
     c->add_flag("--no-subpixel", o->no_subpixel, "integer positions only");
     c->add_option("--out", o->out, "output folder")->required();
     c->callback([o, &action] { action = [o] { return run(*o); }; });

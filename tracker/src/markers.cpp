@@ -14,10 +14,10 @@ namespace facecap::tracker {
 
 // Per-marker reference: the patch (or its N4 / rank bins) and the profile model.
 struct MarkerTracker::Marker {
-    cv::Mat ref;              // CV_32F (patch + 2) square around the reference position
-    cv::Mat ref_core;         // the central patch x patch view of ref (Ncc, MutualInfo)
-    cv::Mat ref_n4;           // N4 of ref: patch x patch (N4L1)
-    double ref_n4_abs = 0;    // sum |ref_n4|
+    cv::Mat ref;                // CV_32F (patch + 2) square around the reference position
+    cv::Mat ref_core;           // the central patch x patch view of ref (Ncc, MutualInfo)
+    cv::Mat ref_n4;             // N4 of ref: patch x patch (N4L1)
+    double ref_n4_abs = 0;      // sum |ref_n4|
     std::vector<int> ref_bins;  // MutualInfo: rank bins of ref_core, row-major
     // Profile model: running sums of the learned samples, and the mean / inverse covariance they give.
     Eigen::VectorXd sum;
@@ -37,10 +37,12 @@ MarkerTracker& MarkerTracker::operator=(MarkerTracker&&) noexcept = default;
 MarkerTracker::MarkerTracker(MarkerOptions options) : options_(options) {
     const auto& o = options_;
     if (o.patch_size < 3 || o.patch_size % 2 == 0)
-        throw std::invalid_argument("MarkerOptions: patch_size must be odd and >= 3, got " + std::to_string(o.patch_size));
+        throw std::invalid_argument("MarkerOptions: patch_size must be odd and >= 3, got " +
+                                    std::to_string(o.patch_size));
     if (o.search_size <= o.patch_size || o.search_size % 2 == 0)
-        throw std::invalid_argument("MarkerOptions: search_size must be odd and larger than patch_size, got " +
-                                    std::to_string(o.search_size));
+        throw std::invalid_argument(
+            "MarkerOptions: search_size must be odd and larger than patch_size, got " +
+            std::to_string(o.search_size));
     if (o.mi_bins < 2 || o.mi_bins > 64)
         throw std::invalid_argument("MarkerOptions: mi_bins must be 2..64, got " + std::to_string(o.mi_bins));
     if (o.profile_length < 3 || o.profile_length % 2 == 0)
@@ -55,9 +57,9 @@ MarkerTracker::MarkerTracker(MarkerOptions options) : options_(options) {
 namespace {
 
 struct Geometry {
-    int reach;     // max displacement per axis: (search - patch) / 2
-    int support;   // half-size of what a candidate reads around its centre
-    int half;      // region half-size: reach + support
+    int reach;    // max displacement per axis: (search - patch) / 2
+    int support;  // half-size of what a candidate reads around its centre
+    int half;     // region half-size: reach + support
 };
 
 Geometry geometry(const MarkerOptions& o) {
@@ -73,7 +75,8 @@ Geometry geometry(const MarkerOptions& o) {
 // Whether the square of half-size `half` around p, read bilinearly, lies inside the image.
 bool inside(const Eigen::Vector2d& p, int half, cv::Size size) {
     const double fx = std::floor(p.x()), fy = std::floor(p.y());
-    return fx - half >= 0 && fy - half >= 0 && fx + half + 1 <= size.width - 1 && fy + half + 1 <= size.height - 1;
+    return fx - half >= 0 && fy - half >= 0 && fx + half + 1 <= size.width - 1 &&
+           fy + half + 1 <= size.height - 1;
 }
 
 cv::Mat sample_square(const cv::Mat& frame, const Eigen::Vector2d& p, int half) {
@@ -98,9 +101,12 @@ Eigen::VectorXd profile_feature(const cv::Mat& region, int cx, int cy, int lengt
 
 }  // namespace
 
-int MarkerTracker::margin() const { return geometry(options_).half + 1; }
+int MarkerTracker::margin() const {
+    return geometry(options_).half + 1;
+}
 
-void MarkerTracker::Marker::set_reference(const cv::Mat& frame, const Eigen::Vector2d& p, const MarkerOptions& o) {
+void MarkerTracker::Marker::set_reference(const cv::Mat& frame, const Eigen::Vector2d& p,
+                                          const MarkerOptions& o) {
     const int n = o.patch_size;
     ref = sample_square(frame, p, n / 2 + 1);
     ref_core = ref(cv::Rect(1, 1, n, n));
@@ -128,9 +134,9 @@ void MarkerTracker::Marker::add_profile_sample(const Eigen::VectorXd& f, const M
     mean = sum / count;
     const Eigen::MatrixXd cov = sum_outer / count - mean * mean.transpose();
     const double dim = static_cast<double>(f.size());
-    // Few samples for a dim x dim covariance (10 frames for 28 entries): shrink towards a scaled identity whose
-    // variance never drops below a floor (half the mean |entry| of a normalised profile, squared), so that a
-    // single sample gives a plain Euclidean distance.
+    // Few samples for a dim x dim covariance (10 frames for 28 entries): shrink towards a scaled identity
+    // whose variance never drops below a floor (half the mean |entry| of a normalised profile, squared), so
+    // that a single sample gives a plain Euclidean distance.
     const double floor_var = 0.25 / ((o.profile_length - 1.0) * (o.profile_length - 1.0));
     const double iso = std::max(cov.trace() / dim, floor_var);
     const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(f.size(), f.size());
@@ -151,15 +157,16 @@ void MarkerTracker::init(const cv::Mat& frame, const std::vector<Eigen::Vector2d
         MarkerStatus& st = status_[i];
         st.position = points[i];
         st.confidence = 1;
-        if (!std::isfinite(points[i].x()) || !std::isfinite(points[i].y()) || !inside(points[i], g.half, size_)) {
+        if (!std::isfinite(points[i].x()) || !std::isfinite(points[i].y()) ||
+            !inside(points[i], g.half, size_)) {
             st.lost = true;
             st.confidence = 0;
             continue;
         }
         if (options_.criterion == MarkerCriterion::Profile) {
             const cv::Mat region = sample_square(frame, points[i], g.support);
-            markers_[i].add_profile_sample(profile_feature(region, g.support, g.support, options_.profile_length),
-                                           options_);
+            markers_[i].add_profile_sample(
+                profile_feature(region, g.support, g.support, options_.profile_length), options_);
         } else {
             markers_[i].set_reference(frame, points[i], options_);
         }
@@ -171,8 +178,8 @@ std::vector<MarkerStatus> MarkerTracker::track(const cv::Mat& frame) {
         throw std::invalid_argument("MarkerTracker::track: expected a non-empty CV_8UC1 frame");
     if (frame.size() != size_)
         throw std::invalid_argument("MarkerTracker::track: frame is " + std::to_string(frame.cols) + "x" +
-                                    std::to_string(frame.rows) + ", the init frame was " + std::to_string(size_.width) +
-                                    "x" + std::to_string(size_.height));
+                                    std::to_string(frame.rows) + ", the init frame was " +
+                                    std::to_string(size_.width) + "x" + std::to_string(size_.height));
     const MarkerOptions& o = options_;
     const Geometry g = geometry(o);
     const int side = 2 * g.reach + 1;
@@ -180,8 +187,8 @@ std::vector<MarkerStatus> MarkerTracker::track(const cv::Mat& frame) {
     const int np = p * p;
     std::vector<double> surface(static_cast<std::size_t>(side * side));
     // Scratch reused over markers and candidates.
-    std::vector<int> region_rank, cand_rank(static_cast<std::size_t>(np)), cand_bins(static_cast<std::size_t>(np)),
-        scratch, joint;
+    std::vector<int> region_rank, cand_rank(static_cast<std::size_t>(np)),
+        cand_bins(static_cast<std::size_t>(np)), scratch, joint;
 
     for (std::size_t i = 0; i < points_.size(); ++i) {
         MarkerStatus& st = status_[i];
@@ -201,7 +208,8 @@ std::vector<MarkerStatus> MarkerTracker::track(const cv::Mat& frame) {
         if (o.criterion == MarkerCriterion::N4L1) region_n4 = n4_filter(region);
         if (o.criterion == MarkerCriterion::MutualInfo) {
             region_rank.resize(region.total());
-            rank_count = detail::dense_ranks(region.ptr<float>(), static_cast<int>(region.total()), region_rank.data());
+            rank_count = detail::dense_ranks(region.ptr<float>(), static_cast<int>(region.total()),
+                                             region_rank.data());
         }
         // score(): larger is better for every criterion (L1 and d^2 negated); raw value kept for the status.
         auto raw_score = [&](int dx, int dy, double& confidence) -> double {
@@ -217,15 +225,19 @@ std::vector<MarkerStatus> MarkerTracker::track(const cv::Mat& frame) {
                     for (int y = 0; y < p; ++y)
                         for (int x = 0; x < p; ++x)
                             cand_rank[static_cast<std::size_t>(y * p + x)] =
-                                region_rank[static_cast<std::size_t>((cy - p / 2 + y) * stride + cx - p / 2 + x)];
-                    detail::bins_from_ranks(cand_rank.data(), np, rank_count, o.mi_bins, cand_bins.data(), scratch);
-                    const auto r = detail::mutual_information_bins(m.ref_bins.data(), cand_bins.data(), np, o.mi_bins, joint);
+                                region_rank[static_cast<std::size_t>((cy - p / 2 + y) * stride + cx - p / 2 +
+                                                                     x)];
+                    detail::bins_from_ranks(cand_rank.data(), np, rank_count, o.mi_bins, cand_bins.data(),
+                                            scratch);
+                    const auto r = detail::mutual_information_bins(m.ref_bins.data(), cand_bins.data(), np,
+                                                                   o.mi_bins, joint);
                     const double h = std::min(r.h_a, r.h_b);
                     confidence = h > 0 ? std::clamp(r.mi / h, 0.0, 1.0) : 0;
                     return r.mi;
                 }
                 case MarkerCriterion::N4L1: {
-                    // region_n4 lost the region's 1-pixel rim: candidate centre (cx, cy) is (cx-1, cy-1) there.
+                    // region_n4 lost the region's 1-pixel rim: candidate centre (cx, cy) is (cx-1, cy-1)
+                    // there.
                     const cv::Mat cand = region_n4(cv::Rect(cx - 1 - p / 2, cy - 1 - p / 2, p, p));
                     const double l1 = cv::norm(m.ref_n4, cand, cv::NORM_L1);
                     const double total = m.ref_n4_abs + cv::norm(cand, cv::NORM_L1);
@@ -251,19 +263,23 @@ std::vector<MarkerStatus> MarkerTracker::track(const cv::Mat& frame) {
                 const double s = minimise ? -raw : raw;
                 surface[static_cast<std::size_t>((dy + g.reach) * side + dx + g.reach)] = s;
                 // Ties go to the smaller displacement (the prior: markers move little between frames).
-                const bool better = s > best || (s == best && dx * dx + dy * dy < best_dx * best_dx + best_dy * best_dy);
+                const bool better =
+                    s > best || (s == best && dx * dx + dy * dy < best_dx * best_dx + best_dy * best_dy);
                 if (better) best = s, best_raw = raw, best_conf = conf, best_dx = dx, best_dy = dy;
             }
         }
         Eigen::Vector2d step(best_dx, best_dy);
         if (o.subpixel) {
-            auto at = [&](int dx, int dy) { return surface[static_cast<std::size_t>((dy + g.reach) * side + dx + g.reach)]; };
+            auto at = [&](int dx, int dy) {
+                return surface[static_cast<std::size_t>((dy + g.reach) * side + dx + g.reach)];
+            };
             const bool interior_x = std::abs(best_dx) < g.reach, interior_y = std::abs(best_dy) < g.reach;
             bool done = false;
             if (interior_x && interior_y) {
-                // Least-squares paraboloid a + b x + c y + dxx x^2 + e x y + dyy y^2 over the 3 x 3 neighbourhood;
-                // its vertex, if it is a maximum within one pixel. Fitting the cross term matters: per-axis
-                // parabolas were biased by up to 0.3 px on diagonal NCC peaks (docs/markers.md).
+                // Least-squares paraboloid a + b x + c y + dxx x^2 + e x y + dyy y^2 over the 3 x 3
+                // neighbourhood; its vertex, if it is a maximum within one pixel. Fitting the cross term
+                // matters: per-axis parabolas were biased by up to 0.3 px on diagonal NCC peaks
+                // (docs/markers.md).
                 double s3[3][3];
                 for (int v = -1; v <= 1; ++v)
                     for (int u = -1; u <= 1; ++u) s3[v + 1][u + 1] = at(best_dx + u, best_dy + v);

@@ -15,16 +15,21 @@ namespace facecap::tracker {
 
 const char* criterion_name(MarkerCriterion c) {
     switch (c) {
-        case MarkerCriterion::Ncc: return "ncc";
-        case MarkerCriterion::MutualInfo: return "mi";
-        case MarkerCriterion::N4L1: return "n4l1";
-        case MarkerCriterion::Profile: return "profile";
+        case MarkerCriterion::Ncc:
+            return "ncc";
+        case MarkerCriterion::MutualInfo:
+            return "mi";
+        case MarkerCriterion::N4L1:
+            return "n4l1";
+        case MarkerCriterion::Profile:
+            return "profile";
     }
     return "?";
 }
 
 std::optional<MarkerCriterion> parse_criterion(std::string_view name) {
-    for (auto c : {MarkerCriterion::Ncc, MarkerCriterion::MutualInfo, MarkerCriterion::N4L1, MarkerCriterion::Profile})
+    for (auto c :
+         {MarkerCriterion::Ncc, MarkerCriterion::MutualInfo, MarkerCriterion::N4L1, MarkerCriterion::Profile})
         if (name == criterion_name(c)) return c;
     return std::nullopt;
 }
@@ -32,7 +37,8 @@ std::optional<MarkerCriterion> parse_criterion(std::string_view name) {
 namespace {
 void require_same_f32(const cv::Mat& a, const cv::Mat& b, const char* what) {
     if (a.type() != CV_32FC1 || b.type() != CV_32FC1 || a.size() != b.size() || a.empty())
-        throw std::invalid_argument(std::string(what) + ": expected two non-empty CV_32FC1 patches of one size");
+        throw std::invalid_argument(std::string(what) +
+                                    ": expected two non-empty CV_32FC1 patches of one size");
 }
 }  // namespace
 
@@ -67,7 +73,8 @@ namespace detail {
 int dense_ranks(const float* v, int n, int* out_rank) {
     std::vector<int> order(static_cast<std::size_t>(n));
     std::iota(order.begin(), order.end(), 0);
-    std::sort(order.begin(), order.end(), [&](int i, int j) { return v[i] < v[j] || (v[i] == v[j] && i < j); });
+    std::sort(order.begin(), order.end(),
+              [&](int i, int j) { return v[i] < v[j] || (v[i] == v[j] && i < j); });
     int rank = -1;
     for (int k = 0; k < n; ++k) {
         const int i = order[static_cast<std::size_t>(k)];
@@ -77,17 +84,25 @@ int dense_ranks(const float* v, int n, int* out_rank) {
     return rank + 1;
 }
 
-void bins_from_ranks(const int* rank, int n, int rank_count, int bins, int* out_bin, std::vector<int>& scratch) {
+void bins_from_ranks(const int* rank, int n, int rank_count, int bins, int* out_bin,
+                     std::vector<int>& scratch) {
     scratch.assign(static_cast<std::size_t>(rank_count) + 1, 0);
     for (int i = 0; i < n; ++i) ++scratch[static_cast<std::size_t>(rank[i]) + 1];
     // scratch[r] = pixels ranked below r after the prefix sum; count of r = scratch[r+1] - scratch[r].
-    for (int r = 1; r <= rank_count; ++r) scratch[static_cast<std::size_t>(r)] += scratch[static_cast<std::size_t>(r) - 1];
+    for (int r = 1; r <= rank_count; ++r)
+        scratch[static_cast<std::size_t>(r)] += scratch[static_cast<std::size_t>(r) - 1];
+    const long den = 2L * n;
+    const double inv_den = 1.0 / static_cast<double>(den);
     for (int i = 0; i < n; ++i) {
         const auto r = static_cast<std::size_t>(rank[i]);
         const int below = scratch[r], count = scratch[r + 1] - scratch[r];
-        // 2 * bins * (below + count/2) / (2 n), in integers.
-        const int b = static_cast<int>((static_cast<long>(bins) * (2L * below + count)) / (2L * n));
-        out_bin[i] = std::min(b, bins - 1);
+        // floor(bins * (2 below + count) / (2 n)): a floating estimate corrected to the exact integer
+        // quotient (an integer division per pixel was most of the MI search time).
+        const long num = static_cast<long>(bins) * (2L * below + count);
+        long b = static_cast<long>(static_cast<double>(num) * inv_den);
+        if (b * den > num) --b;
+        if ((b + 1) * den <= num) ++b;
+        out_bin[i] = std::min(static_cast<int>(b), bins - 1);
     }
 }
 
@@ -101,15 +116,26 @@ MiResult mutual_information_bins(const int* a, const int* b, int n, int bins, st
         ++ja[a[i]];
         ++jb[b[i]];
     }
-    const double inv_n = 1.0 / n;
+    // H = -sum (c/n) log(c/n) = log n - (1/n) sum c log c, with c log c from a table for the usual patch
+    // sizes.
+    static const std::vector<double> c_log_c = [] {
+        std::vector<double> t(1024, 0.0);
+        for (std::size_t c = 1; c < t.size(); ++c)
+            t[c] = static_cast<double>(c) * std::log(static_cast<double>(c));
+        return t;
+    }();
+    auto clogc = [&](int c) {
+        return static_cast<std::size_t>(c) < c_log_c.size() ? c_log_c[static_cast<std::size_t>(c)]
+                                                            : c * std::log(c);
+    };
+    double sa = 0, sb = 0, sab = 0;
+    for (std::size_t k = 0; k < nb; ++k) sa += clogc(ja[k]), sb += clogc(jb[k]);
+    for (std::size_t k = 0; k < nb * nb; ++k) sab += clogc(joint[k]);
+    const double log_n = std::log(static_cast<double>(n)), inv_n = 1.0 / n;
     MiResult r;
-    for (std::size_t k = 0; k < nb; ++k) {
-        if (ja[k]) r.h_a -= ja[k] * inv_n * std::log(ja[k] * inv_n);
-        if (jb[k]) r.h_b -= jb[k] * inv_n * std::log(jb[k] * inv_n);
-    }
-    double h_ab = 0;
-    for (std::size_t k = 0; k < nb * nb; ++k)
-        if (joint[k]) h_ab -= joint[k] * inv_n * std::log(joint[k] * inv_n);
+    r.h_a = log_n - sa * inv_n;
+    r.h_b = log_n - sb * inv_n;
+    const double h_ab = log_n - sab * inv_n;
     r.mi = r.h_a + r.h_b - h_ab;  // I = H(A) + H(B) - H(A,B), thesis 2.3.1
     return r;
 }
@@ -144,13 +170,15 @@ cv::Mat n4_filter(const cv::Mat& img) {
         const float* mid = img.ptr<float>(y);
         const float* down = img.ptr<float>(y + 1);
         float* o = out.ptr<float>(y - 1);
-        for (int x = 1; x + 1 < img.cols; ++x) o[x - 1] = 4 * mid[x] - up[x] - mid[x - 1] - mid[x + 1] - down[x];
+        for (int x = 1; x + 1 < img.cols; ++x)
+            o[x - 1] = 4 * mid[x] - up[x] - mid[x - 1] - mid[x + 1] - down[x];
     }
     return out;
 }
 
 Eigen::VectorXd normalized_derivative_profile(const Eigen::VectorXd& grey) {
-    if (grey.size() < 2) throw std::invalid_argument("normalized_derivative_profile: need at least 2 samples");
+    if (grey.size() < 2)
+        throw std::invalid_argument("normalized_derivative_profile: need at least 2 samples");
     const Eigen::Index m = grey.size() - 1;
     Eigen::VectorXd d = grey.tail(m) - grey.head(m);
     return d / (d.cwiseAbs().sum() + static_cast<double>(m));
@@ -158,8 +186,10 @@ Eigen::VectorXd normalized_derivative_profile(const Eigen::VectorXd& grey) {
 
 std::optional<double> strongest_edge(const cv::Mat& frame, const Eigen::Vector2d& p, const Eigen::Vector2d& u,
                                      int half) {
-    if (frame.type() != CV_8UC1 || frame.empty()) throw std::invalid_argument("strongest_edge: expected CV_8UC1");
-    if (half < 1 || !(u.norm() > 0)) throw std::invalid_argument("strongest_edge: need half >= 1 and a direction");
+    if (frame.type() != CV_8UC1 || frame.empty())
+        throw std::invalid_argument("strongest_edge: expected CV_8UC1");
+    if (half < 1 || !(u.norm() > 0))
+        throw std::invalid_argument("strongest_edge: need half >= 1 and a direction");
     const Eigen::Vector2d dir = u.normalized();
     std::vector<double> g;
     for (int t = -half; t <= half; ++t) {
@@ -185,8 +215,8 @@ std::optional<double> strongest_edge(const cv::Mat& frame, const Eigen::Vector2d
 MarkerFrameError marker_error(const std::vector<Eigen::Vector2d>& tracked, const Landmarks& truth,
                               const std::vector<int>& indices) {
     if (tracked.size() != indices.size())
-        throw std::invalid_argument("marker_error: " + std::to_string(tracked.size()) + " tracked points for " +
-                                    std::to_string(indices.size()) + " indices");
+        throw std::invalid_argument("marker_error: " + std::to_string(tracked.size()) +
+                                    " tracked points for " + std::to_string(indices.size()) + " indices");
     const int n = static_cast<int>(truth.points.size());
     auto point = [&](int i) -> const Eigen::Vector2d& {
         if (i < 0 || i >= n)
@@ -203,7 +233,8 @@ MarkerFrameError marker_error(const std::vector<Eigen::Vector2d>& tracked, const
     };
     MarkerFrameError e;
     e.interocular_px = (point(find("right_eye_outer")) - point(find("left_eye_outer"))).norm();
-    if (!(e.interocular_px > 0)) throw std::invalid_argument("marker_error: ground-truth outer eye corners coincide");
+    if (!(e.interocular_px > 0))
+        throw std::invalid_argument("marker_error: ground-truth outer eye corners coincide");
     double sum = 0;
     for (std::size_t k = 0; k < indices.size(); ++k) {
         const double d = (tracked[k] - point(indices[k])).norm() / e.interocular_px;

@@ -1,5 +1,5 @@
-// Skin-texture virtual markers (thesis chapter 2): frame-to-frame patch tracking with NCC, mutual information,
-// N4 high-pass + L1, or a normalised derivative-profile model; plus the marker error measure.
+// Skin-texture virtual markers (thesis chapter 2): frame-to-frame patch tracking with NCC, mutual
+// information, N4 high-pass + L1, or a normalised derivative-profile model; plus the marker error measure.
 #pragma once
 
 #include <optional>
@@ -16,14 +16,14 @@ namespace facecap::tracker {
 // How a candidate position is scored against the marker's reference.
 //  Ncc        normalised cross-correlation of the patch (thesis 2.2), maximised.
 //  MutualInfo mutual information of the patch grey levels (2.3.1), maximised. Each patch is binned by its own
-//             grey-level ranks into `mi_bins` equal-population bins, so the score is unchanged by any strictly
-//             increasing grey-level remap.
+//             grey-level ranks into `mi_bins` equal-population bins, so the score is unchanged by any
+//             strictly increasing grey-level remap.
 //  N4L1       L1 distance of the N4 high-pass (4 X5 - X2 - X4 - X6 - X8, 2.3.2) of the patches, minimised.
 //  Profile    Mahalanobis distance of normalised derivative profiles (2.4.1) through the candidate, one
 //             horizontal and one vertical, to a mean/covariance learned over the first frames; minimised.
 enum class MarkerCriterion { Ncc, MutualInfo, N4L1, Profile };
 
-const char* criterion_name(MarkerCriterion c);                     // "ncc", "mi", "n4l1", "profile"
+const char* criterion_name(MarkerCriterion c);                          // "ncc", "mi", "n4l1", "profile"
 std::optional<MarkerCriterion> parse_criterion(std::string_view name);  // the names above
 
 // Where the reference patch of Ncc/MutualInfo/N4L1 comes from.
@@ -38,16 +38,18 @@ struct MarkerOptions {
     int patch_size = 15;   // odd; the patch compared (thesis: 15 x 15)
     int search_size = 25;  // odd, > patch_size; the area that holds every candidate patch (thesis: 25 x 25),
                            // so the displacement searched is +-(search_size - patch_size) / 2 per axis
-    TemplateUpdate update = TemplateUpdate::Fixed;  // chosen from the Talking Face measurement (docs/markers.md)
-    bool subpixel = true;  // paraboloid fit to the 3 x 3 scores around the best (per-axis parabolas as fallback)
-    int mi_bins = 8;       // MutualInfo: equal-population bins per patch (8 x 8 joint cells for 225 pixels)
+    TemplateUpdate update =
+        TemplateUpdate::Fixed;  // chosen from the Talking Face measurement (docs/markers.md)
+    bool subpixel =
+        true;         // paraboloid fit to the 3 x 3 scores around the best (per-axis parabolas as fallback)
+    int mi_bins = 8;  // MutualInfo: equal-population bins per patch (8 x 8 joint cells for 225 pixels)
     int profile_length = 15;         // Profile: pixels per profile (n), odd; n - 1 derivatives each
     int profile_learn_frames = 10;   // Profile: frames (init included) whose tracked profiles form the model
     double profile_shrinkage = 0.5;  // Profile: covariance = (1-s) sample + s (trace/d) I, s in (0, 1]
 };
 
 struct MarkerStatus {
-    Eigen::Vector2d position{0, 0};  // image pixels, (0,0) = centre of the top-left pixel
+    Eigen::Vector2d position{0, 0};      // image pixels, (0,0) = centre of the top-left pixel
     Eigen::Vector2d displacement{0, 0};  // this frame's motion
     double score = 0;       // the criterion's value at the chosen (integer) position: r, nats, L1 or d^2
     double confidence = 0;  // 0..1: Ncc max(r,0); MI I/min(H_A,H_B); N4L1 1 - L1/(sum|p|+sum|q|);
@@ -58,7 +60,7 @@ struct MarkerStatus {
 
 // Tracks a set of virtual markers from frame to frame. One instance per sequence; no threads, no I/O.
 class MarkerTracker {
-public:
+  public:
     // Throws std::invalid_argument for inconsistent options (even sizes, search <= patch, bins < 2, ...).
     explicit MarkerTracker(MarkerOptions options);
     ~MarkerTracker();
@@ -79,7 +81,7 @@ public:
     // The border margin a marker needs: its search area (plus filter/profile support) must fit in the image.
     int margin() const;
 
-private:
+  private:
     struct Marker;
     MarkerOptions options_;
     std::vector<Eigen::Vector2d> points_;
@@ -113,8 +115,8 @@ std::optional<double> strongest_edge(const cv::Mat& frame, const Eigen::Vector2d
 // ground-truth outer-eye-corner distance (fgnet68 27 and 32, as error_measure.hpp). Lost markers count at
 // their last position.
 struct MarkerFrameError {
-    double error = 0;       // mean normalised distance
-    double max_error = 0;   // worst point, normalised
+    double error = 0;      // mean normalised distance
+    double max_error = 0;  // worst point, normalised
     double interocular_px = 0;
     std::vector<double> point_error;  // normalised, one per index
 };
