@@ -28,3 +28,14 @@ facecap_add_test(test_downstream_peers
 target_compile_definitions(test_downstream_peers PRIVATE
   FACECAP_MODBUS_PEER="$<TARGET_FILE:facecap_test_modbus_peer>")
 add_dependencies(test_downstream_peers facecap_test_modbus_peer)
+
+# facecapd (firmware_app/src): queues, controller, pipeline on virtual time; the daemon end to end on data.
+facecap_add_test(test_facecapd_queue SOURCES test_facecapd_queue.cpp LIBS facecapd_core LABELS "unit;qemu")
+facecap_add_test(test_facecapd_controller
+  SOURCES test_facecapd_controller.cpp child_process.cpp
+  LIBS facecapd_core
+  LABELS "unit;qemu")
+facecap_add_test(test_facecapd_pipeline
+  SOURCES test_facecapd_pipeline.cpp child_process.cpp
+  LIBS facecapd_core
+  LABELS "unit;qemu")

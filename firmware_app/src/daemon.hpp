@@ -1,0 +1,70 @@
+// facecapd's set-up and main loop: board and model from the command line, the pipeline, Modbus control,
+// the control socket, systemd notification, signals and the end of a host-sim run.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "facecap/board/config.hpp"
+#include "facecap/hal/gpio.hpp"
+#include "tracking_stage.hpp"
+
+namespace facecap::daemon {
+
+// The command line (main.cpp parses it with CLI11).
+struct DaemonArgs {
+    std::filesystem::path board_file;
+    std::vector<std::string> overrides;             // --set KEY=VALUE
+    std::optional<std::filesystem::path> sessions;  // --sessions DIR (else sessions.dir)
+    bool check_config = false;
+    bool virtual_time = false;  // the sim devices run on a virtual clock (tests): no frame is ever dropped
+    std::string init = "auto";  // tracker initialisation of each take: auto | mean | gsa:FILE
+    std::uint64_t min_free_mib = 64;  // a take needs this much free disk space
+    std::size_t frame_queue = 4;      // frames waiting for the tracker before the oldest is dropped
+};
+
+// A configuration problem; what() names the file, the key and the problem.
+class ConfigError : public std::runtime_error {
+  public:
+    using std::runtime_error::runtime_error;
+};
+
+// The board file and command line turned into what the daemon needs.
+struct DaemonConfig {
+    board::BoardConfig board;
+    std::filesystem::path sessions_root;
+    std::filesystem::path model_path;
+    std::string unit;           // unit.id as in the board file
+    std::string session_unit;   // unit.id made a valid session unit name ([A-Za-z0-9_], '-' -> '_')
+    std::uint16_t unit_id = 0;  // packets and status registers: the number unit.id ends with, else 0
+    TrackingOptions tracking;
+    std::string record_frames = "none";
+    bool sim_camera = false, sim_gpio = false;
+    bool finite_source = false;  // a non-looping sim camera: its end of stream ends a host-sim run
+    bool replay = false;         // asfast sim or virtual time: lossless queue, latency from arrival
+    std::vector<hal::ScriptedPress> script;
+    std::optional<std::filesystem::path> points_dir;  // ground truth <camera.sim.path>/../points
+};
+
+// Loads and validates the board file with the overrides. Throws ConfigError (board errors keep their
+// "<file>: <key>: <problem>" text).
+DaemonConfig resolve_config(const DaemonArgs& args);
+
+// Runs facecapd; returns the process exit code (0 ok, 1 configuration or start-up error, 2 a host-sim run
+// that ended in the error state). Expects SIGINT/SIGTERM to be blocked in every thread (main does that).
+int run_daemon(const DaemonArgs& args);
+
+// "host-sim" -> "host_sim"; empty or too long names are cut/filled so the session library accepts them.
+std::string session_unit_name(const std::string& unit_id);
+// The number a unit id ends with ("rpi4-3" -> 3), or 0; clamped to 65535.
+std::uint16_t numeric_unit_id(const std::string& unit_id);
+// control.modbus.allow entries (IPv4 or CIDR) as the single addresses ControlServer takes. A network wider
+// than /22 is cut to its first 1024 addresses (`notes` says so). Throws ConfigError for a bad entry.
+std::vector<std::string> expand_allow_list(const std::vector<std::string>& entries,
+                                           std::vector<std::string>& notes);
+
+}  // namespace facecap::daemon

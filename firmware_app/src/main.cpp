@@ -1,0 +1,47 @@
+// facecapd: the capture-unit daemon (camera -> tracker -> recorder and downstream transports).
+#include <signal.h>
+
+#include <cstdio>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+
+#include "daemon.hpp"
+
+int main(int argc, char** argv) {
+    facecap::daemon::DaemonArgs args;
+    CLI::App app{"facecapd: marker-less facial capture unit daemon (docs/daemon.md)"};
+    app.add_option("--board", args.board_file, "board file (board/boards/*.yaml, /etc/facecap/board.yaml)")
+        ->required();
+    app.add_option("--set", args.overrides, "override a board key: KEY=VALUE (repeatable)");
+    app.add_option("--sessions", args.sessions, "sessions folder (default: the board's sessions.dir)");
+    app.add_flag("--check-config", args.check_config,
+                 "validate the board file and load the model, then exit");
+    app.add_flag("--virtual-time", args.virtual_time,
+                 "sim only: run the sim camera and GPIO on a virtual clock (lossless, for tests)");
+    app.add_option("--init", args.init, "tracker start of each take: auto | mean | gsa:FILE")
+        ->default_val("auto");
+    app.add_option("--min-free-mib", args.min_free_mib, "free disk space a take needs, MiB")->default_val(64);
+    app.add_option("--frame-queue", args.frame_queue,
+                   "frames waiting for the tracker before the oldest is dropped")
+        ->default_val(4)
+        ->check(CLI::Range(1, 1024));
+    app.set_version_flag("--version", "facecapd 0.1.0");
+    CLI11_PARSE(app, argc, argv);
+
+    // SIGINT/SIGTERM are taken synchronously by the main loop (sigtimedwait): blocked here, before any
+    // thread exists, so every thread inherits the mask. A peer closing a socket must not kill us.
+    sigset_t signals;
+    sigemptyset(&signals);
+    sigaddset(&signals, SIGINT);
+    sigaddset(&signals, SIGTERM);
+    pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+    signal(SIGPIPE, SIG_IGN);
+
+    try {
+        return facecap::daemon::run_daemon(args);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "facecapd: fatal: %s\n", e.what());
+        return 1;
+    }
+}

@@ -1,0 +1,518 @@
+// Pipeline: the capture, tracking and recording threads of facecapd.
+#include "pipeline.hpp"
+
+#include <time.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "facecap/session/session_id.hpp"
+
+namespace facecap::daemon {
+
+namespace {
+
+constexpr auto kPoll = std::chrono::milliseconds(100);
+
+std::int64_t steady_ns() {
+    timespec ts{};
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+template <class... Ts>
+struct Overloaded : Ts... {
+    using Ts::operator()...;
+};
+template <class... Ts>
+Overloaded(Ts...) -> Overloaded<Ts...>;
+
+std::string format_ms(double v) {
+    if (!std::isfinite(v)) return "n/a";
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.2f", v);
+    return buf;
+}
+
+}  // namespace
+
+std::uint64_t peak_resident_kib() {
+    std::ifstream f("/proc/self/status");
+    std::string line;
+    while (std::getline(f, line)) {
+        if (line.rfind("VmHWM:", 0) == 0) {
+            std::istringstream in(line.substr(6));
+            std::uint64_t kib = 0;
+            in >> kib;
+            return kib;
+        }
+    }
+    return 0;
+}
+
+Pipeline::Pipeline(PipelineOptions options, hal::Camera& camera, hal::Gpio& gpio, hal::Clock& clock,
+                   Controller& controller, FrameProcessor& processor, ErrorMeasure* error,
+                   std::vector<SenderRef> senders)
+    : opt_(std::move(options)),
+      camera_(camera),
+      gpio_(gpio),
+      clock_(clock),
+      controller_(controller),
+      processor_(processor),
+      error_(error),
+      senders_(std::move(senders)),
+      frames_(opt_.frame_queue_capacity, opt_.overflow),
+      records_(opt_.record_queue_capacity) {
+    opt_.info.au_names = processor_.au_names();
+}
+
+Pipeline::~Pipeline() {
+    stop();
+}
+
+void Pipeline::log(const std::string& line) const {
+    if (opt_.log) opt_.log(line);
+}
+
+void Pipeline::start() {
+    if (started_) return;
+    camera_.start();
+    started_ = true;
+    recording_ = std::thread([this] { recording_loop(); });
+    tracking_ = std::thread([this] { tracking_loop(); });
+    capture_ = std::thread([this] { capture_loop(); });
+}
+
+void Pipeline::stop() {
+    if (!started_ || stopped_) return;
+    stopped_ = true;
+    stop_capture_ = true;
+    if (capture_.joinable()) capture_.join();
+    frames_.close();  // tracking drains what is queued, then ends
+    if (tracking_.joinable()) tracking_.join();
+    records_.close();  // recording drains, closes an open take, then ends
+    if (recording_.joinable()) recording_.join();
+    camera_.stop();
+}
+
+std::vector<TransportTally> Pipeline::tally() const {
+    std::vector<TransportTally> t;
+    for (const auto& s : senders_) {
+        const downstream::SenderStats st = s.sender->stats();
+        t.push_back({st.offered, st.sent, st.lost, st.decimated});
+    }
+    return t;
+}
+
+downstream::StatusSnapshot Pipeline::status() const {
+    std::lock_guard lock(status_mu_);
+    return status_;
+}
+
+std::optional<session::Summary> Pipeline::last_summary() const {
+    std::lock_guard lock(status_mu_);
+    return last_summary_;
+}
+
+// ---- capture thread ----
+
+void Pipeline::poll_gpio() {
+    while (auto e = gpio_.poll_event()) {
+        if (e->kind != hal::ButtonEvent::Kind::press) continue;
+        if (e->origin.rfind("script:", 0) == 0) ++script_presses_;
+        controller_.button(e->origin);
+    }
+    const hal::LedState want = led_state_for(controller_.led());
+    if (want != led_shown_) {
+        gpio_.set_led(want);
+        led_shown_ = want;
+    }
+}
+
+void Pipeline::apply_pending(bool& active, std::uint64_t& camera_dropped, std::uint64_t& unrecorded_base) {
+    for (PendingAction& a : controller_.take_pending()) {
+        if (a.kind == PendingAction::Kind::Begin) {
+            active = true;
+            camera_dropped = 0;
+            unrecorded_base = frames_.stats().unrecorded;
+            frames_.push_marker(std::move(a.begin));
+        } else {
+            active = false;
+            SessionEnd end;
+            end.reason = std::move(a.reason);
+            end.camera_dropped = camera_dropped;
+            end.unrecorded = frames_.stats().unrecorded - unrecorded_base;
+            frames_.push_marker(std::move(end));
+        }
+    }
+}
+
+void Pipeline::capture_loop() {
+    bool active = false;
+    std::uint64_t camera_dropped = 0, unrecorded_base = 0;
+    std::uint64_t errors = 0;
+    bool ended = false;
+    std::int64_t next_restart = 0;
+    while (!stop_capture_) {
+        ++hb_capture_;
+        poll_gpio();
+        apply_pending(active, camera_dropped, unrecorded_base);
+        if (ended) {
+            // A finite source is over: keep serving the button (the sim script's clock-timed presses too).
+            if (auto e = gpio_.wait_event(std::chrono::nanoseconds(kPoll).count())) {
+                if (e->kind == hal::ButtonEvent::Kind::press) {
+                    if (e->origin.rfind("script:", 0) == 0) ++script_presses_;
+                    controller_.button(e->origin);
+                }
+            }
+            continue;
+        }
+        hal::Frame frame;
+        const hal::CaptureStatus st = camera_.next(frame, std::chrono::nanoseconds(kPoll).count());
+        switch (st) {
+            case hal::CaptureStatus::ok: {
+                const std::int64_t arrival = steady_ns();
+                gpio_.on_frame(frame.sequence);
+                poll_gpio();  // a press scripted for this frame applies to this frame
+                apply_pending(active, camera_dropped, unrecorded_base);
+                if (!active) break;  // idle: frames are neither tracked nor recorded
+                camera_dropped += frame.dropped_before;
+                CapturedFrame f;
+                f.seq = frame.sequence;
+                f.mono_ns = frame.monotonic_ns;
+                f.real_ns = frame.realtime_ns;
+                f.latency_start_ns = opt_.latency_from_arrival ? arrival : frame.monotonic_ns;
+                f.stem = std::move(frame.source);
+                f.luma = frame.luma;
+                f.buffer = std::move(frame.buffer);
+                frames_.push_frame(std::move(f));
+                break;
+            }
+            case hal::CaptureStatus::timeout:
+                break;
+            case hal::CaptureStatus::end_of_stream:
+                ended = true;
+                camera_ended_ = true;
+                log("camera: end of stream");
+                gpio_.on_end_of_stream();
+                poll_gpio();
+                apply_pending(active, camera_dropped, unrecorded_base);
+                controller_.notify();
+                break;
+            case hal::CaptureStatus::error:
+                // One bad frame (the stream goes on); say so now and then, not 60 times a second.
+                if (errors++ % 100 == 0)
+                    log("camera: " + camera_.last_error() + " (" + std::to_string(errors) +
+                        " errors so far)");
+                break;
+            case hal::CaptureStatus::disconnected:
+            case hal::CaptureStatus::not_started: {
+                const std::int64_t now = steady_ns();
+                if (now >= next_restart) {
+                    if (controller_.state() != session::SessionState::Error)
+                        controller_.fault("camera " + std::string(hal::capture_status_name(st)) + ": " +
+                                          camera_.last_error());
+                    next_restart = now + 1'000'000'000;
+                    camera_.stop();
+                    try {
+                        camera_.start();
+                        log("camera: restarted");
+                    } catch (const std::exception& e) {
+                        log(std::string("camera: restart failed: ") + e.what());
+                    }
+                } else {
+                    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+                }
+                break;
+            }
+        }
+    }
+    // Whatever the controller still asked for goes into the stream (the shutdown stop in particular).
+    apply_pending(active, camera_dropped, unrecorded_base);
+}
+
+// ---- tracking thread ----
+
+void Pipeline::tracking_loop() {
+    bool in_take = false, note_pending = false;
+    std::uint32_t session_number = 0;
+    session::LatencyStats latency;
+    std::uint64_t tracked = 0, dropped = 0, frames = 0;
+    std::int64_t first_mono = 0, last_mono = 0;
+    std::int64_t next_quantiles = 0;
+    std::array<std::uint8_t, downstream::kPacketSize> image{};
+    for (;;) {
+        ++hb_tracking_;
+        std::optional<PipelineItem> item = frames_.pop(kPoll);
+        if (!item) {
+            if (frames_.drained()) break;
+            continue;
+        }
+        std::visit(Overloaded{
+                       [&](SessionBegin& b) {
+                           processor_.begin_take();
+                           in_take = true;
+                           note_pending = true;
+                           session_number = b.number;
+                           latency.clear();
+                           tracked = dropped = frames = 0;
+                           b.transports = tally();
+                           {
+                               std::lock_guard lock(status_mu_);
+                               status_.running = true;
+                               status_.session_id = b.number;
+                               status_.frames_tracked = status_.frames_dropped = 0;
+                               status_.fps = status_.latency_p50_ms = status_.latency_p99_ms = 0;
+                           }
+                           records_.push(std::move(b));
+                       },
+                       [&](SessionEnd& e) {
+                           in_take = false;
+                           e.transports = tally();
+                           {
+                               std::lock_guard lock(status_mu_);
+                               status_.running = false;
+                               status_.latency_p50_ms = static_cast<float>(latency.p50_ms());
+                               status_.latency_p99_ms = static_cast<float>(latency.p99_ms());
+                           }
+                           records_.push(std::move(e));
+                       },
+                       [&](CapturedFrame& f) {
+                           if (!in_take) return;  // cannot happen: frames only follow a Begin
+                           RecordRow r;
+                           r.row.seq = f.seq;
+                           r.row.mono_ns = f.mono_ns;
+                           r.row.real_ns = f.real_ns;
+                           r.row.stem = f.stem;
+                           downstream::ParamPacket packet;
+                           packet.unit_id = opt_.unit_id;
+                           packet.session_id = session_number;
+                           packet.frame_seq = f.seq;
+                           packet.mono_ns = f.mono_ns;
+                           packet.real_ns = f.real_ns;
+                           const bool was_dropped = f.dropped;
+                           if (was_dropped) {
+                               r.row.state = static_cast<std::uint8_t>(session::FrameState::Dropped);
+                               processor_.fill_dropped(packet);
+                               ++dropped;
+                           } else {
+                               processor_.track(f.luma, r.row, r.params, packet);
+                               if (note_pending) {
+                                   r.event = processor_.init_note();
+                                   note_pending = false;
+                               }
+                               if (r.row.state == static_cast<std::uint8_t>(session::FrameState::Tracking))
+                                   ++tracked;
+                               if (opt_.frame_writer && luma_in_flight_ < opt_.luma_in_flight) {
+                                   r.luma = f.luma.clone();
+                                   ++luma_in_flight_;
+                               } else if (opt_.frame_writer) {
+                                   ++images_skipped_;
+                               }
+                           }
+                           f.drop_image();  // the camera's buffer goes back before the packet is sent
+                           downstream::encode_into(packet, image);
+                           for (const auto& s : senders_) s.sender->offer_encoded(image);
+                           const std::int64_t done = steady_ns();
+                           // Dropped frames' packets are not latency samples (they measure the queue).
+                           if (!was_dropped) {
+                               const std::int64_t lat = done - f.latency_start_ns;
+                               r.row.done_ns = f.mono_ns + lat;
+                               latency.add_ns(lat);
+                           }
+                           if (frames == 0) first_mono = f.mono_ns;
+                           last_mono = f.mono_ns;
+                           ++frames;
+                           {
+                               std::lock_guard lock(status_mu_);
+                               status_.frame_state = r.row.state;
+                               status_.frames_tracked = tracked;
+                               status_.frames_dropped = dropped;
+                               if (!was_dropped) status_.last_residual = r.row.residual;
+                               if (frames > 1 && last_mono > first_mono)
+                                   status_.fps =
+                                       static_cast<float>(static_cast<double>(frames - 1) * 1e9 /
+                                                          static_cast<double>(last_mono - first_mono));
+                               // Quantiles scan the histogram: once a second is plenty for the registers.
+                               if (done >= next_quantiles) {
+                                   status_.latency_p50_ms = static_cast<float>(latency.p50_ms());
+                                   status_.latency_p99_ms = static_cast<float>(latency.p99_ms());
+                                   next_quantiles = done + 1'000'000'000;
+                               }
+                           }
+                           records_.push(std::move(r));
+                       },
+                   },
+                   *item);
+    }
+}
+
+// ---- recording thread ----
+
+void Pipeline::update_transport_counters(bool final, const std::vector<TransportTally>& end_tally) {
+    if (!recorder_) return;
+    const std::vector<TransportTally> now = tally();
+    for (std::size_t i = 0; i < senders_.size() && i < now.size(); ++i) {
+        const TransportTally b = i < begin_.transports.size() ? begin_.transports[i] : TransportTally{};
+        std::uint64_t sent = now[i].sent - b.sent, lost = now[i].lost - b.lost;
+        if (final && i < end_tally.size()) {
+            // Everything this take offered is sent, decimated or (when it never went out) lost.
+            const std::uint64_t offered = end_tally[i].offered - b.offered;
+            sent = std::min(sent, offered);
+            const std::uint64_t decimated = std::min(now[i].decimated - b.decimated, offered - sent);
+            lost = offered - sent - decimated;
+            recorder_->event("transport " + senders_[i].name + " (" + senders_[i].sender->name() +
+                             "): offered " + std::to_string(offered) + ", sent " + std::to_string(sent) +
+                             ", lost " + std::to_string(lost) + ", decimated " + std::to_string(decimated) +
+                             (senders_[i].sender->stats().last_error.empty()
+                                  ? std::string()
+                                  : ", last error: " + senders_[i].sender->stats().last_error));
+        }
+        recorder_->set_transport_counters(senders_[i].name, sent, lost);
+    }
+}
+
+void Pipeline::open_take(const SessionBegin& begin) {
+    begin_ = begin;
+    fault_reported_ = false;
+    images_skipped_ = 0;
+    if (error_) error_->begin_take();
+    session::SessionInfo info = opt_.info;
+    info.take = begin.take;
+    info.start_mono_ns = begin.start_mono_ns;
+    info.start_real_ns = begin.start_real_ns;
+    session::RecorderOptions ro = opt_.recorder;
+    try {
+        if (opt_.frame_writer) ro.frame_writer = opt_.frame_writer();
+        recorder_.emplace(session::SessionRecorder::open_new(opt_.sessions_root, info, ro));
+    } catch (const std::exception& e) {
+        recorder_.reset();
+        log(std::string("session: cannot start the take: ") + e.what());
+        controller_.fault(std::string("cannot start the take: ") + e.what());
+        fault_reported_ = true;
+        return;
+    }
+    const std::uint64_t free = recorder_->free_bytes_at_start();
+    {
+        std::lock_guard lock(status_mu_);
+        status_.free_disk_bytes = free;
+    }
+    recorder_->event("free disk space before the take: " + std::to_string(free) + " bytes (" +
+                     std::to_string(free / (1024 * 1024)) + " MiB)");
+    if (!begin.expected_id.empty() && recorder_->id() != begin.expected_id)
+        recorder_->event("note: packets carry session number " + std::to_string(begin.number) +
+                         " of the expected id " + begin.expected_id);
+    log("session " + recorder_->id() + " started in " + recorder_->dir().string() + " (scene=\"" +
+        info.take.scene + "\" take=\"" + info.take.take + "\" actor=\"" + info.take.actor + "\", free disk " +
+        std::to_string(free / (1024 * 1024)) + " MiB)");
+}
+
+void Pipeline::close_take(const SessionEnd& end) {
+    if (!recorder_) {
+        controller_.stop_complete("");
+        return;
+    }
+    // Give the senders up to 1.5 s to deliver the take's last packets before the counters are final.
+    const std::int64_t deadline = steady_ns() + 1'500'000'000;
+    for (;;) {
+        bool idle = true;
+        for (const auto& s : senders_) idle = idle && s.sender->stats().queued == 0;
+        if (idle || steady_ns() >= deadline) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    update_transport_counters(true, end.transports);
+    recorder_->event("stop: " + end.reason);
+    if (end.camera_dropped)
+        recorder_->event("camera lost " + std::to_string(end.camera_dropped) + " frames before capture");
+    if (images_skipped_)
+        recorder_->event(std::to_string(images_skipped_) + " frame images not recorded (recorder behind)");
+    if (end.unrecorded)
+        recorder_->event(std::to_string(end.unrecorded) + " dropped frames got no row (queue limit)");
+    std::vector<std::pair<std::string, double>> extra;
+    if (error_)
+        for (auto& kv : error_->summary()) extra.push_back(kv);
+    extra.emplace_back("camera_dropped", static_cast<double>(end.camera_dropped));
+    extra.emplace_back("frame_queue_capacity", static_cast<double>(opt_.frame_queue_capacity));
+    if (opt_.extra_summary)
+        for (auto& kv : opt_.extra_summary()) extra.push_back(kv);
+    const session::Summary s = recorder_->close(extra);
+    const std::string id = recorder_->id();
+    const std::filesystem::path dir = recorder_->dir();
+    recorder_.reset();
+    std::string line = "session " + id + " closed: " + std::to_string(s.frames_captured) +
+                       " frames captured, " + std::to_string(s.frames_tracked) + " tracked, " +
+                       std::to_string(s.frames_lost) + " lost, " + std::to_string(s.frames_dropped) +
+                       " dropped, " + format_ms(s.fps) + " fps, latency p50 " + format_ms(s.latency_ms_p50) +
+                       " ms p99 " + format_ms(s.latency_ms_p99) + " ms";
+    for (const auto& [name, c] : s.transports)
+        line += ", " + name + " sent " + std::to_string(c.sent) + " lost " + std::to_string(c.lost);
+    for (const auto& [k, v] : s.extra)
+        if (k == "error_mean" || k == "error_max") line += ", " + k + " " + std::to_string(v);
+    if (!s.error.empty()) line += ", error: " + s.error;
+    log(line + " -> " + (dir / "summary.json").string());
+    {
+        std::lock_guard lock(status_mu_);
+        last_summary_ = s;
+    }
+    ++takes_closed_;
+    controller_.stop_complete(id);
+}
+
+void Pipeline::recording_loop() {
+    std::int64_t next_counters = 0, next_disk = 0;
+    for (;;) {
+        ++hb_recording_;
+        std::optional<RecordItem> item = records_.pop(kPoll);
+        const std::int64_t now = steady_ns();
+        if (recorder_ && now >= next_counters) {
+            update_transport_counters(false, {});
+            next_counters = now + 1'000'000'000;
+        }
+        if (now >= next_disk) {
+            next_disk = now + 5'000'000'000LL;
+            try {
+                const std::uint64_t free = session::free_disk_bytes(opt_.sessions_root);
+                std::lock_guard lock(status_mu_);
+                status_.free_disk_bytes = free;
+            } catch (const std::exception&) {
+                // The root may not exist before the first take.
+            }
+        }
+        if (!item) {
+            if (records_.drained()) break;
+            if (recorder_) recorder_->sync_if_due(clock_.monotonic_ns());
+            continue;
+        }
+        std::visit(
+            Overloaded{
+                [&](SessionBegin& b) {
+                    if (recorder_) close_take(SessionEnd{"a new take started", b.transports, 0, 0});
+                    open_take(b);
+                },
+                [&](SessionEnd& e) { close_take(e); },
+                [&](RecordRow& r) {
+                    if (!r.luma.empty()) --luma_in_flight_;
+                    if (error_) error_->add(r.row.stem, r.params);
+                    if (!recorder_) return;
+                    if (!r.event.empty()) recorder_->event(r.event);
+                    recorder_->append(r.row);
+                    if (!r.luma.empty())
+                        recorder_->append_luma(r.row.seq, r.luma.data, r.luma.cols, r.luma.rows,
+                                               static_cast<int>(r.luma.step));
+                    if (recorder_->failed() && !fault_reported_) {
+                        fault_reported_ = true;
+                        log("session " + recorder_->id() + ": recording failed: " + recorder_->error());
+                        controller_.fault("recording failed: " + recorder_->error());
+                    }
+                },
+            },
+            *item);
+    }
+    if (recorder_) close_take(SessionEnd{"facecapd stopped", tally(), 0, 0});
+}
+
+}  // namespace facecap::daemon

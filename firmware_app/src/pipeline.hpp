@@ -1,0 +1,129 @@
+// Pipeline: facecapd's real-time threads. capture -> (FrameQueue) -> tracking -> (BoundedQueue) -> recording,
+// with one SenderThread per transport fed from the tracking thread. Session markers travel in the stream.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <utility>
+#include <vector>
+
+#include "controller.hpp"
+#include "facecap/downstream/control_server.hpp"
+#include "facecap/downstream/sender_thread.hpp"
+#include "facecap/hal/camera.hpp"
+#include "facecap/hal/clock.hpp"
+#include "facecap/hal/gpio.hpp"
+#include "facecap/session/latency.hpp"
+#include "facecap/session/recorder.hpp"
+#include "frame_queue.hpp"
+#include "tracking_stage.hpp"
+
+namespace facecap::daemon {
+
+struct PipelineOptions {
+    // DropOldest for real-time sources; Block for replays (asfast sim, virtual time), which lose nothing.
+    FrameQueue::Overflow overflow = FrameQueue::Overflow::DropOldest;
+    std::size_t frame_queue_capacity = 4;      // frames with images waiting for the tracker
+    std::size_t record_queue_capacity = 2048;  // rows waiting for the recorder (about 80 s at 25 fps)
+    std::size_t luma_in_flight = 8;  // record.frames copies waiting; beyond, a frame's image is skipped
+    // Latency from the frame's arrival at the capture thread instead of its timestamp (replays, whose
+    // timestamps are made up).
+    bool latency_from_arrival = false;
+    std::filesystem::path sessions_root;
+    session::SessionInfo info;          // unit, board, model, camera, au_names; take and times come per take
+    session::RecorderOptions recorder;  // fsync policy, min_free_bytes, clocks (frame_writer: see below)
+    std::function<std::shared_ptr<session::FrameWriter>()> frame_writer;  // one per take; empty: none
+    std::uint16_t unit_id = 0;                                            // in every packet
+    std::function<void(const std::string&)> log;                          // stderr / journal
+    // More summary.json keys at close (e.g. resident memory).
+    std::function<std::vector<std::pair<std::string, double>>()> extra_summary;
+};
+
+struct SenderRef {
+    std::string name;  // summary.json key: modbus_tcp, modbus_rtu, udp
+    downstream::SenderThread* sender = nullptr;
+};
+
+class Pipeline {
+  public:
+    // Everything passed by reference must outlive the pipeline. `error` may be null.
+    Pipeline(PipelineOptions options, hal::Camera& camera, hal::Gpio& gpio, hal::Clock& clock,
+             Controller& controller, FrameProcessor& processor, ErrorMeasure* error,
+             std::vector<SenderRef> senders);
+    ~Pipeline();
+    Pipeline(const Pipeline&) = delete;
+    Pipeline& operator=(const Pipeline&) = delete;
+
+    // Starts the camera and the three threads. Throws hal::CameraError when the camera cannot start.
+    void start();
+    // Ends capture at once; tracking and recording finish what is queued. A take still open (no stop came
+    // through) is closed by the recording thread. Idempotent.
+    void stop();
+
+    bool camera_ended() const { return camera_ended_; }               // a finite source reached its end
+    std::uint64_t script_presses() const { return script_presses_; }  // presses from the sim GPIO script
+    downstream::StatusSnapshot status() const;
+    // The summary of the last closed take, and how many takes were closed.
+    std::optional<session::Summary> last_summary() const;
+    std::uint64_t takes_closed() const { return takes_closed_; }
+    // Loop counters of the three threads (the watchdog is fed only while all of them move).
+    std::array<std::uint64_t, 3> heartbeats() const { return {hb_capture_, hb_tracking_, hb_recording_}; }
+    FrameQueue::Stats frame_queue_stats() const { return frames_.stats(); }
+
+  private:
+    void capture_loop();
+    void tracking_loop();
+    void recording_loop();
+    void poll_gpio();
+    void apply_pending(bool& active, std::uint64_t& camera_dropped, std::uint64_t& unrecorded_base);
+    std::vector<TransportTally> tally() const;
+    void log(const std::string& line) const;
+
+    // Recording thread helpers.
+    void open_take(const SessionBegin& begin);
+    void close_take(const SessionEnd& end);
+    void update_transport_counters(bool final, const std::vector<TransportTally>& end_tally);
+
+    PipelineOptions opt_;
+    hal::Camera& camera_;
+    hal::Gpio& gpio_;
+    hal::Clock& clock_;
+    Controller& controller_;
+    FrameProcessor& processor_;
+    ErrorMeasure* error_;
+    std::vector<SenderRef> senders_;
+
+    FrameQueue frames_;
+    BoundedQueue<RecordItem> records_;
+    std::atomic<bool> stop_capture_{false};
+    std::atomic<bool> camera_ended_{false};
+    std::atomic<std::uint64_t> script_presses_{0};
+    std::atomic<std::uint64_t> hb_capture_{0}, hb_tracking_{0}, hb_recording_{0};
+    std::atomic<std::size_t> luma_in_flight_{0};
+    std::atomic<std::uint64_t> takes_closed_{0};
+    std::thread capture_, tracking_, recording_;
+    bool started_ = false, stopped_ = false;
+    hal::LedState led_shown_ = hal::LedState::off;
+
+    mutable std::mutex status_mu_;
+    downstream::StatusSnapshot status_;
+    std::optional<session::Summary> last_summary_;
+
+    // Recording thread state.
+    std::optional<session::SessionRecorder> recorder_;
+    SessionBegin begin_;
+    bool fault_reported_ = false;
+    std::atomic<std::uint64_t> images_skipped_{0};
+};
+
+// VmHWM (peak resident memory) of this process in KiB from /proc/self/status; 0 if unknown.
+std::uint64_t peak_resident_kib();
+
+}  // namespace facecap::daemon

@@ -1,0 +1,183 @@
+// TrackingStage and LandmarkErrorMeasure: the tracker, take initialisation, smoothing, error measure.
+#include "tracking_stage.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <system_error>
+
+#include "facecap/tracker/error.hpp"
+#include "facecap/tracker/gsa.hpp"
+#include "facecap/tracker/landmarks.hpp"
+
+namespace facecap::daemon {
+
+namespace ft = facecap::tracker;
+
+tracker::FaceParams read_gsa_params(const tracker::ModelBundle& bundle, const std::filesystem::path& file) {
+    ft::Pose pose;
+    std::vector<double> sigma, alpha;
+    ft::from_gsa(bundle.model, ft::read_gsa(file), file.string(), pose, sigma, alpha);
+    return {pose, ft::select_alpha(bundle.selection, alpha)};
+}
+
+TrackingStage::TrackingStage(const tracker::ModelBundle& bundle, TrackingOptions options)
+    : bundle_(bundle),
+      options_(std::move(options)),
+      tracker_(ft::make_tracker(bundle, options_.kind, options_.config)),
+      smoother_(ft::default_spans(ft::FaceParams::kPoseDims + bundle.selection.size())) {
+    if (options_.init.rfind("gsa:", 0) == 0) {
+        gsa_init_ = read_gsa_params(bundle_, options_.init.substr(4));
+    } else if (options_.init != "auto" && options_.init != "mean") {
+        throw std::invalid_argument("tracker init '" + options_.init + "' must be auto, mean or gsa:FILE");
+    }
+    last_sent_ = bundle_.mean_params.to_vector();
+}
+
+std::vector<std::string> TrackingStage::au_names() const {
+    std::vector<std::string> names;
+    for (int i : bundle_.selection.indices())
+        names.push_back(bundle_.model.animation_units[static_cast<std::size_t>(i)].key);
+    return names;
+}
+
+void TrackingStage::begin_take() {
+    need_init_ = true;
+    smoother_.reset();
+    last_sent_ = bundle_.mean_params.to_vector();
+    last_view_ = 0;
+}
+
+std::vector<double> TrackingStage::output_lag_frames() const {
+    std::vector<double> lag;
+    const int dims = ft::FaceParams::kPoseDims + bundle_.selection.size();
+    for (int k = 0; k < dims; ++k) lag.push_back(options_.smoothing ? smoother_.lag_frames(k) : 0.0);
+    return lag;
+}
+
+tracker::FaceParams TrackingStage::initial_params(const cv::Mat& first) {
+    if (gsa_init_) {
+        init_note_ = "tracker initialised from " + options_.init.substr(4);
+        return *gsa_init_;
+    }
+    const ft::FaceParams m = bundle_.mean_params;
+    if (options_.init == "mean") {
+        init_note_ = "tracker initialised at the model's mean parameters";
+        return m;
+    }
+    // The multi-start search of `facecap track --init auto` (same grid, same order, best relative residual),
+    // so a take's rows can be reproduced on the host.
+    ft::TrackResult best;
+    best.relative = 1e300;
+    for (double fs : {0.8, 1.0, 1.25})
+        for (double dy : {-0.15, 0.0, 0.15})
+            for (double dx : {-0.2, -0.1, 0.0, 0.1, 0.2}) {
+                ft::FaceParams s = m;
+                s.pose.scale *= fs;
+                s.pose.tx = first.cols * (0.5 + dx);
+                s.pose.ty = first.rows * (0.5 + dy);
+                const ft::TrackResult r = tracker_->fit(first, s, tracker_->choose_view(s.pose.ry, -1));
+                if (r.relative < best.relative) best = r;
+            }
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "tracker initialised by the automatic search (45 starts), quality %.3f",
+                  best.relative);
+    init_note_ = buf;
+    return best.params;
+}
+
+void TrackingStage::fill_packet(downstream::ParamPacket& packet, const Eigen::VectorXd& p, std::uint8_t state,
+                                int view, double residual, int iterations) const {
+    packet.state = state;
+    packet.view_id = static_cast<std::uint8_t>(view);
+    packet.rx = static_cast<float>(p[0]);
+    packet.ry = static_cast<float>(p[1]);
+    packet.rz = static_cast<float>(p[2]);
+    packet.scale = static_cast<float>(p[3]);
+    packet.tx = static_cast<float>(p[4]);
+    packet.ty = static_cast<float>(p[5]);
+    const int aus = static_cast<int>(p.size()) - ft::FaceParams::kPoseDims;
+    packet.au_count = static_cast<std::uint8_t>(std::min<int>(aus, static_cast<int>(downstream::kMaxAus)));
+    packet.au.fill(0.0f);
+    for (int k = 0; k < packet.au_count; ++k)
+        packet.au[static_cast<std::size_t>(k)] = static_cast<float>(p[6 + k]);
+    packet.residual = static_cast<float>(residual);
+    packet.iterations = static_cast<std::uint16_t>(std::clamp(iterations, 0, 65535));
+}
+
+void TrackingStage::track(const cv::Mat& luma, session::FrameRow& row, std::vector<double>& params,
+                          downstream::ParamPacket& packet) {
+    if (need_init_) {
+        tracker_->reset(initial_params(luma));
+        need_init_ = false;
+    }
+    const ft::TrackResult r = tracker_->track(luma);
+    std::uint8_t state = static_cast<std::uint8_t>(r.state);
+    if (options_.lost_residual && r.residual > *options_.lost_residual)
+        state = static_cast<std::uint8_t>(session::FrameState::Lost);
+
+    const Eigen::VectorXd p = r.params.to_vector();
+    row.state = state;
+    row.view = static_cast<std::uint8_t>(r.view);
+    row.rx = r.params.pose.rx;
+    row.ry = r.params.pose.ry;
+    row.rz = r.params.pose.rz;
+    row.scale = r.params.pose.scale;
+    row.tx = r.params.pose.tx;
+    row.ty = r.params.pose.ty;
+    row.au.assign(r.params.alpha.begin(), r.params.alpha.end());
+    row.residual = static_cast<float>(r.residual);
+    row.iterations = static_cast<std::uint16_t>(std::clamp(r.iterations, 0, 65535));
+    params.assign(p.data(), p.data() + p.size());
+
+    // Live output: smoothed while tracking, provisional raw values while recovering, the last good
+    // values when lost (docs/protocol.md: lost repeats the last good values).
+    if (state == static_cast<std::uint8_t>(session::FrameState::Tracking)) {
+        last_sent_ = options_.smoothing ? smoother_.push(p) : p;
+        last_view_ = r.view;
+        fill_packet(packet, last_sent_, state, r.view, r.residual, r.iterations);
+    } else if (state == static_cast<std::uint8_t>(session::FrameState::Recovering)) {
+        fill_packet(packet, p, state, r.view, r.residual, r.iterations);
+    } else {
+        fill_packet(packet, last_sent_, state, last_view_, r.residual, r.iterations);
+    }
+}
+
+void TrackingStage::fill_dropped(downstream::ParamPacket& packet) {
+    fill_packet(packet, last_sent_, downstream::FrameState::Dropped, last_view_, 0.0, 0);
+}
+
+LandmarkErrorMeasure::LandmarkErrorMeasure(const tracker::ModelBundle& bundle,
+                                           std::filesystem::path points_dir)
+    : shaped_(bundle.model, bundle.base(), bundle.selection), points_dir_(std::move(points_dir)) {}
+
+void LandmarkErrorMeasure::add(const std::string& stem, const std::vector<double>& params) {
+    if (stem.empty()) return;
+    const std::filesystem::path truth_file = points_dir_ / (stem + ".pts");
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(truth_file, ec)) return;
+    ft::Landmarks truth;
+    try {
+        truth = ft::read_pts(truth_file);
+    } catch (const std::exception&) {
+        return;  // a damaged ground-truth file is not scored (the take goes on)
+    }
+    if (params.empty()) {
+        scores_.push_back(ft::score_frame(nullptr, truth));
+        return;
+    }
+    const Eigen::VectorXd p =
+        Eigen::Map<const Eigen::VectorXd>(params.data(), static_cast<Eigen::Index>(params.size()));
+    const Eigen::Matrix2Xd v = shaped_.project(ft::FaceParams::from_vector(p));
+    scores_.push_back(ft::score_frame(&v, truth));
+}
+
+std::vector<std::pair<std::string, double>> LandmarkErrorMeasure::summary() const {
+    if (scores_.empty()) return {};
+    const ft::ErrorSummary s = ft::summarize(scores_);
+    return {{"error_frames", s.frames},    {"error_missing", s.missing}, {"error_mean", s.mean},
+            {"error_median", s.median},    {"error_p90", s.p90},         {"error_max", s.max},
+            {"error_over_0_05", s.over05}, {"error_over_0_10", s.over10}};
+}
+
+}  // namespace facecap::daemon

@@ -1,0 +1,199 @@
+// facecapd's controller: button and Modbus events -> session markers, metadata, disk checks, faults (virtual
+// time).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "child_process.hpp"
+#include "controller.hpp"
+#include "daemon.hpp"
+#include "facecap/hal/clock.hpp"
+
+using namespace facecap;
+using namespace facecap::daemon;
+using session::SessionState;
+
+namespace {
+
+struct Fixture {
+    test::TempDir dir;
+    hal::VirtualClock clock{5'000'000'000, 1'717'236'000'000'000'000LL - 5'000'000'000};
+    std::uint64_t free_bytes = 1ull << 40;
+    std::vector<std::string> log;
+    Controller controller{options()};
+
+    ControllerOptions options() {
+        ControllerOptions o;
+        o.sessions_root = std::filesystem::path(dir.path()) / "sessions";
+        o.unit = "hmc01";
+        o.min_free_bytes = 1000;
+        o.clock = &clock;
+        o.log = [this](const std::string& l) { log.push_back(l); };
+        o.free_bytes = [this](const std::filesystem::path&) { return free_bytes; };
+        return o;
+    }
+};
+
+}  // namespace
+
+TEST(FacecapdController, ButtonTogglesTakesInStreamOrder) {
+    Fixture f;
+    EXPECT_EQ(f.controller.state(), SessionState::Idle);
+    EXPECT_EQ(f.controller.led(), session::LedPattern::Heartbeat);
+    f.controller.button("gpio");
+    EXPECT_EQ(f.controller.state(), SessionState::Tracking);
+    EXPECT_TRUE(f.controller.session_open());
+    auto p = f.controller.take_pending();
+    ASSERT_EQ(p.size(), 1u);
+    EXPECT_EQ(p[0].kind, PendingAction::Kind::Begin);
+    EXPECT_EQ(p[0].begin.number, 1u);
+    EXPECT_EQ(p[0].begin.expected_id, "20240601-100000-hmc01-0001");
+    EXPECT_EQ(p[0].begin.start_mono_ns, 5'000'000'000);
+    EXPECT_EQ(p[0].begin.start_real_ns, 1'717'236'000'000'000'000LL);
+    EXPECT_TRUE(f.controller.take_pending().empty());  // taken once
+
+    f.clock.advance(2'000'000'000);
+    f.controller.button("gpio");
+    EXPECT_EQ(f.controller.state(), SessionState::Stopping);
+    f.controller.button("gpio");  // a bounce or double press while stopping: ignored, not queued
+    p = f.controller.take_pending();
+    ASSERT_EQ(p.size(), 1u);
+    EXPECT_EQ(p[0].kind, PendingAction::Kind::End);
+    EXPECT_NE(p[0].reason.find("gpio"), std::string::npos);
+    EXPECT_TRUE(f.controller.session_open());
+    f.controller.stop_complete("20240601-100000-hmc01-0001");
+    EXPECT_EQ(f.controller.state(), SessionState::Idle);
+    EXPECT_FALSE(f.controller.session_open());
+}
+
+TEST(FacecapdController, StartAndStopInOneBatchKeepTheirOrder) {
+    Fixture f;
+    EXPECT_TRUE(f.controller.control_start("modbus"));
+    EXPECT_FALSE(f.controller.control_start("modbus"));  // already tracking: refused (exception 04)
+    EXPECT_TRUE(f.controller.control_stop("modbus"));
+    auto p = f.controller.take_pending();
+    ASSERT_EQ(p.size(), 2u);
+    EXPECT_EQ(p[0].kind, PendingAction::Kind::Begin);
+    EXPECT_EQ(p[1].kind, PendingAction::Kind::End);
+    EXPECT_FALSE(f.controller.control_stop("modbus"));  // stopping: nothing to stop
+}
+
+TEST(FacecapdController, SessionNumbersFollowTheSessionsFolder) {
+    Fixture f;
+    std::filesystem::create_directories(std::filesystem::path(f.dir.path()) / "sessions" /
+                                        "20240101-000000-other-0007");
+    f.controller.button("gpio");
+    auto p = f.controller.take_pending();
+    ASSERT_EQ(p.size(), 1u);
+    EXPECT_EQ(p[0].begin.number, 8u);
+    EXPECT_EQ(f.controller.session_number(), 8u);
+}
+
+TEST(FacecapdController, MetadataAppliesToTheNextTake) {
+    Fixture f;
+    f.controller.set_take({"kitchen", "7", "Ana"}, "socket");
+    f.controller.button("gpio");
+    auto p = f.controller.take_pending();
+    ASSERT_EQ(p.size(), 1u);
+    EXPECT_EQ(p[0].begin.take, (session::TakeMetadata{"kitchen", "7", "Ana"}));
+    f.controller.set_take({"kitchen", "8", "Ana"}, "modbus");  // during the take: for the next one
+    EXPECT_NE(f.controller.status_line().find("take=\"7\""), std::string::npos);
+    f.controller.button("gpio");
+    f.controller.stop_complete("x");
+    f.controller.button("gpio");
+    p = f.controller.take_pending();
+    ASSERT_EQ(p.size(), 2u);  // the first take's end, the second's begin
+    EXPECT_EQ(p[0].kind, PendingAction::Kind::End);
+    EXPECT_EQ(p[1].begin.take.take, "8");
+}
+
+TEST(FacecapdController, FullDiskTurnsAStartIntoTheErrorState) {
+    Fixture f;
+    f.free_bytes = 999;  // below min_free_bytes
+    EXPECT_FALSE(f.controller.control_start("modbus"));
+    EXPECT_EQ(f.controller.state(), SessionState::Error);
+    EXPECT_EQ(f.controller.led(), session::LedPattern::ErrorFlash);
+    EXPECT_TRUE(f.controller.take_pending().empty());
+    EXPECT_NE(f.controller.last_error().find("disk full"), std::string::npos);
+    bool logged_free = false;
+    for (const auto& l : f.log)
+        logged_free = logged_free || l.find("free disk space before the take: 999") == 0;
+    EXPECT_TRUE(logged_free);
+    // Presses do nothing in Error; a Modbus stop acknowledges it.
+    f.controller.button("gpio");
+    EXPECT_EQ(f.controller.state(), SessionState::Error);
+    EXPECT_TRUE(f.controller.control_stop("modbus"));
+    EXPECT_EQ(f.controller.state(), SessionState::Idle);
+    f.free_bytes = 5000;
+    f.controller.button("gpio");
+    EXPECT_EQ(f.controller.state(), SessionState::Tracking);
+}
+
+TEST(FacecapdController, FaultWhileTrackingStopsTheTake) {
+    Fixture f;
+    f.controller.button("gpio");
+    f.controller.take_pending();
+    f.controller.fault("recording failed: frames.csv: No space left on device");
+    EXPECT_EQ(f.controller.state(), SessionState::Error);
+    auto p = f.controller.take_pending();
+    ASSERT_EQ(p.size(), 1u);
+    EXPECT_EQ(p[0].kind, PendingAction::Kind::End);
+    EXPECT_NE(p[0].reason.find("No space left"), std::string::npos);
+    EXPECT_TRUE(f.controller.session_open());
+    f.controller.stop_complete("s");
+    EXPECT_EQ(f.controller.state(), SessionState::Error);
+    EXPECT_FALSE(f.controller.session_open());
+    EXPECT_TRUE(f.controller.clear_error("socket"));
+    EXPECT_EQ(f.controller.state(), SessionState::Idle);
+}
+
+TEST(FacecapdController, WaitChangeWakesOnEvents) {
+    Fixture f;
+    const std::uint64_t seen = f.controller.changes();
+    f.controller.button("gpio");
+    const auto t0 = std::chrono::steady_clock::now();
+    f.controller.wait_change(seen, std::chrono::seconds(5));
+    EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1));
+}
+
+TEST(FacecapdController, TakeCommandArguments) {
+    const session::TakeMetadata cur{"a", "1", "Bo"};
+    EXPECT_EQ(parse_take_arguments("scene=kitchen take=7 actor=Ana", cur),
+              (session::TakeMetadata{"kitchen", "7", "Ana"}));
+    EXPECT_EQ(parse_take_arguments("  take=2 ", cur), (session::TakeMetadata{"a", "2", "Bo"}));
+    EXPECT_EQ(parse_take_arguments("scene=\"night, \\\"rain\\\"\" actor=", cur),
+              (session::TakeMetadata{"night, \"rain\"", "1", ""}));
+    EXPECT_EQ(parse_take_arguments("", cur), cur);
+    EXPECT_THROW(parse_take_arguments("mood=happy", cur), std::invalid_argument);
+    EXPECT_THROW(parse_take_arguments("scene", cur), std::invalid_argument);
+    EXPECT_THROW(parse_take_arguments("scene=\"open", cur), std::invalid_argument);
+    EXPECT_THROW(parse_take_arguments("actor=" + std::string(33, 'x'), cur), std::invalid_argument);
+}
+
+TEST(FacecapdController, LedStatesForPatterns) {
+    EXPECT_EQ(led_state_for(session::LedPattern::Heartbeat), hal::LedState::idle);
+    EXPECT_EQ(led_state_for(session::LedPattern::Solid), hal::LedState::tracking);
+    EXPECT_EQ(led_state_for(session::LedPattern::FastBlink), hal::LedState::tracking);
+    EXPECT_EQ(led_state_for(session::LedPattern::ErrorFlash), hal::LedState::error);
+}
+
+TEST(FacecapdConfig, UnitNamesAndAllowList) {
+    EXPECT_EQ(session_unit_name("host-sim"), "host_sim");
+    EXPECT_EQ(session_unit_name(""), "unit");
+    EXPECT_EQ(session_unit_name(std::string(40, 'a')).size(), 32u);
+    EXPECT_EQ(numeric_unit_id("rpi4-3"), 3);
+    EXPECT_EQ(numeric_unit_id("host-sim"), 0);
+    EXPECT_EQ(numeric_unit_id("cam99999999"), 65535);
+    std::vector<std::string> notes;
+    EXPECT_EQ(expand_allow_list({"10.0.0.5", "192.168.1.4/31"}, notes),
+              (std::vector<std::string>{"10.0.0.5", "192.168.1.4", "192.168.1.5"}));
+    EXPECT_TRUE(notes.empty());
+    const auto wide = expand_allow_list({"127.0.0.0/8"}, notes);
+    EXPECT_EQ(wide.size(), 1024u);
+    EXPECT_EQ(wide[1], "127.0.0.1");
+    ASSERT_EQ(notes.size(), 1u);
+    EXPECT_NE(notes[0].find("127.0.0.0/8"), std::string::npos);
+    EXPECT_THROW(expand_allow_list({"10.0.0/8"}, notes), ConfigError);
+    EXPECT_THROW(expand_allow_list({"10.0.0.0/33"}, notes), ConfigError);
+    EXPECT_THROW(expand_allow_list({"10.0.0.0/x"}, notes), ConfigError);
+}

@@ -1,0 +1,276 @@
+// facecapd's pipeline with a sim camera on virtual time and a stand-in tracker: rows for every frame,
+// dropped rows when tracking falls behind, nothing dropped in replay mode, packets per frame, luma writers.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "child_process.hpp"
+#include "facecap/hal/camera.hpp"
+#include "facecap/hal/image_io.hpp"
+#include "facecap/hal/sim_gpio.hpp"
+#include "facecap/session/rows_file.hpp"
+#include "frame_writers.hpp"
+#include "pipeline.hpp"
+#include "test_data.hpp"
+
+using namespace facecap;
+using namespace facecap::daemon;
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Stands in for the tracker: parameters from the frame's pixel value, an optional real-time delay.
+class FakeProcessor final : public FrameProcessor {
+  public:
+    explicit FakeProcessor(std::chrono::milliseconds delay) : delay_(delay) {}
+    std::vector<std::string> au_names() const override { return {"AU1", "AU2"}; }
+    void begin_take() override { ++takes; }
+    void track(const cv::Mat& luma, session::FrameRow& row, std::vector<double>& params,
+               downstream::ParamPacket& packet) override {
+        std::this_thread::sleep_for(delay_);
+        const double v = luma.at<std::uint8_t>(0, 0);
+        row.state = 0;
+        row.rx = v;
+        row.scale = 100;
+        row.au = {static_cast<float>(v / 10), 0.5f};
+        row.iterations = 3;
+        params = {v, 0, 0, 100, 0, 0, v / 10, 0.5};
+        packet.state = 0;
+        packet.rx = static_cast<float>(v);
+        last_ = static_cast<float>(v);
+    }
+    void fill_dropped(downstream::ParamPacket& packet) override {
+        packet.state = downstream::FrameState::Dropped;
+        packet.rx = last_;
+    }
+    int takes = 0;
+
+  private:
+    std::chrono::milliseconds delay_;
+    float last_ = 0;
+};
+
+// Counts what reaches the recording thread's error measure.
+class CountingMeasure final : public ErrorMeasure {
+  public:
+    void begin_take() override { fitted = missing = 0; }
+    void add(const std::string&, const std::vector<double>& params) override {
+        ++(params.empty() ? missing : fitted);
+    }
+    std::vector<std::pair<std::string, double>> summary() const override {
+        return {{"test_fitted", static_cast<double>(fitted)}, {"test_missing", static_cast<double>(missing)}};
+    }
+    int fitted = 0, missing = 0;
+};
+
+class RecordingTransport final : public downstream::Transport {
+  public:
+    explicit RecordingTransport(std::shared_ptr<std::vector<downstream::ParamPacket>> out)
+        : out_(std::move(out)) {}
+    std::string name() const override { return "memory"; }
+    bool connect() override { return true; }
+    void disconnect() override {}
+    bool connected() const override { return true; }
+    bool send(const std::vector<std::uint8_t>& bytes) override {
+        auto p = downstream::decode(bytes);
+        if (!p) return false;
+        std::lock_guard lock(mu_);
+        out_->push_back(*p);
+        return true;
+    }
+    std::string last_error() const override { return {}; }
+
+  private:
+    std::mutex mu_;
+    std::shared_ptr<std::vector<downstream::ParamPacket>> out_;
+};
+
+struct PipelineRun {
+    session::Summary summary;
+    std::vector<session::FrameRow> rows;
+    fs::path dir;
+    std::vector<downstream::ParamPacket> packets;
+    int fitted = 0, missing = 0;
+};
+
+// Frames 0..n-1 as 32x24 PGM files whose pixels hold the frame number.
+void write_frames(const fs::path& dir, int n) {
+    fs::create_directories(dir);
+    for (int i = 0; i < n; ++i) {
+        char name[32];
+        std::snprintf(name, sizeof name, "frame_%05d.pgm", i);
+        hal::write_pgm(dir / name, cv::Mat(24, 32, CV_8UC1, cv::Scalar(i)));
+    }
+}
+
+PipelineRun run_pipeline(const test::TempDir& tmp, int frames, FrameQueue::Overflow overflow,
+                         std::chrono::milliseconds delay, const std::string& record = "none") {
+    write_frames(fs::path(tmp.path()) / "frames", frames);
+    hal::VirtualClock clock(1'000'000'000, 1'717'236'000'000'000'000LL, true);
+    hal::CameraOptions co;
+    co.device = (fs::path(tmp.path()) / "frames").string();
+    co.clock = &clock;
+    co.pacing = hal::SimPacing::clock;
+    auto camera = hal::create_camera("sim", co);
+    hal::CameraConfig cc;
+    cc.fps = 25;
+    cc.buffer_count = 4;
+    camera->configure(cc);
+    hal::GpioOptions go;
+    go.clock = &clock;
+    go.sim_script = "start@frame:0, stop@end";
+    auto gpio = hal::make_sim_gpio(go);
+
+    ControllerOptions ko;
+    ko.sessions_root = fs::path(tmp.path()) / "sessions";
+    ko.unit = "test";
+    ko.clock = &clock;
+    Controller controller(ko);
+
+    auto packets = std::make_shared<std::vector<downstream::ParamPacket>>();
+    downstream::SenderConfig sc;
+    sc.queue_capacity = 4096;
+    downstream::SenderThread sender(std::make_unique<RecordingTransport>(packets), sc);
+
+    PipelineOptions po;
+    po.overflow = overflow;
+    po.frame_queue_capacity = 2;
+    po.sessions_root = ko.sessions_root;
+    po.info.unit = "test";
+    po.info.board = "test";
+    po.recorder.mono_clock = [&clock] { return clock.monotonic_ns(); };
+    po.recorder.real_clock = [&clock] { return clock.realtime_ns(); };
+    if (record != "none") po.frame_writer = [record] { return make_frame_writer(record, 32, 24, 25); };
+    po.unit_id = 9;
+    FakeProcessor processor(delay);
+    CountingMeasure measure;
+    Pipeline pipeline(po, *camera, *gpio, clock, controller, processor, &measure, {{"memory", &sender}});
+    pipeline.start();
+    const auto deadline = std::chrono::steady_clock::now() + 60s;
+    while (pipeline.takes_closed() == 0 && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(5ms);
+    EXPECT_EQ(pipeline.takes_closed(), 1u);
+    EXPECT_EQ(controller.state(), session::SessionState::Idle);
+    EXPECT_TRUE(pipeline.camera_ended());
+    EXPECT_EQ(pipeline.script_presses(), 2u);
+    // The capture thread shows the state on the LED within its 100 ms loop.
+    const auto led_deadline = std::chrono::steady_clock::now() + 5s;
+    while (gpio->led() != hal::LedState::idle && std::chrono::steady_clock::now() < led_deadline)
+        std::this_thread::sleep_for(5ms);
+    EXPECT_EQ(gpio->led(), hal::LedState::idle);
+    pipeline.stop();
+    sender.stop();
+
+    PipelineRun r;
+    auto s = pipeline.last_summary();
+    EXPECT_TRUE(s.has_value());
+    if (s) r.summary = *s;
+    r.dir = ko.sessions_root / r.summary.session_id;
+    r.rows = session::read_rows_file(r.dir / "frames.csv");
+    r.packets = *packets;
+    r.fitted = measure.fitted;
+    r.missing = measure.missing;
+    EXPECT_EQ(processor.takes, 1);
+    return r;
+}
+
+double extra(const session::Summary& s, const std::string& key) {
+    for (const auto& [k, v] : s.extra)
+        if (k == key) return v;
+    ADD_FAILURE() << "no " << key << " in the summary";
+    return -1;
+}
+
+}  // namespace
+
+TEST(FacecapdPipeline, SlowTrackerDropsFramesButEveryFrameGetsARow) {
+    test::TempDir tmp;
+    constexpr int kFrames = 40;
+    // Virtual time lets the sim camera run far ahead of a tracker that needs 4 ms of real time per frame.
+    const PipelineRun r = run_pipeline(tmp, kFrames, FrameQueue::Overflow::DropOldest, 4ms);
+    EXPECT_EQ(r.summary.status, "closed");
+    EXPECT_EQ(r.summary.frames_captured, static_cast<std::uint64_t>(kFrames));
+    EXPECT_GT(r.summary.frames_dropped, 0u);
+    EXPECT_EQ(r.summary.frames_tracked + r.summary.frames_dropped, static_cast<std::uint64_t>(kFrames));
+    ASSERT_EQ(r.rows.size(), static_cast<std::size_t>(kFrames));
+    std::uint64_t dropped_rows = 0;
+    for (std::size_t i = 0; i < r.rows.size(); ++i) {
+        const auto& row = r.rows[i];
+        EXPECT_EQ(row.seq, i);
+        EXPECT_EQ(row.mono_ns, 1'000'000'000 + static_cast<std::int64_t>(i) * 40'000'000);
+        if (row.state == 3) {
+            ++dropped_rows;
+            EXPECT_EQ(row.done_ns, 0);  // dropped rows are no latency samples
+        } else {
+            EXPECT_EQ(row.rx, static_cast<double>(i));  // the processor saw this frame's image
+            EXPECT_GT(row.done_ns, 0);
+        }
+    }
+    EXPECT_EQ(dropped_rows, r.summary.frames_dropped);
+    EXPECT_EQ(r.summary.latency_samples, r.summary.frames_tracked);
+    // One packet per frame, dropped ones included, in order, with the take's number.
+    ASSERT_EQ(r.packets.size(), static_cast<std::size_t>(kFrames));
+    for (std::size_t i = 0; i < r.packets.size(); ++i) {
+        EXPECT_EQ(r.packets[i].frame_seq, i);
+        EXPECT_EQ(r.packets[i].unit_id, 9);
+        EXPECT_EQ(r.packets[i].session_id, 1u);
+        EXPECT_EQ(r.packets[i].state == downstream::FrameState::Dropped, r.rows[i].state == 3);
+    }
+    ASSERT_EQ(r.summary.transports.count("memory"), 1u);
+    EXPECT_EQ(r.summary.transports.at("memory").sent, static_cast<std::uint64_t>(kFrames));
+    EXPECT_EQ(r.summary.transports.at("memory").lost, 0u);
+    EXPECT_EQ(r.fitted, static_cast<int>(r.summary.frames_tracked));
+    EXPECT_EQ(r.missing, static_cast<int>(r.summary.frames_dropped));
+    EXPECT_EQ(extra(r.summary, "test_missing"), static_cast<double>(r.summary.frames_dropped));
+    EXPECT_EQ(extra(r.summary, "frame_queue_capacity"), 2.0);
+}
+
+TEST(FacecapdPipeline, ReplayModeDropsNothing) {
+    test::TempDir tmp;
+    constexpr int kFrames = 30;
+    const PipelineRun r = run_pipeline(tmp, kFrames, FrameQueue::Overflow::Block, 2ms);
+    EXPECT_EQ(r.summary.frames_captured, static_cast<std::uint64_t>(kFrames));
+    EXPECT_EQ(r.summary.frames_tracked, static_cast<std::uint64_t>(kFrames));
+    EXPECT_EQ(r.summary.frames_dropped, 0u);
+    EXPECT_DOUBLE_EQ(r.summary.fps, 25.0);  // virtual timestamps at the configured rate
+    for (std::size_t i = 0; i < r.rows.size(); ++i) EXPECT_EQ(r.rows[i].rx, static_cast<double>(i));
+    const std::string events = test::read_file(r.dir / "events.log");
+    EXPECT_NE(events.find("free disk space before the take"), std::string::npos);
+    EXPECT_NE(events.find("stop: button_press from script:stop"), std::string::npos);
+}
+
+TEST(FacecapdPipeline, RecordsLumaFramesAsY4m) {
+    test::TempDir tmp;
+    const PipelineRun r = run_pipeline(tmp, 5, FrameQueue::Overflow::Block, 0ms, "y4m");
+    hal::Y4mReader reader(r.dir / "frames.y4m");
+    cv::Mat m;
+    int n = 0;
+    while (reader.read(m)) {
+        EXPECT_EQ(m.at<std::uint8_t>(3, 7), n);
+        ++n;
+    }
+    EXPECT_EQ(n, 5);
+    EXPECT_NE(test::read_file(r.dir / "manifest.yaml").find("frames_file: \"frames.y4m\""),
+              std::string::npos);
+}
+
+TEST(FacecapdPipeline, RecordsLumaFramesAsJpeg) {
+    test::TempDir tmp;
+    const PipelineRun r = run_pipeline(tmp, 3, FrameQueue::Overflow::Block, 0ms, "jpeg");
+    for (int i = 0; i < 3; ++i) {
+        char name[32];
+        std::snprintf(name, sizeof name, "%08d.jpg", i);
+        const cv::Mat m = hal::read_luma(r.dir / "frames" / name);
+        EXPECT_EQ(m.cols, 32);
+        EXPECT_NEAR(m.at<std::uint8_t>(10, 10), i, 2);  // lossy, flat image
+    }
+}
+
+TEST(FacecapdFrameWriters, UnknownKindIsRefused) {
+    EXPECT_EQ(make_frame_writer("none", 8, 8, 25), nullptr);
+    EXPECT_THROW(make_frame_writer("png", 8, 8, 25), std::invalid_argument);
+}
