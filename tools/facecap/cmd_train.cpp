@@ -22,7 +22,7 @@ struct Options {
     std::string sequence, fits, frames, list, out, wfm, views = "0", name;
     int modes = 0;
     double variance = 0.9;
-    bool components = false;
+    bool components = false, fill_eyes = false;
     int steps = 20;
 };
 
@@ -95,6 +95,7 @@ int run(const Options& o) {
     bopt.created = utc_date(newest);
     bopt.views = parse_views(o.views);
     bopt.face.component_sensitive = o.components;
+    bopt.face.fill_eye_openings = o.fill_eyes;
     bopt.train.modes = o.modes;
     bopt.train.variance = o.variance;
     bopt.train.steps.steps = o.steps;
@@ -125,6 +126,7 @@ void register_train(CLI::App& app, std::function<int()>& action) {
     c->add_option("--variance", o->variance, "fraction of the texture variance to keep")->excludes(modes);
     c->add_option("--views", o->views, "view yaws, e.g. 0,45,-45");
     c->add_flag("--components", o->components, "component-sensitive normalised face (thesis 5.1)");
+    c->add_flag("--fill-eyes", o->fill_eyes, "let the eyeball surfaces fill the eye openings of the mask");
     c->add_option("--steps", o->steps, "perturbation steps K of thesis 3.8")->check(CLI::Range(1, 100));
     c->add_option("--name", o->name, "model name stored in the bundle (default: the file name)");
     c->callback([o, &action] { action = [o] { return run(*o); }; });

@@ -214,6 +214,7 @@ std::vector<std::uint8_t> serialize_bundle(const ModelBundle& b) {
         w.f64(v.spec.yaw_max);
         w.i32(v.face_options.crop_top);
         w.u8(v.face_options.component_sensitive ? 1 : 0);
+        w.u8(v.face_options.fill_eye_openings ? 1 : 0);
         w.f64(v.face_options.min_facing);
         w.i32(v.lut.width());
         w.i32(v.lut.height());
@@ -316,6 +317,7 @@ ModelBundle parse_bundle(const std::vector<std::uint8_t>& bytes, const std::stri
         v.spec.yaw_max = r.f64(vw);
         v.face_options.crop_top = r.i32(vw + " crop");
         v.face_options.component_sensitive = r.u8(vw + " component flag") != 0;
+        v.face_options.fill_eye_openings = r.u8(vw + " eye-opening flag") != 0;
         v.face_options.min_facing = r.f64(vw + " facing limit");
         if (v.face_options.crop_top < 0 || v.face_options.crop_top > 40) r.fail(vw + ": implausible crop");
         v.face = v.spec.yaw == 0 ? NormalizedFace::frontal(b.model, v.face_options)
