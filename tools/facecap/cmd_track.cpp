@@ -49,20 +49,8 @@ ft::FaceParams initial_params(const Options& o, const ft::ModelBundle& b, const 
         return {f.pose, f.alpha};
     }
     if (o.init == "auto") {
-        // No landmarks: multi-start search over positions and scales around the training mean pose.
-        ft::TrackResult best;
-        best.relative = 1e300;
-        const ft::FaceParams m = b.mean_params;
-        for (double fs_ : {0.8, 1.0, 1.25})
-            for (double dy : {-0.15, 0.0, 0.15})
-                for (double dx : {-0.2, -0.1, 0.0, 0.1, 0.2}) {
-                    ft::FaceParams s = m;
-                    s.pose.scale *= fs_;
-                    s.pose.tx = first.cols * (0.5 + dx);
-                    s.pose.ty = first.rows * (0.5 + dy);
-                    const ft::TrackResult r = tracker.fit(first, s, tracker.choose_view(s.pose.ry, -1));
-                    if (r.relative < best.relative) best = r;
-                }
+        // No landmarks: the tracker's own multi-start search.
+        const ft::TrackResult best = tracker.acquire(first);
         std::fprintf(stderr, "track: automatic start, quality %.2f\n", best.relative);
         return best.params;
     }

@@ -141,6 +141,27 @@ TrackResult Tracker::track(const cv::Mat& frame) {
     return res;
 }
 
+TrackResult Tracker::acquire(const cv::Mat& frame) {
+    TrackResult best;
+    best.relative = std::numeric_limits<double>::infinity();
+    int evals = 0;
+    const FaceParams& m = bundle_.mean_params;
+    for (double scale : {0.8, 1.0, 1.25})
+        for (double dy : {-0.15, 0.0, 0.15})
+            for (double dx : {-0.2, -0.1, 0.0, 0.1, 0.2}) {
+                FaceParams s = m;
+                s.pose.scale *= scale;
+                s.pose.tx = frame.cols * (0.5 + dx);
+                s.pose.ty = frame.rows * (0.5 + dy);
+                TrackResult r = fit(frame, s, choose_view(s.pose.ry, -1));
+                evals += r.evaluations;
+                if (r.relative < best.relative) best = r;
+            }
+    best.evaluations = evals;
+    best.state = best.relative <= config_.lost_factor ? TrackState::Recovering : TrackState::Lost;
+    return best;
+}
+
 TrackResult Tracker::recover(const cv::Mat& frame) {
     // Starts around the last good pose and at the model's mean pose placed where the face was.
     std::vector<FaceParams> starts;

@@ -48,6 +48,9 @@ public:
     void reset(const FaceParams& p);
     // Tracks one CV_8UC1 frame from the previous result.
     TrackResult track(const cv::Mat& frame);
+    // Finds the face without any prior: a multi-start search over positions and scales around the training
+    // mean pose; returns the best fit (check its `relative` quality). Does not change the tracker's state.
+    TrackResult acquire(const cv::Mat& frame);
     // One AAA run from `start` on `frame` with a given view (no view switching, no recovery).
     TrackResult fit(const cv::Mat& frame, const FaceParams& start, int view);
     // Residual energy e = c_x ||r||^2 of the parameters, and the update dp = U r it gives.
