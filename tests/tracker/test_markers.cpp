@@ -100,7 +100,7 @@ TEST_P(SubpixelShift, RecoversAKnownSubpixelShift) {
 INSTANTIATE_TEST_SUITE_P(Criteria, SubpixelShift,
                          ::testing::Values(ShiftCase{ft::MarkerCriterion::Ncc, 0.15},
                                            ShiftCase{ft::MarkerCriterion::MutualInfo, 0.5},
-                                           ShiftCase{ft::MarkerCriterion::N4L1, 0.3},
+                                           ShiftCase{ft::MarkerCriterion::N4L1, 0.2},
                                            ShiftCase{ft::MarkerCriterion::Profile, 0.3}),
                          [](const auto& param_info) {
                              return std::string(ft::criterion_name(param_info.param.criterion));

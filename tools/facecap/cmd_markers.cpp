@@ -21,7 +21,10 @@ namespace {
 
 struct Options {
     std::string sequence, frames, criterion = "ncc", points = "all", update = "fixed", out;
-    int patch = 15, search = 25, mi_bins = 8, profile_length = 15, profile_learn = 10;
+    // Defaults: the library's (thesis sizes, see markers.hpp).
+    int patch = ft::MarkerOptions{}.patch_size, search = ft::MarkerOptions{}.search_size,
+        mi_bins = ft::MarkerOptions{}.mi_bins, profile_length = ft::MarkerOptions{}.profile_length,
+        profile_learn = ft::MarkerOptions{}.profile_learn_frames;
     bool no_subpixel = false;
 };
 
@@ -126,6 +129,9 @@ int run(const Options& o) {
 
     std::vector<Eigen::Vector2d> previous_truth = start;
     double decode_seconds = 0;
+    // Baseline: the markers left where they started (what tracking has to beat).
+    std::vector<ft::FrameScore> static_scores;
+    std::vector<double> static_index;
     for (std::size_t k = 0; k < items.size(); ++k) {
         const int frame_no = sel.start + static_cast<int>(k) * sel.step;
         const auto t0 = std::chrono::steady_clock::now();
@@ -134,6 +140,11 @@ int run(const Options& o) {
         const ft::Landmarks gt = k == 0 ? gt0 : seq.load_landmarks(items[k], ft::Markup::Fgnet68, img.size());
         std::vector<Eigen::Vector2d> truth;
         for (int i : indices) truth.push_back(gt.points.at(static_cast<std::size_t>(i)));
+        ft::FrameScore baseline;
+        baseline.fitted = true;
+        baseline.error = ft::marker_error(start, gt, indices).error;
+        static_scores.push_back(baseline);
+        static_index.push_back(frame_no);
         for (auto& r : runs) {
             double ms = 0;
             if (k > 0) {
@@ -192,23 +203,27 @@ int run(const Options& o) {
         1000 * decode_seconds / static_cast<double>(items.size()));
     std::printf("%-18s %7s %7s %7s %7s %7s %7s %7s %9s %5s %8s\n", "run", "mean", "median", "p90", "max",
                 "@100", "@250", "@499", "drift/100", "lost", "ms/frame");
-    for (auto& r : runs) {
-        const ft::ErrorSummary s = ft::summarize(r->scores);
+    auto report = [&](const std::string& name, const std::vector<ft::FrameScore>& scores,
+                      const std::vector<double>& index, int lost, double ms) {
+        const ft::ErrorSummary s = ft::summarize(scores);
         auto at = [&](int f) -> double {
-            for (std::size_t i = 0; i < r->frame_index.size(); ++i)
-                if (static_cast<int>(r->frame_index[i]) == f) return r->scores[i].error;
+            for (std::size_t i = 0; i < index.size(); ++i)
+                if (static_cast<int>(index[i]) == f) return scores[i].error;
             return NAN;
         };
         std::vector<double> y;
-        for (const auto& sc : r->scores) y.push_back(sc.error);
-        const double drift = 100 * slope(r->frame_index, y);
-        const double ms = r->tracked_frames ? 1000 * r->track_seconds / r->tracked_frames : 0;
-        std::fprintf(sum, "%s,%d,%zu,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%d,%.3f\n", r->name.c_str(),
+        for (const auto& sc : scores) y.push_back(sc.error);
+        const double drift = 100 * slope(index, y);
+        std::fprintf(sum, "%s,%d,%zu,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%d,%.3f\n", name.c_str(),
                      s.frames, indices.size(), s.mean, s.median, s.p90, s.max, at(100), at(250), at(499),
-                     drift, r->lost_at_end, ms);
-        std::printf("%-18s %7.4f %7.4f %7.4f %7.4f %7.4f %7.4f %7.4f %9.4f %5d %8.2f\n", r->name.c_str(),
-                    s.mean, s.median, s.p90, s.max, at(100), at(250), at(499), drift, r->lost_at_end, ms);
-    }
+                     drift, lost, ms);
+        std::printf("%-18s %7.4f %7.4f %7.4f %7.4f %7.4f %7.4f %7.4f %9.4f %5d %8.2f\n", name.c_str(), s.mean,
+                    s.median, s.p90, s.max, at(100), at(250), at(499), drift, lost, ms);
+    };
+    for (auto& r : runs)
+        report(r->name, r->scores, r->frame_index, r->lost_at_end,
+               r->tracked_frames ? 1000 * r->track_seconds / r->tracked_frames : 0);
+    report("static", static_scores, static_index, 0, 0);
     std::fclose(sum);
     return 0;
 }

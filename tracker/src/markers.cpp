@@ -134,9 +134,9 @@ void MarkerTracker::Marker::add_profile_sample(const Eigen::VectorXd& f, const M
     mean = sum / count;
     const Eigen::MatrixXd cov = sum_outer / count - mean * mean.transpose();
     const double dim = static_cast<double>(f.size());
-    // Few samples for a dim x dim covariance (10 frames for 28 entries): shrink towards a scaled identity
-    // whose variance never drops below a floor (half the mean |entry| of a normalised profile, squared), so
-    // that a single sample gives a plain Euclidean distance.
+    // Few samples for a dim x dim covariance (25 frames for 28 entries by default): shrink towards a scaled
+    // identity whose variance never drops below a floor (half the mean |entry| of a normalised profile,
+    // squared), so that a single sample gives a plain Euclidean distance.
     const double floor_var = 0.25 / ((o.profile_length - 1.0) * (o.profile_length - 1.0));
     const double iso = std::max(cov.trace() / dim, floor_var);
     const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(f.size(), f.size());

@@ -43,8 +43,9 @@ struct MarkerOptions {
     bool subpixel =
         true;         // paraboloid fit to the 3 x 3 scores around the best (per-axis parabolas as fallback)
     int mi_bins = 8;  // MutualInfo: equal-population bins per patch (8 x 8 joint cells for 225 pixels)
-    int profile_length = 15;         // Profile: pixels per profile (n), odd; n - 1 derivatives each
-    int profile_learn_frames = 10;   // Profile: frames (init included) whose tracked profiles form the model
+    int profile_length = 15;  // Profile: pixels per profile (n), odd; n - 1 derivatives each
+    int profile_learn_frames =
+        25;  // Profile: frames (init included) whose tracked profiles form the model, then frozen
     double profile_shrinkage = 0.5;  // Profile: covariance = (1-s) sample + s (trace/d) I, s in (0, 1]
 };
 
