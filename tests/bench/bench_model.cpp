@@ -3,6 +3,7 @@
 
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "facecap/tracker/candide_model.hpp"
 #include "facecap/tracker/face_model.hpp"
@@ -16,7 +17,7 @@ static std::string data_dir() {
 
 static void BM_ProjectModel(benchmark::State& state) {
     const auto model = ft::CandideModel::load(data_dir() + "/candide3/candide3.wfm");
-    ft::ShapedModel shaped(model, {}, ft::AuSelection::thesis_six(model));
+    ft::ShapedModel shaped(model, std::vector<double>{}, ft::AuSelection::thesis_six(model));
     ft::FaceParams p;
     p.pose = {5, -10, 3, 160, 360, 288};
     p.alpha.assign(6, 0.1);

@@ -45,6 +45,25 @@ facecap_add_test(test_tracker_aaa
   LIBS facecap_tracker_fixture
   LABELS "data")
 
+# Bit-exactness of the fixed-point tracker between x86-64 and aarch64: 50 tracked frames (best and scalar
+# kernels). The native build trains the bundle and writes it where the cross build's run reads it.
+add_executable(tracker_digest tracker_digest.cpp)
+target_link_libraries(tracker_digest PRIVATE facecap::tracker facecap::hal)
+if(NOT CMAKE_CROSSCOMPILING)
+  target_compile_definitions(tracker_digest PRIVATE TRACKER_DIGEST_TRAINS=1)
+  set(_tracker_digest_bundle "${CMAKE_BINARY_DIR}/tracker_digest_bundle.fcm")
+else()
+  set(_tracker_digest_bundle "${FACECAP_HOST_BUILD_DIR}/tracker_digest_bundle.fcm")
+endif()
+facecap_warnings(tracker_digest)
+facecap_add_bitexact_test(bitexact.tracker_fixed tracker_digest "${FACECAP_DATA}" 50 "${_tracker_digest_bundle}")
+
+# No heap allocation per tracked frame after warm-up (global operator new counted in this binary).
+facecap_add_test(test_tracker_alloc
+  SOURCES test_tracker_alloc.cpp
+  LIBS facecap_tracker_fixture
+  LABELS "data")
+
 facecap_add_test(test_tracker_sequence
   SOURCES test_tracker_sequence.cpp
   LIBS facecap_tracker_fixture

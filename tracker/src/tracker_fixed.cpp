@@ -1,7 +1,9 @@
 // The fixed-point product tracker: deterministic projection, integer warp, integer dot products against the
-// quantised tables, and the fast error and update formulas (docs/tracker.md).
+// packed quantised tables, and the fast error and update formulas (docs/tracker.md). No heap allocation per
+// evaluation: every buffer is sized in the constructor.
 #include <cmath>
 #include <memory>
+#include <stdexcept>
 
 #include "facecap/tracker/internal/fixed_dot.hpp"
 #include "facecap/tracker/tracker.hpp"
@@ -11,49 +13,71 @@ namespace facecap::tracker {
 namespace {
 
 class FixedTracker final : public Tracker {
-public:
-    FixedTracker(const ModelBundle& b, TrackerConfig c) : Tracker(b, c) {
-        std::size_t max_pixels = 0;
-        for (const auto& v : b.views) max_pixels = std::max(max_pixels, static_cast<std::size_t>(v.lut.pixel_count()));
-        samples_.resize(max_pixels);
-        centred_.resize(max_pixels);
+  public:
+    FixedTracker(const ModelBundle& b, TrackerConfig c, internal::FixedKernels k)
+        : Tracker(b, c), kernels_(k) {
+        if (!warp_kernel_available(k.warp))
+            throw std::invalid_argument("fixed tracker: warp kernel not available");
+        if (!internal::dot_kernel_available(k.dot))
+            throw std::invalid_argument("fixed tracker: dot-product kernel not available");
+        if (b.quantized.size() != b.views.size())
+            throw std::invalid_argument("bundle without quantised tables");
+        std::size_t max_padded = 0;
+        for (std::size_t i = 0; i < b.views.size(); ++i) {
+            if (b.quantized[i].pixels != b.views[i].lut.pixel_count())
+                throw std::invalid_argument("bundle: quantised tables do not match the view's lookup table");
+            packed_.push_back(internal::pack_view(b.quantized[i]));
+            max_padded = std::max(max_padded, static_cast<std::size_t>(packed_.back().padded_pixels()));
+        }
+        // Zeros past the view's pixels: the warp writes only pixel_count() samples.
+        samples_ = internal::AlignedI16(max_padded);
         q16_.resize(2 * static_cast<std::size_t>(b.model.vertex_count()));
         verts_.resize(2, b.model.vertex_count());
-        if (b.quantized.size() != b.views.size()) throw std::invalid_argument("bundle without quantised tables");
     }
 
-protected:
-    void project_impl(const Eigen::VectorXd& p, Eigen::Matrix2Xd& out) override { project_deterministic(shaped_, p, out); }
+  protected:
+    void project_impl(const Eigen::VectorXd& p, Eigen::Matrix2Xd& out) override {
+        project_deterministic(shaped_, p, out);
+    }
 
     double evaluate_impl(const cv::Mat& frame, int view, const Eigen::VectorXd& p, Eigen::VectorXd& dp,
                          int& out_of_frame) override {
         const ViewModel& v = bundle_.views[static_cast<std::size_t>(view)];
-        const QuantizedView& q = bundle_.quantized[static_cast<std::size_t>(view)];
+        const internal::PackedView& pv = packed_[static_cast<std::size_t>(view)];
         project_deterministic(shaped_, p, verts_);
         vertices_to_q16(verts_, q16_);
-        const WarpResult w = warp_fixed(frame, q16_, v.lut, samples_.data());
+        const WarpResult w = warp_fixed(frame, q16_, v.lut, samples_.data(), nullptr, kernels_.warp);
         out_of_frame = w.out_of_frame;
         dp.setZero(p.size());
         if (!w.ok()) return std::numeric_limits<double>::infinity();
-        const double e = internal::fast_error_and_update(q, v.cx, samples_.data(), centred_.data(), dp.data());
+        internal::FixedEvalState st;
+        const double e = internal::packed_error(pv, v.cx, samples_.data(), st, kernels_.dot);
+        internal::packed_update(pv, samples_.data(), st, dp.data(), kernels_.dot);
         return e;
     }
 
-private:
-    std::vector<std::int16_t> samples_, centred_;
+  private:
+    internal::FixedKernels kernels_;
+    std::vector<internal::PackedView> packed_;
+    internal::AlignedI16 samples_;
     std::vector<std::int32_t> q16_;
     Eigen::Matrix2Xd verts_;
 };
 
 }  // namespace
 
-std::unique_ptr<Tracker> make_fixed_tracker(const ModelBundle& bundle, TrackerConfig config) {
-    return std::unique_ptr<Tracker>(new FixedTracker(bundle, config));
+namespace internal {
+std::unique_ptr<Tracker> make_fixed_tracker(const ModelBundle& bundle, TrackerConfig config,
+                                            FixedKernels kernels) {
+    return std::unique_ptr<Tracker>(new FixedTracker(bundle, config, kernels));
 }
+}  // namespace internal
 
 std::unique_ptr<Tracker> make_tracker(const ModelBundle& bundle, TrackerKind kind, TrackerConfig config) {
     extern std::unique_ptr<Tracker> make_float_tracker(const ModelBundle&, TrackerConfig);
-    return kind == TrackerKind::Float ? make_float_tracker(bundle, config) : make_fixed_tracker(bundle, config);
+    return kind == TrackerKind::Float
+               ? make_float_tracker(bundle, config)
+               : internal::make_fixed_tracker(bundle, config, internal::FixedKernels{});
 }
 
 }  // namespace facecap::tracker

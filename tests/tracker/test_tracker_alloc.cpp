@@ -1,0 +1,196 @@
+// Heap allocations of the fixed-point tracker after warm-up, counted by replacing the global operator new in
+// this test binary; also checks the packed SIMD and scalar kernels agree exactly with each other and with the
+// unpacked reference formula.
+// GCC 12 flags free() in the replacement operator delete once the standard allocators are inlined into it.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <new>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "facecap/tracker/adapt.hpp"
+#include "facecap/tracker/internal/fixed_dot.hpp"
+#include "facecap/tracker/tracker.hpp"
+#include "facecap/tracker/warp.hpp"
+#include "test_data.hpp"
+#include "tracker_fixture.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+std::atomic<bool> g_counting{false};
+}  // namespace
+
+void* operator new(std::size_t n) {
+    if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
+    if (void* p = std::malloc(n ? n : 1)) return p;
+    throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) {
+    return ::operator new(n);
+}
+void operator delete(void* p) noexcept {
+    std::free(p);
+}
+void operator delete[](void* p) noexcept {
+    std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+    std::free(p);
+}
+void operator delete[](void* p, std::size_t) noexcept {
+    std::free(p);
+}
+
+namespace ft = facecap::tracker;
+namespace fi = facecap::tracker::internal;
+using facecap::test::talking_face_frame;
+using facecap::test::talking_face_points;
+using facecap::test::talking_face_training;
+
+#define REQUIRE_TF() FACECAP_REQUIRE_DATA("talking_face/points/franck_00480.pts")
+
+namespace {
+
+// Counts operator new calls while alive.
+class AllocationCounter {
+  public:
+    AllocationCounter() {
+        g_allocations = 0;
+        g_counting = true;
+    }
+    ~AllocationCounter() { g_counting = false; }
+    long count() const { return g_allocations.load(); }
+};
+
+ft::FaceParams landmark_start(const ft::ModelBundle& b, int frame) {
+    ft::AdaptOptions opt;
+    opt.aus = b.selection;
+    const ft::ImageFit f = ft::fit_image(b.model, b.shape, ft::read_pts(talking_face_points(frame)), opt);
+    return {f.pose, f.alpha};
+}
+
+std::vector<cv::Mat> frames(int first, int count) {
+    std::vector<cv::Mat> f;
+    for (int i = first; i < first + count; ++i) f.push_back(talking_face_frame(i));
+    return f;
+}
+
+template <class T>
+concept TracksIntoResult = requires(T& t, const cv::Mat& m, ft::TrackResult& r) {
+    t.track(m, r);
+};
+
+// Tracks `seq` with the allocation-free entry point where the tracker has one.
+template <class T>
+long allocations_tracking(T& tracker, const std::vector<cv::Mat>& seq, int warm_up, bool& available) {
+    if constexpr (TracksIntoResult<T>) {
+        available = true;
+        ft::TrackResult r;
+        for (int i = 0; i < warm_up; ++i) tracker.track(seq[static_cast<std::size_t>(i)], r);
+        AllocationCounter c;
+        for (std::size_t i = static_cast<std::size_t>(warm_up); i < seq.size(); ++i) tracker.track(seq[i], r);
+        return c.count();
+    } else {
+        available = false;
+        return -1;
+    }
+}
+
+}  // namespace
+
+// The counter sees allocations at all (otherwise a zero below would prove nothing).
+TEST(TrackerAlloc, CounterSeesAllocations) {
+    AllocationCounter c;
+    auto* v = new std::vector<int>(100);
+    delete v;
+    EXPECT_GE(c.count(), 2);
+}
+
+// One evaluation (projection, warp, error, update) allocates nothing after the first.
+TEST(TrackerAlloc, FixedEvaluationAllocatesNothing) {
+    REQUIRE_TF();
+    const auto& b = talking_face_training().bundle;
+    auto tracker = ft::make_tracker(b, ft::TrackerKind::Fixed);
+    const ft::FaceParams start = landmark_start(b, 0);
+    const std::vector<cv::Mat> seq = frames(0, 12);
+    Eigen::VectorXd p = start.to_vector(), dp(p.size());
+    tracker->evaluate(seq[0], 0, p, dp);
+    long allocations = 0;
+    double energy = 0;
+    {
+        AllocationCounter c;
+        for (const auto& f : seq) {
+            energy += tracker->evaluate(f, 0, p, dp);
+            p += 0.5 * dp;
+        }
+        allocations = c.count();
+    }
+    EXPECT_EQ(allocations, 0);
+    EXPECT_TRUE(std::isfinite(energy));
+    EXPECT_GT(dp.norm(), 0);
+}
+
+// N tracked frames after warm-up allocate nothing.
+TEST(TrackerAlloc, FixedTrackingAllocatesNothingAfterWarmUp) {
+    REQUIRE_TF();
+    const auto& b = talking_face_training().bundle;
+    auto tracker = ft::make_tracker(b, ft::TrackerKind::Fixed);
+    tracker->reset(landmark_start(b, 0));
+    const std::vector<cv::Mat> seq = frames(0, 40);
+    bool available = false;
+    const long allocations = allocations_tracking(*tracker, seq, 5, available);
+    if (!available)
+        GTEST_SKIP() << "Tracker has no allocation-free track(frame, TrackResult&) yet: the value-returning "
+                        "track() allocates the result's AU vector every frame";
+    EXPECT_EQ(allocations, 0) << "over " << seq.size() - 5 << " frames";
+}
+
+// The packed path: SIMD and scalar kernels give identical integers and error/update, and agree with the
+// unpacked reference formula to rounding.
+TEST(TrackerAlloc, PackedKernelsAgree) {
+    REQUIRE_TF();
+    const auto& b = talking_face_training().bundle;
+    const auto& q = b.quantized[0];
+    const fi::PackedView pv = fi::pack_view(q);
+    ft::ShapedModel shaped(b.model, b.base(), b.selection);
+    fi::AlignedI16 samples(static_cast<std::size_t>(pv.padded_pixels()));
+    std::vector<std::int16_t> centred(static_cast<std::size_t>(q.pixels));
+    std::vector<double> dp_ref(static_cast<std::size_t>(q.params)), dp_s(dp_ref.size()), dp_v(dp_ref.size());
+    std::vector<std::int64_t> dots_s(static_cast<std::size_t>(pv.error_rows + pv.update_rows)),
+        dots_v(dots_s.size());
+    for (int frame : {0, 137, 499}) {
+        const cv::Mat img = talking_face_frame(frame);
+        const ft::FaceParams p0 = landmark_start(b, frame);
+        for (double dx : {0.0, 5.0, -9.0}) {
+            ft::FaceParams p = p0;
+            p.pose.tx += dx;
+            ASSERT_TRUE(
+                ft::warp_fixed(img, ft::vertices_to_q16(shaped.project(p)), b.views[0].lut, samples.data())
+                    .ok());
+            const int rows = pv.error_rows + pv.update_rows;
+            fi::packed_dots(pv, 0, rows, samples.data(), dots_s.data(), fi::DotKernel::Scalar);
+            fi::packed_dots(pv, 0, rows, samples.data(), dots_v.data(), fi::best_dot_kernel());
+            EXPECT_EQ(dots_s, dots_v);
+            fi::FixedEvalState ss, sv;
+            const double es = fi::packed_error(pv, b.views[0].cx, samples.data(), ss, fi::DotKernel::Scalar);
+            const double ev = fi::packed_error(pv, b.views[0].cx, samples.data(), sv, fi::best_dot_kernel());
+            fi::packed_update(pv, samples.data(), ss, dp_s.data(), fi::DotKernel::Scalar);
+            fi::packed_update(pv, samples.data(), sv, dp_v.data(), fi::best_dot_kernel());
+            EXPECT_EQ(es, ev);
+            EXPECT_EQ(dp_s, dp_v);
+            const double ref =
+                fi::fast_error_and_update(q, b.views[0].cx, samples.data(), centred.data(), dp_ref.data());
+            EXPECT_NEAR(es, ref, 1e-9 * ref + 1e-15) << "frame " << frame << " dx " << dx;
+            for (std::size_t k = 0; k < dp_ref.size(); ++k)
+                EXPECT_NEAR(dp_s[k], dp_ref[k], 1e-9 * (std::abs(dp_ref[k]) + 1e-3)) << "parameter " << k;
+            // The dot products themselves against a plain int64 loop over the unpacked rows.
+            for (int k = 0; k < q.modes; ++k)
+                EXPECT_EQ(dots_s[static_cast<std::size_t>(1 + k)],
+                          fi::dot_i16_scalar(q.modes_q.row(k), samples.data(), q.pixels));
+        }
+    }
+}

@@ -1,0 +1,194 @@
+// Digest of the fixed-point tracker on real Talking Face frames; the output must be identical on x86-64 and
+// aarch64 (facecap_add_bitexact_test). Training uses Eigen float/double products whose vectorised rounding
+// may differ between CPUs, so only the native build trains: it writes the bundle's bytes to BUNDLE and the
+// ARM build (compiled without TRACKER_DIGEST_TRAINS) loads that file. compare-digests.sh always runs the
+// native twin first, so the file is fresh; both sides print the bundle's hash. The start is the bundle's mean
+// parameters (bytes from the bundle, no libm fit on the way). Both the best kernels (SSE2/NEON) and the
+// portable scalar ones track, and their results must be identical.
+// Usage: tracker_digest DATA FRAMES BUNDLE
+#include <cinttypes>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include <unistd.h>
+
+#include "facecap/hal/image_io.hpp"
+#include "facecap/tracker/adapt.hpp"
+#include "facecap/tracker/bundle.hpp"
+#include "facecap/tracker/internal/fixed_dot.hpp"
+#include "facecap/tracker/landmarks.hpp"
+#include "facecap/tracker/tracker.hpp"
+
+namespace ft = facecap::tracker;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Fnv {
+    std::uint64_t h = 1469598103934665603ull;
+    void bytes(const void* p, std::size_t n) {
+        const auto* b = static_cast<const std::uint8_t*>(p);
+        for (std::size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+    }
+    void u64(std::uint64_t v) {
+        std::uint8_t le[8];
+        for (int i = 0; i < 8; ++i) le[i] = static_cast<std::uint8_t>(v >> (8 * i));
+        bytes(le, 8);
+    }
+    void f64(double d) {
+        std::uint64_t v;
+        std::memcpy(&v, &d, 8);
+        u64(v);
+    }
+};
+
+std::string frame_file(const fs::path& data, const char* dir, int i, const char* ext) {
+    char n[96];
+    std::snprintf(n, sizeof n, "talking_face/%s/franck_%05d.%s", dir, i, ext);
+    return (data / n).string();
+}
+
+#if defined(TRACKER_DIGEST_TRAINS)
+std::vector<std::uint8_t> train_bundle_bytes(const fs::path& data) {
+    std::ifstream f(data / "candide3/candide3.wfm", std::ios::binary);
+    if (!f) throw std::runtime_error((data / "candide3/candide3.wfm").string() + ": cannot open");
+    const std::string wfm((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+    const ft::CandideModel model = ft::CandideModel::parse(wfm, "candide3.wfm");
+    const ft::AuSelection aus = ft::AuSelection::thesis_six(model);
+    std::vector<ft::Landmarks> lms;
+    std::vector<int> idx;
+    for (int i = 0; i < 500; i += 20) {
+        idx.push_back(i);
+        lms.push_back(ft::read_pts(frame_file(data, "points", i, "pts")));
+    }
+    ft::AdaptOptions opt;
+    opt.aus = aus;
+    const ft::PersonFit fit = ft::adapt_person(model, lms, opt);
+    const Eigen::Matrix3Xd base = ft::person_base(model, fit.shape);
+    std::vector<ft::TrainingSample> samples;
+    for (std::size_t k = 0; k < idx.size(); ++k) {
+        ft::TrainingSample s;
+        s.name = "franck_" + std::to_string(idx[k]);
+        s.frame = facecap::hal::read_luma(frame_file(data, "images", idx[k], "jpg"));
+        s.base = base;
+        s.params = {fit.images[k].pose, fit.images[k].alpha};
+        samples.push_back(std::move(s));
+    }
+    ft::BundleOptions bo;
+    bo.name = "tracker_digest";
+    bo.created = "2026-01-01T00:00:00Z";
+    return ft::serialize_bundle(ft::train_bundle(wfm, aus.to_string(model), fit.shape, samples, bo));
+}
+
+void write_atomically(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
+    if (path.has_parent_path()) fs::create_directories(path.parent_path());
+    const fs::path tmp = path.string() + ".tmp" + std::to_string(static_cast<long>(::getpid()));
+    {
+        std::ofstream o(tmp, std::ios::binary | std::ios::trunc);
+        o.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+        if (!o) throw std::runtime_error(tmp.string() + ": cannot write the bundle");
+    }
+    fs::rename(tmp, path);
+}
+#else
+std::vector<std::uint8_t> read_bytes(const fs::path& path) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f)
+        throw std::runtime_error(
+            path.string() +
+            ": cannot open the bundle the native tracker_digest writes (run the native twin "
+            "first; compare-digests.sh does)");
+    return std::vector<std::uint8_t>((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+#endif
+
+struct Run {
+    std::uint64_t params_hash = 0;
+    long iterations = 0, evaluations = 0, lost = 0;
+};
+
+Run track(const ft::ModelBundle& b, const std::vector<cv::Mat>& frames, ft::internal::FixedKernels k) {
+    auto tracker = ft::internal::make_fixed_tracker(b, {}, k);
+    tracker->reset(b.mean_params);
+    Fnv h;
+    Run r;
+    for (const auto& f : frames) {
+        const ft::TrackResult t = tracker->track(f);
+        const Eigen::VectorXd p = t.params.to_vector();
+        for (Eigen::Index i = 0; i < p.size(); ++i) h.f64(p[i]);
+        h.f64(t.residual);
+        h.u64(static_cast<std::uint64_t>(t.state));
+        h.u64(static_cast<std::uint64_t>(t.iterations));
+        h.u64(static_cast<std::uint64_t>(t.evaluations));
+        h.u64(static_cast<std::uint64_t>(t.out_of_frame));
+        r.iterations += t.iterations;
+        r.evaluations += t.evaluations;
+        r.lost += t.state == ft::TrackState::Lost ? 1 : 0;
+    }
+    r.params_hash = h.h;
+    return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    try {
+        if (argc < 4) {
+            std::fprintf(stderr, "usage: tracker_digest DATA FRAMES BUNDLE\n");
+            return 2;
+        }
+        const fs::path data = argv[1];
+        const int n = std::atoi(argv[2]);
+        const fs::path bundle_path = argv[3];
+        if (n < 1 || n > 500) {
+            std::fprintf(stderr, "tracker_digest: FRAMES must be 1..500, not '%s'\n", argv[2]);
+            return 2;
+        }
+        if (!fs::exists(frame_file(data, "images", 0, "jpg"))) {
+            std::fprintf(stderr, "tracker_digest: %s not found (give the shared data folder)\n",
+                         frame_file(data, "images", 0, "jpg").c_str());
+            return 2;
+        }
+#if defined(TRACKER_DIGEST_TRAINS)
+        const std::vector<std::uint8_t> bytes = train_bundle_bytes(data);
+        write_atomically(bundle_path, bytes);
+#else
+        const std::vector<std::uint8_t> bytes = read_bytes(bundle_path);
+#endif
+        const ft::ModelBundle b = ft::parse_bundle(bytes, bundle_path.string());
+        Fnv bundle_hash;
+        bundle_hash.bytes(bytes.data(), bytes.size());
+
+        std::vector<cv::Mat> frames;
+        Fnv luma;
+        for (int i = 0; i < n; ++i) {
+            frames.push_back(facecap::hal::read_luma(frame_file(data, "images", i, "jpg")));
+            const cv::Mat& m = frames.back();
+            for (int y = 0; y < m.rows; ++y) luma.bytes(m.ptr(y), static_cast<std::size_t>(m.cols));
+        }
+        const Run best = track(b, frames, ft::internal::FixedKernels{});
+        const Run scalar = track(b, frames, ft::internal::FixedKernels::scalar());
+        if (best.params_hash != scalar.params_hash) {
+            std::printf("the SIMD kernels (%s warp, %s dots) track differently from the scalar ones\n",
+                        ft::to_string(ft::best_warp_kernel()),
+                        ft::internal::to_string(ft::internal::best_dot_kernel()));
+            return 1;
+        }
+        // Same text on every CPU: which kernels ran is not part of the digest.
+        std::printf("bundle %016" PRIx64 " luma %016" PRIx64
+                    " frames %d iterations %ld evaluations %ld lost %ld "
+                    "params %016" PRIx64 "\n",
+                    bundle_hash.h, luma.h, n, best.iterations, best.evaluations, best.lost, best.params_hash);
+        return 0;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "tracker_digest: %s\n", e.what());
+        return 1;
+    }
+}
