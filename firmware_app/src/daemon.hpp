@@ -24,7 +24,7 @@ struct DaemonArgs {
     bool virtual_time = false;  // the sim devices run on a virtual clock (tests): no frame is ever dropped
     std::string init = "auto";  // tracker initialisation of each take: auto | mean | gsa:FILE
     std::uint64_t min_free_mib = 64;  // a take needs this much free disk space
-    std::size_t frame_queue = 4;      // frames waiting for the tracker before the oldest is dropped
+    std::size_t frame_queue = 16;     // frames waiting for the tracker before the oldest is dropped
 };
 
 // A configuration problem; what() names the file, the key and the problem.

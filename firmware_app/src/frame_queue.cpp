@@ -77,6 +77,19 @@ void FrameQueue::close() {
     not_full_.notify_all();
 }
 
+cv::Mat LumaPool::copy(const cv::Mat& src) {
+    for (cv::Mat& m : images_) {
+        // refcount 1: only the pool holds it (cv::Mat counts atomically, so this is safe across threads).
+        if (m.u && m.u->refcount == 1 && m.rows == src.rows && m.cols == src.cols && m.type() == src.type()) {
+            src.copyTo(m);
+            return m;
+        }
+    }
+    images_.emplace_back(src.rows, src.cols, src.type());
+    src.copyTo(images_.back());
+    return images_.back();
+}
+
 bool FrameQueue::drained() const {
     std::lock_guard lock(mu_);
     return closed_ && items_.empty();

@@ -63,6 +63,19 @@ class FrameQueue {
     bool closed_ = false;
 };
 
+// Reusable luma images for the capture thread: a frame that is a view on a device buffer is copied into
+// one of these so the buffer goes back to the camera at once (a queue of views would starve a camera with
+// few buffers). An image is free again when nobody but the pool holds it.
+class LumaPool {
+  public:
+    // A copy of `src` (CV_8UC1) in a pooled image; the pool grows when every image is in use.
+    cv::Mat copy(const cv::Mat& src);
+    std::size_t size() const { return images_.size(); }
+
+  private:
+    std::vector<cv::Mat> images_;
+};
+
 // A bounded FIFO whose push waits for room (up to a timeout) and whose pop waits for an item.
 template <class T>
 class BoundedQueue {

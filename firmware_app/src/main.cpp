@@ -24,7 +24,7 @@ int main(int argc, char** argv) {
     app.add_option("--min-free-mib", args.min_free_mib, "free disk space a take needs, MiB")->default_val(64);
     app.add_option("--frame-queue", args.frame_queue,
                    "frames waiting for the tracker before the oldest is dropped")
-        ->default_val(4)
+        ->default_val(16)
         ->check(CLI::Range(1, 1024));
     app.set_version_flag("--version", "facecapd 0.1.0");
     CLI11_PARSE(app, argc, argv);

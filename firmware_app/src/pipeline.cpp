@@ -157,6 +157,7 @@ void Pipeline::capture_loop() {
     std::uint64_t errors = 0;
     bool ended = false;
     std::int64_t next_restart = 0;
+    LumaPool pool;
     while (!stop_capture_) {
         ++hb_capture_;
         poll_gpio();
@@ -187,8 +188,13 @@ void Pipeline::capture_loop() {
                 f.real_ns = frame.realtime_ns;
                 f.latency_start_ns = opt_.latency_from_arrival ? arrival : frame.monotonic_ns;
                 f.stem = std::move(frame.source);
-                f.luma = frame.luma;
-                f.buffer = std::move(frame.buffer);
+                if (frame.buffer) {
+                    // A view on a device buffer: copy it so the buffer returns to the camera now.
+                    f.luma = pool.copy(frame.luma);
+                    frame.release();
+                } else {
+                    f.luma = frame.luma;  // the frame owns its image (sim, converted formats)
+                }
                 frames_.push_frame(std::move(f));
                 break;
             }
@@ -314,7 +320,7 @@ void Pipeline::tracking_loop() {
                                    ++images_skipped_;
                                }
                            }
-                           f.drop_image();  // the camera's buffer goes back before the packet is sent
+                           f.drop_image();  // the pooled image is free again before the packet is sent
                            downstream::encode_into(packet, image);
                            for (const auto& s : senders_) s.sender->offer_encoded(image);
                            const std::int64_t done = steady_ns();

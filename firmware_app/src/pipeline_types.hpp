@@ -24,13 +24,11 @@ struct CapturedFrame {
     // the arrival at the capture thread for a replay (asfast or virtual time), whose timestamps are made up.
     std::int64_t latency_start_ns = 0;
     std::string stem;
-    cv::Mat luma;                  // CV_8UC1, possibly a view on `buffer`
-    std::shared_ptr<void> buffer;  // the camera's buffer; released when the image is dropped or used
+    cv::Mat luma;  // CV_8UC1, owned (a device buffer is copied into the capture thread's pool first)
     bool dropped = false;
 
     void drop_image() {
         luma.release();
-        buffer.reset();
         dropped = true;
     }
 };

@@ -39,3 +39,15 @@ facecap_add_test(test_facecapd_pipeline
   SOURCES test_facecapd_pipeline.cpp child_process.cpp
   LIBS facecapd_core
   LABELS "unit;qemu")
+facecap_add_test(test_facecapd_cli SOURCES test_facecapd_cli.cpp child_process.cpp LIBS facecap::hal LABELS "unit")
+target_compile_definitions(test_facecapd_cli PRIVATE FACECAP_FACECAPD="$<TARGET_FILE:facecapd>")
+add_dependencies(test_facecapd_cli facecapd)
+# A model is trained once per build tree by the first test that needs it (about 2 s in release).
+facecap_add_test(test_facecapd_integration
+  SOURCES test_facecapd_integration.cpp child_process.cpp
+  LIBS facecap::downstream facecap::hal PkgConfig::LIBMODBUS
+  LABELS "data;slow")
+target_compile_definitions(test_facecapd_integration PRIVATE
+  FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
+  FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
+add_dependencies(test_facecapd_integration facecapd facecap)

@@ -169,3 +169,22 @@ TEST(FacecapdBoundedQueue, PushTimesOutWhenFullAndCloseWakesWaiters) {
     EXPECT_EQ(q.pop(0ms), 1);
     EXPECT_TRUE(q.drained());
 }
+
+TEST(FacecapdLumaPool, CopiesAreReusedOnceReleased) {
+    LumaPool pool;
+    cv::Mat device(8, 8, CV_8UC1, cv::Scalar(7));
+    cv::Mat a = pool.copy(device);
+    cv::Mat b = pool.copy(device);  // `a` is still held: a second image
+    EXPECT_EQ(pool.size(), 2u);
+    EXPECT_NE(a.data, b.data);
+    EXPECT_NE(a.data, device.data);
+    EXPECT_EQ(a.at<std::uint8_t>(3, 3), 7);
+    const std::uint8_t* freed = a.data;
+    a.release();
+    device.setTo(9);
+    cv::Mat c = pool.copy(device);  // reuses the released one, with the new pixels
+    EXPECT_EQ(pool.size(), 2u);
+    EXPECT_EQ(c.data, freed);
+    EXPECT_EQ(c.at<std::uint8_t>(0, 0), 9);
+    EXPECT_EQ(b.at<std::uint8_t>(0, 0), 7);  // a held copy is never overwritten
+}

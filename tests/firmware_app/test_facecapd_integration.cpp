@@ -1,0 +1,468 @@
+// facecapd end to end on host-sim with a model trained in the fixture: a run that ends by itself, rows equal
+// to `facecap track`, no drops at 25 fps, take metadata and Modbus control, SIGTERM, kill -9 and recovery,
+// full disk.
+#include <fcntl.h>
+#include <modbus.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <sys/mount.h>
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include "child_process.hpp"
+#include "facecap/downstream/control_server.hpp"
+#include "facecap/downstream/packet.hpp"
+#include "facecap/hal/control_socket.hpp"
+#include "test_data.hpp"
+#include "test_facecapd_util.hpp"
+
+using namespace facecap;
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kFacecapd = FACECAP_FACECAPD;
+const std::string kFacecap = FACECAP_CLI;
+const std::string kBoard = std::string(FACECAP_SOURCE_DIR) + "/board/boards/host-sim.yaml";
+
+std::string hal_reply(const fs::path& sock, const std::string& line) {
+    return hal::control_socket_request(sock, line, 5000);
+}
+
+// The fixture's model, trained once per build tree (every test is its own process): under a lock, reused
+// while facecapd still loads it.
+fs::path cached_model(const fs::path& data) {
+    const fs::path dir = FACECAP_TEST_MODEL_CACHE;
+    fs::create_directories(dir);
+    const fs::path model = dir / "talking_face.fcm";
+    const int lock = ::open((dir / "lock").c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+    ::flock(lock, LOCK_EX);
+    if (fs::exists(model)) {
+        const auto check =
+            test::run_command({kFacecapd, "--board", kBoard, "--set", "model.path=" + model.string(), "--set",
+                               "camera.sim.path=" + (data / "images").string(), "--check-config"},
+                              120s);
+        if (check.exit_code != 0) fs::remove(model);
+    }
+    if (!fs::exists(model)) {
+        // The same recipe as toolchain/run-main.sh: adapt every 20th of the first 500 frames, train.
+        const fs::path fit = dir / "fit";
+        fs::remove_all(fit);
+        auto a = test::run_command({kFacecap, "adapt", "--sequence", data.string(), "--frames", "0:500:20",
+                                    "--out", fit.string(), "--no-overlays"},
+                                   900s);
+        EXPECT_EQ(a.exit_code, 0) << a.output;
+        auto t = test::run_command({kFacecap, "train", "--sequence", data.string(), "--fits", fit.string(),
+                                    "--frames", "0:500:20", "--out", model.string()},
+                                   900s);
+        EXPECT_EQ(t.exit_code, 0) << t.output;
+    }
+    ::flock(lock, LOCK_UN);
+    ::close(lock);
+    return model;
+}
+
+// Receives the daemon's UDP packets on an ephemeral port.
+class UdpReceiver {
+  public:
+    UdpReceiver() {
+        fd_ = ::socket(AF_INET, SOCK_DGRAM, 0);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        ::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a);
+        socklen_t len = sizeof a;
+        ::getsockname(fd_, reinterpret_cast<sockaddr*>(&a), &len);
+        port_ = ntohs(a.sin_port);
+        int big = 4 << 20;
+        ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &big, sizeof big);
+        timeval tv{0, 100'000};
+        ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+        thread_ = std::thread([this] {
+            std::uint8_t buf[2048];
+            while (!stop_) {
+                const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
+                if (n <= 0) continue;
+                auto p = downstream::decode(std::span<const std::uint8_t>(buf, static_cast<std::size_t>(n)));
+                std::lock_guard lock(mu_);
+                if (p)
+                    packets_.push_back(*p);
+                else
+                    ++bad_;
+            }
+        });
+    }
+    ~UdpReceiver() {
+        stop_ = true;
+        thread_.join();
+        ::close(fd_);
+    }
+    int port() const { return port_; }
+    std::vector<downstream::ParamPacket> packets() {
+        std::lock_guard lock(mu_);
+        return packets_;
+    }
+    int bad() {
+        std::lock_guard lock(mu_);
+        return bad_;
+    }
+
+  private:
+    int fd_ = -1, port_ = 0, bad_ = 0;
+    std::atomic<bool> stop_{false};
+    std::mutex mu_;
+    std::vector<downstream::ParamPacket> packets_;
+    std::thread thread_;
+};
+
+class Facecapd : public ::testing::Test {
+  protected:
+    static void SetUpTestSuite() {
+        if (!fs::exists(test::data_dir() / "talking_face/images/franck_00000.jpg")) return;
+        suite_dir_ = new test::TempDir();
+        const fs::path dir = suite_dir_->path();
+        const fs::path data = test::data_dir() / "talking_face";
+        const char* m = std::getenv("FACECAP_MODEL");
+        model_ = m && *m ? fs::path(m) : cached_model(data);
+        test::make_sequence_subset(data, dir / "every5", 0, 500, 5);  // 100 frames
+        test::make_sequence_subset(data, dir / "first50", 0, 50, 1);  // 2 s at 25 fps
+        test::make_sequence_subset(data, dir / "first10", 0, 10, 1);
+    }
+    static void TearDownTestSuite() {
+        delete suite_dir_;
+        suite_dir_ = nullptr;
+    }
+    void SetUp() override {
+        FACECAP_REQUIRE_DATA("talking_face/images/franck_00000.jpg");
+        ASSERT_TRUE(fs::exists(model_)) << model_;
+    }
+
+    // facecapd on host-sim with the fixture's model, private socket and ports, and `extra` arguments.
+    std::vector<std::string> args(const fs::path& sessions, const fs::path& frames,
+                                  const std::vector<std::string>& extra) const {
+        std::vector<std::string> a = {kFacecapd,
+                                      "--board",
+                                      kBoard,
+                                      "--sessions",
+                                      sessions.string(),
+                                      "--set",
+                                      "model.path=" + model_.string(),
+                                      "--set",
+                                      "camera.sim.path=" + frames.string(),
+                                      "--set",
+                                      "gpio.sim.socket=" + tmp_.file("control.sock"),
+                                      "--set",
+                                      "downstream.modbus.enabled=false",
+                                      "--set",
+                                      "downstream.udp.enabled=false",
+                                      "--set",
+                                      "control.modbus.enabled=false"};
+        a.insert(a.end(), extra.begin(), extra.end());
+        return a;
+    }
+    static fs::path subset(const std::string& name) { return fs::path(suite_dir_->path()) / name / "images"; }
+
+    static inline test::TempDir* suite_dir_ = nullptr;
+    static inline fs::path model_;
+    test::TempDir tmp_;
+};
+
+std::string summary_of(const fs::path& session) {
+    return test::slurp(session / "summary.json");
+}
+
+double number(const std::string& json, const std::string& key) {
+    const auto v = test::json_number(json, key);
+    EXPECT_TRUE(v.has_value()) << "no " << key << " in " << json;
+    return v.value_or(-1);
+}
+
+}  // namespace
+
+TEST_F(Facecapd, CheckConfigLoadsTheModel) {
+    const auto ok = test::run_command(args(tmp_.file("s"), subset("first10"), {"--check-config"}), 120s);
+    EXPECT_EQ(ok.exit_code, 0) << ok.output;
+    EXPECT_NE(ok.output.find("configuration OK"), std::string::npos) << ok.output;
+    EXPECT_NE(ok.output.find("AUs AUV11"), std::string::npos) << ok.output;
+    EXPECT_FALSE(fs::exists(tmp_.file("s")));  // nothing written
+
+    const auto bad_init = test::run_command(
+        args(tmp_.file("s"), subset("first10"), {"--check-config", "--init", "gsa:" + tmp_.file("none.gsa")}),
+        120s);
+    EXPECT_EQ(bad_init.exit_code, 1);
+    EXPECT_NE(bad_init.output.find("none.gsa"), std::string::npos) << bad_init.output;
+}
+
+TEST_F(Facecapd, VirtualTimeRunEndsByItselfAndMatchesFacecapTrack) {
+    const fs::path sessions = tmp_.file("sessions");
+    UdpReceiver udp;
+    const auto run = test::run_command(
+        args(sessions, subset("every5"),
+             {"--virtual-time", "--set", "tracker.max_iterations=20", "--set", "downstream.udp.enabled=true",
+              "--set", "downstream.udp.port=" + std::to_string(udp.port())}),
+        600s);
+    ASSERT_EQ(run.exit_code, 0) << run.output;
+    EXPECT_NE(run.output.find("the sim script is done, state idle: exiting"), std::string::npos)
+        << run.output;
+    const auto dirs = test::session_dirs(sessions);
+    ASSERT_EQ(dirs.size(), 1u) << run.output;
+    const std::string manifest = test::slurp(dirs[0] / "manifest.yaml");
+    EXPECT_NE(manifest.find("status: closed"), std::string::npos);
+    EXPECT_NE(manifest.find("board: \"host-sim\""), std::string::npos);
+    EXPECT_NE(manifest.find("unit: \"host_sim\""), std::string::npos);
+
+    const std::string s = summary_of(dirs[0]);
+    EXPECT_EQ(number(s, "frames_captured"), 100);
+    EXPECT_EQ(number(s, "frames_tracked"), 100);
+    EXPECT_EQ(number(s, "frames_dropped"), 0);
+    EXPECT_EQ(number(s, "fps"), 25);  // virtual timestamps at the board's rate
+    EXPECT_GT(number(s, "latency_ms_p50"), 0);
+    EXPECT_GE(number(s, "latency_ms_p99"), number(s, "latency_ms_p50"));
+    EXPECT_EQ(number(s, "error_frames"), 100);  // ground truth found for every frame
+    EXPECT_LT(number(s, "error_mean"), 0.05);
+    EXPECT_LE(number(s, "error_mean"), number(s, "error_max"));
+    EXPECT_NE(s.find("\"udp\": {\"sent\": 100, \"lost\": 0}"), std::string::npos) << s;
+
+    // Every packet arrived, in order, valid, tracking, for session 1.
+    std::this_thread::sleep_for(200ms);
+    const auto packets = udp.packets();
+    EXPECT_EQ(udp.bad(), 0);
+    ASSERT_EQ(packets.size(), 100u);
+    for (std::size_t i = 0; i < packets.size(); ++i) {
+        EXPECT_EQ(packets[i].frame_seq, i);
+        EXPECT_EQ(packets[i].session_id, 1u);
+        EXPECT_EQ(packets[i].state, downstream::FrameState::Tracking);
+        EXPECT_EQ(packets[i].au_count, 6);
+    }
+
+    // The same frames through `facecap track --init auto` (same model, same search, 20 iterations).
+    const fs::path track_out = tmp_.file("track");
+    const auto track = test::run_command(
+        {kFacecap, "track", "--sequence", (fs::path(suite_dir_->path()) / "every5").string(), "--model",
+         model_.string(), "--out", track_out.string(), "--init", "auto"},
+        600s);
+    ASSERT_EQ(track.exit_code, 0) << track.output;
+    const auto rows = test::read_csv(dirs[0] / "frames.csv");
+    const auto ref = test::read_csv(track_out / "params.csv");
+    ASSERT_EQ(rows.size(), 100u);
+    ASSERT_EQ(ref.size(), 100u);
+    const std::vector<std::string> cols = {"rx",    "ry",   "rz",    "scale", "tx",   "ty",
+                                           "AUV11", "AUV2", "AUV14", "AUV0",  "AUV3", "AUV5"};
+    double worst = 0;
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+        const auto& r = rows[i];
+        const auto& t = ref[i];
+        ASSERT_EQ(r.at("stem"), t.at("image"));
+        EXPECT_EQ(r.at("state"), "0");
+        EXPECT_EQ(t.at("state"), "tracking");
+        EXPECT_EQ(r.at("view"), t.at("view"));
+        EXPECT_EQ(r.at("iterations"), t.at("iterations")) << r.at("stem");
+        for (const auto& c : cols) {
+            // params.csv has 6 decimals; frames.csv is exact.
+            const double d = std::abs(std::stod(r.at(c)) - std::stod(t.at(c)));
+            worst = std::max(worst, d);
+            EXPECT_LE(d, 1e-6) << r.at("stem") << " " << c;
+        }
+        const double rr = std::stod(r.at("residual")), tr = std::stod(t.at("residual"));
+        EXPECT_LE(std::abs(rr - tr), 1e-6 * std::abs(tr) + 1e-12) << r.at("stem");
+    }
+    std::printf("largest parameter difference to facecap track: %.3g\n", worst);
+}
+
+TEST_F(Facecapd, RealTimeAt25FpsTracksEveryFrame) {
+    const fs::path sessions = tmp_.file("sessions");
+    const auto run = test::run_command(args(sessions, subset("first50"), {}), 300s);
+    ASSERT_EQ(run.exit_code, 0) << run.output;
+    const auto dirs = test::session_dirs(sessions);
+    ASSERT_EQ(dirs.size(), 1u);
+    const std::string s = summary_of(dirs[0]);
+    EXPECT_EQ(number(s, "frames_captured"), 50) << s;
+    EXPECT_EQ(number(s, "frames_tracked"), 50) << s;
+    EXPECT_EQ(number(s, "frames_dropped"), 0) << s;
+    EXPECT_EQ(number(s, "camera_dropped"), 0) << s;
+    EXPECT_NEAR(number(s, "fps"), 25.0, 1e-6);
+    EXPECT_LT(number(s, "latency_ms_p99"), 1000);
+    const std::string events = test::slurp(dirs[0] / "events.log");
+    EXPECT_NE(events.find("free disk space before the take: "), std::string::npos) << events;
+    EXPECT_NE(events.find("tracker initialised by the automatic search"), std::string::npos) << events;
+    EXPECT_NE(run.output.find("free disk space before the take: "), std::string::npos);  // and on stderr
+}
+
+TEST_F(Facecapd, TakeMetadataModbusControlAndSigterm) {
+    const fs::path sessions = tmp_.file("sessions");
+    const int port = test::free_tcp_port();
+    const fs::path sock = tmp_.file("control.sock");
+    test::ChildProcess daemon(
+        args(sessions, subset("every5"),
+             {"--set", "gpio.sim.script=", "--set", "camera.sim.loop=true", "--set",
+              "control.modbus.enabled=true", "--set", "control.modbus.port=" + std::to_string(port)}),
+        tmp_.file("stderr.log"));
+    // Wait for the control socket and the Modbus server.
+    modbus_t* ctx = nullptr;
+    const auto deadline = std::chrono::steady_clock::now() + 120s;
+    while (std::chrono::steady_clock::now() < deadline) {
+        if (fs::exists(sock)) {
+            ctx = modbus_new_tcp("127.0.0.1", port);
+            if (modbus_connect(ctx) == 0) break;
+            modbus_free(ctx);
+            ctx = nullptr;
+        }
+        std::this_thread::sleep_for(50ms);
+    }
+    ASSERT_NE(ctx, nullptr) << test::slurp(tmp_.file("stderr.log"));
+    modbus_set_response_timeout(ctx, 2, 0);
+
+    // Take 1: slate from the control socket, started and stopped over Modbus.
+    const std::string reply = hal_reply(sock, "take scene=\"night, rain\" take=3 actor=Ana");
+    EXPECT_EQ(reply, "ok scene=\"night, rain\" take=\"3\" actor=\"Ana\"");
+    EXPECT_EQ(hal_reply(sock, "take mood=happy").rfind("error ", 0), 0u);
+    ASSERT_EQ(
+        modbus_write_register(ctx, downstream::control_reg::kCommand, downstream::control_reg::kCommandStart),
+        1)
+        << modbus_strerror(errno);
+    EXPECT_EQ(
+        modbus_write_register(ctx, downstream::control_reg::kCommand, downstream::control_reg::kCommandStart),
+        -1)
+        << "a second start must be refused";
+    std::uint16_t status[22] = {};
+    std::this_thread::sleep_for(1s);
+    ASSERT_EQ(modbus_read_input_registers(ctx, 0, 22, status), 22);
+    EXPECT_EQ(status[downstream::status_reg::kRunning], 1);
+    EXPECT_EQ(status[downstream::status_reg::kSessionId + 1], 1);
+    EXPECT_GT(status[downstream::status_reg::kFramesTracked + 1], 0);
+    EXPECT_EQ(status[downstream::status_reg::kModelCount], 1);
+    EXPECT_NE(hal_reply(sock, "state").find("state=tracking"), std::string::npos);
+    ASSERT_EQ(
+        modbus_write_register(ctx, downstream::control_reg::kCommand, downstream::control_reg::kCommandStop),
+        1);
+    for (int i = 0; i < 200 && test::session_dirs(sessions).size() < 1; ++i)
+        std::this_thread::sleep_for(50ms);
+    for (int i = 0; i < 200 && hal_reply(sock, "state").find("state=idle") == std::string::npos; ++i)
+        std::this_thread::sleep_for(50ms);
+
+    // Take 2: slate over Modbus (one FC16 of 48 registers), started by the (socket) button, then SIGTERM.
+    std::uint16_t text[48] = {};
+    auto put = [&](int reg, const std::string& s) {
+        for (std::size_t i = 0; i < s.size(); ++i)
+            text[reg - 16 + static_cast<int>(i / 2)] |=
+                static_cast<std::uint16_t>(static_cast<std::uint8_t>(s[i]) << (i % 2 == 0 ? 8 : 0));
+    };
+    put(downstream::control_reg::kScene, "kitchen");
+    put(downstream::control_reg::kTake, "4");
+    put(downstream::control_reg::kActor, "Bo");
+    ASSERT_EQ(modbus_write_registers(ctx, downstream::control_reg::kScene, 48, text), 48);
+    EXPECT_EQ(hal_reply(sock, "press"), "ok");
+    std::this_thread::sleep_for(1s);
+    daemon.signal(SIGTERM);
+    const auto code = daemon.wait(60s);
+    modbus_close(ctx);
+    modbus_free(ctx);
+    ASSERT_TRUE(code.has_value());
+    const std::string log = test::slurp(tmp_.file("stderr.log"));
+    EXPECT_EQ(*code, 0) << log;
+    EXPECT_NE(log.find("signal SIGTERM: ending the session"), std::string::npos) << log;
+
+    const auto dirs = test::session_dirs(sessions);
+    ASSERT_EQ(dirs.size(), 2u) << log;
+    const std::string m1 = test::slurp(dirs[0] / "manifest.yaml"),
+                      m2 = test::slurp(dirs[1] / "manifest.yaml");
+    EXPECT_NE(m1.find("status: closed"), std::string::npos);
+    EXPECT_NE(m2.find("status: closed"), std::string::npos) << "SIGTERM must close the running take";
+    EXPECT_EQ(test::quoted_value(m1, "scene:"), "night, rain");
+    EXPECT_NE(m1.find("take: \"3\""), std::string::npos) << m1;
+    EXPECT_EQ(test::quoted_value(m1, "actor:"), "Ana");
+    EXPECT_EQ(test::quoted_value(m2, "scene:"), "kitchen");
+    EXPECT_NE(m2.find("take: \"4\""), std::string::npos) << m2;
+    EXPECT_EQ(test::quoted_value(m2, "actor:"), "Bo");
+    EXPECT_GT(number(summary_of(dirs[0]), "frames_captured"), 0);
+    EXPECT_GT(number(summary_of(dirs[1]), "frames_captured"), 0);
+    EXPECT_NE(test::slurp(dirs[1] / "events.log").find("stop: control_stop from signal"), std::string::npos);
+}
+
+TEST_F(Facecapd, KillMinus9ThenRestartRecoversTheTake) {
+    const fs::path sessions = tmp_.file("sessions");
+    const fs::path all = test::data_dir() / "talking_face" / "images";
+    {
+        test::ChildProcess daemon(args(sessions, all, {}), tmp_.file("first.log"));
+        // Until a good part of the take is on disk (about 2.4 s at 25 fps), then kill -9.
+        const auto deadline = std::chrono::steady_clock::now() + 120s;
+        std::size_t rows = 0;
+        while (std::chrono::steady_clock::now() < deadline && rows < 60) {
+            const auto dirs = test::session_dirs(sessions);
+            if (!dirs.empty()) rows = test::read_csv(dirs[0] / "frames.csv").size();
+            std::this_thread::sleep_for(20ms);
+        }
+        ASSERT_GE(rows, 60u) << test::slurp(tmp_.file("first.log"));
+        daemon.signal(SIGKILL);
+        ASSERT_EQ(daemon.wait(10s), 128 + SIGKILL);
+    }
+    const auto dirs = test::session_dirs(sessions);
+    ASSERT_EQ(dirs.size(), 1u);
+    // Complete rows the killed process left (a cut-off last line does not count).
+    const std::string text = test::slurp(dirs[0] / "frames.csv");
+    const std::size_t complete = static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')) - 1;
+    EXPECT_NE(test::slurp(dirs[0] / "manifest.yaml").find("status: open"), std::string::npos);
+
+    // The next start recovers it first, then runs its own (short) take.
+    const auto again = test::run_command(args(sessions, subset("first10"), {"--virtual-time"}), 300s);
+    ASSERT_EQ(again.exit_code, 0) << again.output;
+    EXPECT_NE(again.output.find("recovery: 1 unclosed session(s)"), std::string::npos) << again.output;
+    const auto after = test::session_dirs(sessions);
+    ASSERT_EQ(after.size(), 2u);
+    EXPECT_EQ(after[0], dirs[0]);
+    EXPECT_NE(test::slurp(after[0] / "manifest.yaml").find("status: recovered"), std::string::npos);
+    const std::string s = summary_of(after[0]);
+    EXPECT_EQ(test::quoted_value(s, "\"status\":"), "recovered");
+    EXPECT_EQ(number(s, "frames_captured"),
+              static_cast<double>(complete));  // every row written survives kill -9
+    const auto rows = test::read_csv(after[0] / "frames.csv");
+    ASSERT_EQ(rows.size(), complete);
+    for (std::size_t i = 1; i < rows.size(); ++i)
+        EXPECT_GT(std::stoull(rows[i].at("seq")), std::stoull(rows[i - 1].at("seq")));
+    EXPECT_NE(test::slurp(after[1] / "manifest.yaml").find("status: closed"), std::string::npos);
+}
+
+TEST_F(Facecapd, NoRoomForATakeIsTheErrorStateNotACrash) {
+    const fs::path sessions = tmp_.file("sessions");
+    const auto run = test::run_command(
+        args(sessions, subset("first10"), {"--virtual-time", "--min-free-mib", "100000000"}), 300s);
+    EXPECT_EQ(run.exit_code, 2) << run.output;  // ended in the error state
+    EXPECT_NE(run.output.find("disk full"), std::string::npos) << run.output;
+    EXPECT_NE(run.output.find("free disk space before the take: "), std::string::npos) << run.output;
+    EXPECT_TRUE(test::session_dirs(sessions).empty());
+}
+
+TEST_F(Facecapd, DiskFullingUpMidTakeClosesTheTakeWithTheError) {
+    const fs::path mnt = tmp_.file("mnt");
+    fs::create_directories(mnt);
+    if (::mount("tmpfs", mnt.c_str(), "tmpfs", 0, "size=1048576") != 0)
+        GTEST_SKIP() << "cannot mount a 1 MiB tmpfs (" << std::strerror(errno) << ")";
+    struct Unmount {
+        fs::path p;
+        ~Unmount() { ::umount2(p.c_str(), MNT_DETACH); }
+    } unmount{mnt};
+    // Frames recorded as Y4M (405 KiB each) fill 1 MiB within three frames.
+    const auto run =
+        test::run_command(args(mnt / "sessions", subset("first10"),
+                               {"--virtual-time", "--min-free-mib", "0", "--set", "record.frames=y4m"}),
+                          300s);
+    EXPECT_EQ(run.exit_code, 2) << run.output;
+    EXPECT_NE(run.output.find("recording failed"), std::string::npos) << run.output;
+    const auto dirs = test::session_dirs(mnt / "sessions");
+    ASSERT_EQ(dirs.size(), 1u) << run.output;
+    EXPECT_NE(test::slurp(dirs[0] / "manifest.yaml").find("status: closed"), std::string::npos);
+    const std::string s = summary_of(dirs[0]);
+    const auto error = test::quoted_value(s, "\"error\":");
+    ASSERT_TRUE(error.has_value()) << s;
+    EXPECT_NE(error->find("frame writer"), std::string::npos) << s;
+}
