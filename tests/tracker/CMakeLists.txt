@@ -64,6 +64,8 @@ facecap_add_test(test_tracker_alloc
   LIBS facecap_tracker_fixture
   LABELS "data")
 
+# Synthetic sequences with known parameters: yaw sweep -60..+60 and a head-mounted pinhole geometry (issue 5).
+facecap_add_test(test_tracker_synthetic SOURCES test_synthetic.cpp LIBS facecap_tracker_fixture LABELS "data;slow")
 facecap_add_test(test_tracker_sequence
   SOURCES test_tracker_sequence.cpp
   LIBS facecap_tracker_fixture
