@@ -105,7 +105,7 @@ long allocations_tracking(T& tracker, const std::vector<cv::Mat>& seq, int warm_
 // The counter sees allocations at all (otherwise a zero below would prove nothing).
 TEST(TrackerAlloc, CounterSeesAllocations) {
     AllocationCounter c;
-    auto* v = new std::vector<int>(100);
+    std::vector<int>* volatile v = new std::vector<int>(100);  // volatile: the allocation cannot be elided
     delete v;
     EXPECT_GE(c.count(), 2);
 }
@@ -193,4 +193,42 @@ TEST(TrackerAlloc, PackedKernelsAgree) {
                           fi::dot_i16_scalar(q.modes_q.row(k), samples.data(), q.pixels));
         }
     }
+}
+
+// The tracker's span warp gives warp_fixed's samples and out-of-frame count exactly, inside the frame and
+// across its borders.
+TEST(TrackerAlloc, SpanWarpMatchesWarpFixed) {
+    REQUIRE_TF();
+    const auto& b = talking_face_training().bundle;
+    const auto& lut = b.views[0].lut;
+    ft::ShapedModel shaped(b.model, b.base(), b.selection);
+    const std::size_t n = static_cast<std::size_t>(lut.pixel_count());
+    std::vector<std::int16_t> ref(n), got(n);
+    int checked = 0, crossing = 0;
+    for (int frame : {0, 250}) {
+        const cv::Mat img = talking_face_frame(frame);
+        const ft::FaceParams p0 = landmark_start(b, frame);
+        for (double dx : {0.0, -330.0, -380.0, 250.0, 300.0})
+            for (double dy : {0.0, -230.0, 260.0})
+                for (double ds : {1.0, 0.6, 1.7}) {
+                    ft::FaceParams p = p0;
+                    p.pose.tx += dx, p.pose.ty += dy, p.pose.scale *= ds, p.pose.rz += dx / 40;
+                    const auto q16 = ft::vertices_to_q16(shaped.project(p));
+                    const ft::WarpResult a =
+                        ft::warp_fixed(img, q16, lut, ref.data(), nullptr, ft::WarpKernel::Scalar);
+                    const ft::WarpResult c = fi::warp_fixed_spans(img, q16, lut, got.data());
+                    ASSERT_TRUE(a.ok() && c.ok());
+                    EXPECT_EQ(a.out_of_frame, c.out_of_frame) << "dx " << dx << " dy " << dy << " ds " << ds;
+                    EXPECT_EQ(ref, got) << "dx " << dx << " dy " << dy << " ds " << ds;
+                    ++checked;
+                    crossing += a.out_of_frame > 0 && a.out_of_frame < lut.pixel_count() ? 1 : 0;
+                }
+    }
+    EXPECT_GT(crossing, 5) << "too few poses across the frame border to test the slow path";
+    // Errors as warp_fixed reports them.
+    EXPECT_EQ(fi::warp_fixed_spans(cv::Mat(1, 1, CV_8UC1), std::vector<std::int32_t>(2 * lut.vertex_count()),
+                                   lut, got.data())
+                  .status,
+              ft::WarpStatus::BadFrame);
+    EXPECT_EQ(checked, 90);
 }

@@ -2,6 +2,8 @@
 // the packed tables with scalar, SSE2 and NEON kernels).
 #include "facecap/tracker/internal/fixed_dot.hpp"
 
+#include <array>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -9,6 +11,8 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+
+#include "facecap/tracker/internal/warp_fixed_impl.hpp"
 
 #if defined(__aarch64__)
 #include <arm_neon.h>
@@ -434,6 +438,83 @@ void packed_update(const PackedView& v, const std::int16_t* samples, const Fixed
     packed_dots(v, v.error_rows, v.update_rows, samples, dots, kernel);
     for (int k = 0; k < v.params; ++k)
         dp[k] = projection(v, st, v.error_rows + k, dots[k]) - v.u_mean[static_cast<std::size_t>(k)];
+}
+
+// ---- Span warp ----
+
+namespace {
+
+bool warp_frame_ok(const cv::Mat& frame) {  // as warp_fixed
+    return frame.type() == CV_8UC1 && frame.dims == 2 && frame.cols >= 2 && frame.rows >= 2 &&
+           frame.cols <= kMaxFrameSide && frame.rows <= kMaxFrameSide &&
+           static_cast<double>(frame.step[0]) * frame.rows < 2147483647.0;
+}
+
+constexpr int kSpanStackTriangles = 512;
+
+}  // namespace
+
+WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> v, const BaryLut& lut,
+                            std::int16_t* out) {
+    if (!warp_frame_ok(frame)) return {WarpStatus::BadFrame, 0};
+    if (v.size() != 2 * static_cast<std::size_t>(lut.vertex_count())) return {WarpStatus::BadVertices, 0};
+    std::array<TriangleSetup, kSpanStackTriangles> stack_setups;
+    std::vector<TriangleSetup> heap_setups;
+    TriangleSetup* setups = stack_setups.data();
+    if (lut.triangle_count() > kSpanStackTriangles) {
+        heap_setups.resize(static_cast<std::size_t>(lut.triangle_count()));
+        setups = heap_setups.data();
+    }
+    const auto tris = lut.triangles();
+    for (std::size_t t = 0; t < tris.size(); ++t) setups[t] = setup_triangle(tris[t], v);
+
+    FrameGeometry g;
+    g.base = frame.ptr<std::uint8_t>(0);
+    g.stride = static_cast<std::ptrdiff_t>(frame.step[0]);
+    g.xmax_q = (frame.cols - 1) << 16;
+    g.ymax_q = (frame.rows - 1) << 16;
+    g.xclamp_q = g.xmax_q - 1;
+    g.yclamp_q = g.ymax_q - 1;
+
+    constexpr int kDrop = kVertexFracBits - kBilinearBits;
+    constexpr std::int32_t kOne = std::int32_t{1} << kBilinearBits;
+    constexpr int kShift = 2 * kBilinearBits - kSampleFracBits;
+    int outside = 0;
+    for (const LutSpan& span : lut.spans()) {
+        const TriangleSetup& s = setups[span.triangle];
+        std::int32_t x, y;
+        span_start(s, span, x, y);
+        std::int16_t* o = out + span.first_pixel;
+        const int n = span.length;
+        // Coordinates are linear along a span: both ends inside the clamp box means every pixel is, so the
+        // per-pixel clamp and frame test are identities there.
+        const std::int64_t xe = x + static_cast<std::int64_t>(n - 1) * s.step_x;
+        const std::int64_t ye = y + static_cast<std::int64_t>(n - 1) * s.step_y;
+        if (std::min<std::int64_t>(x, xe) >= 0 && std::max<std::int64_t>(x, xe) <= g.xclamp_q &&
+            std::min<std::int64_t>(y, ye) >= 0 && std::max<std::int64_t>(y, ye) <= g.yclamp_q) {
+            const std::uint8_t* base = g.base;
+            const std::ptrdiff_t stride = g.stride;
+            const std::int32_t sx = s.step_x, sy = s.step_y;
+            for (int i = 0; i < n; ++i) {
+                const std::int32_t fx = (x >> kDrop) & (kOne - 1), fy = (y >> kDrop) & (kOne - 1);
+                const std::uint8_t* p = base + static_cast<std::ptrdiff_t>(y >> 16) * stride + (x >> 16);
+                const std::int32_t top = p[0] * (kOne - fx) + p[1] * fx;
+                const std::int32_t bottom = p[stride] * (kOne - fx) + p[stride + 1] * fx;
+                const std::int32_t val = top * (kOne - fy) + bottom * fy;
+                o[i] = static_cast<std::int16_t>((val + (1 << (kShift - 1))) >> kShift);
+                x += sx;
+                y += sy;
+            }
+        } else {
+            for (int i = 0; i < n; ++i) {
+                outside += inside_frame(g, x, y) ? 0 : 1;
+                o[i] = sample_bilinear(g, x, y);
+                x += s.step_x;
+                y += s.step_y;
+            }
+        }
+    }
+    return {WarpStatus::Ok, outside};
 }
 
 }  // namespace facecap::tracker::internal

@@ -46,7 +46,10 @@ class FixedTracker final : public Tracker {
         const internal::PackedView& pv = packed_[static_cast<std::size_t>(view)];
         project_deterministic(shaped_, p, verts_);
         vertices_to_q16(verts_, q16_);
-        const WarpResult w = warp_fixed(frame, q16_, v.lut, samples_.data(), nullptr, kernels_.warp);
+        // Scalar: the span warp (same samples as warp_fixed's scalar kernel, fewer instructions).
+        const WarpResult w = kernels_.warp == WarpKernel::Scalar
+                                 ? internal::warp_fixed_spans(frame, q16_, v.lut, samples_.data())
+                                 : warp_fixed(frame, q16_, v.lut, samples_.data(), nullptr, kernels_.warp);
         out_of_frame = w.out_of_frame;
         dp.setZero(p.size());
         if (!w.ok()) return std::numeric_limits<double>::infinity();

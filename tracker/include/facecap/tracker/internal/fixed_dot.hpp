@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "facecap/tracker/quantized.hpp"
@@ -102,6 +103,12 @@ double packed_error(const PackedView& v, double cx, const std::int16_t* samples,
 // dp = U' (j' - x-bar) for the samples packed_error just saw (dp = 0 for a flat texture).
 void packed_update(const PackedView& v, const std::int16_t* samples, const FixedEvalState& state, double* dp,
                    DotKernel kernel);
+
+// The tracker's scalar warp: the same integer arithmetic as warp_fixed (bit-identical samples and
+// out-of-frame count, no validity flags), with the per-pixel clamping and frame test hoisted to whole spans
+// that lie inside the frame.
+WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> src_vertices_q16,
+                            const BaryLut& lut, std::int16_t* out);
 
 // The fixed-point tracker with chosen kernels (make_tracker(bundle, TrackerKind::Fixed) uses the best ones).
 struct FixedKernels {
