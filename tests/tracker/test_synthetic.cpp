@@ -32,7 +32,6 @@ using facecap::test::data_dir;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr int kWidth = 640, kHeight = 480;
 // Head-mounted camera focal length: wide enough that the face at 15 cm fits the 640 x 480 frame.
 constexpr double kHeadFocalPx = 300;
@@ -186,31 +185,14 @@ const SyntheticWorld& synthetic_world() {
             ++w->real_samples;
         }
     }
-    // Renders of face A at known parameters across both side ranges and the frontal range.
-    const ft::ShapedModel shaped_a(w->model, w->face_a.base, w->aus);
+    // Renders of face A at known parameters across both side ranges and the frontal range (and, with
+    // FACECAP_SYNTH_RENDER_ALL set, of every training person: an experiment, see docs/accuracy.md).
     const ft::FaceParams a0{w->face_a.fit.images[0].pose, w->face_a.fit.images[0].alpha};
     int k = 0;
-    for (double yaw = -60; yaw <= 60; yaw += 5, ++k) {
-        ft::FaceParams p = a0;
-        p.pose.ry = yaw;
-        p.pose.rx = 4 * std::sin(0.9 * k);
-        p.pose.rz = 3 * std::sin(1.3 * k);
-        p.pose.tx = 320 + 12 * std::sin(0.7 * k);
-        p.pose.ty = 240 + 10 * std::cos(0.5 * k);
-        for (std::size_t j = 0; j < p.alpha.size(); ++j)
-            p.alpha[j] = 0.25 * std::sin(0.8 * k + 1.7 * static_cast<double>(j));
-        ft::TrainingSample s;
-        s.name = "render_a_" + std::to_string(static_cast<int>(yaw));
-        s.frame =
-            ft::render_synthetic_frame(w->texture_a, w->texture_face, shaped_a, p, make_background(100 + k));
-        s.base = w->face_a.base;
-        s.params = p;
-        samples.push_back(std::move(s));
-        ++w->rendered_samples;
-    }
-    for (std::size_t q = 0; q < render_people.size(); ++q) {
-        const ft::ShapedModel shaped_q(w->model, render_people[q].second, w->aus);
-        for (double yaw = -60; yaw <= 60; yaw += 10, ++k) {
+    auto add_renders = [&](const cv::Mat& texture, const Eigen::Matrix3Xd& base, double yaw_step,
+                           const std::string& name) {
+        const ft::ShapedModel shaped(w->model, base, w->aus);
+        for (double yaw = -60; yaw <= 60; yaw += yaw_step, ++k) {
             ft::FaceParams p = a0;
             p.pose.ry = yaw;
             p.pose.rx = 4 * std::sin(0.9 * k);
@@ -220,15 +202,18 @@ const SyntheticWorld& synthetic_world() {
             for (std::size_t j = 0; j < p.alpha.size(); ++j)
                 p.alpha[j] = 0.25 * std::sin(0.8 * k + 1.7 * static_cast<double>(j));
             ft::TrainingSample s;
-            s.name = "render_" + std::to_string(q) + "_" + std::to_string(static_cast<int>(yaw));
-            s.frame = ft::render_synthetic_frame(render_people[q].first, w->texture_face, shaped_q, p,
-                                                 make_background(100 + k));
-            s.base = render_people[q].second;
+            s.name = name + "_" + std::to_string(static_cast<int>(yaw));
+            s.frame =
+                ft::render_synthetic_frame(texture, w->texture_face, shaped, p, make_background(100 + k));
+            s.base = base;
             s.params = p;
             samples.push_back(std::move(s));
             ++w->rendered_samples;
         }
-    }
+    };
+    add_renders(w->texture_a, w->face_a.base, 5, "render_a");
+    for (std::size_t q = 0; q < render_people.size(); ++q)
+        add_renders(render_people[q].first, render_people[q].second, 10, "render_" + std::to_string(q));
     ft::BundleOptions bo;
     bo.views = {0.0, 45.0, -45.0};
     bo.name = "synthetic_test";
