@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -246,16 +247,39 @@ std::vector<int> scored_vertices() {
     return v;
 }
 
+// A view policy proposed for the library (measured here with the public API only, no loss handling): fit
+// with every view whose range holds the previous yaw and keep the lowest relative residual, then switch as
+// track() does if the fitted yaw left that view's range.
+ft::TrackResult track_best_of_overlap(ft::Tracker& tracker, const cv::Mat& frame, ft::FaceParams& current) {
+    const auto& views = tracker.bundle().views;
+    ft::TrackResult best;
+    best.relative = std::numeric_limits<double>::infinity();
+    for (int v = 0; v < static_cast<int>(views.size()); ++v) {
+        const auto& spec = views[static_cast<std::size_t>(v)].spec;
+        if (current.pose.ry < spec.yaw_min || current.pose.ry > spec.yaw_max) continue;
+        ft::TrackResult r = tracker.fit(frame, current, v);
+        if (r.relative < best.relative) best = r;
+    }
+    if (!(best.relative < std::numeric_limits<double>::infinity()))
+        best = tracker.fit(frame, current, tracker.choose_view(current.pose.ry, -1));
+    const int next = tracker.choose_view(best.params.pose.ry, best.view);
+    if (next != best.view) best = tracker.fit(frame, best.params, next);
+    current = best.params;
+    return best;
+}
+
 SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind,
                              const std::vector<FrameTruth>& seq, const ft::FaceParams& start,
-                             const char* label) {
+                             const char* label, bool best_of_overlap = false) {
     auto tracker = ft::make_tracker(bundle, kind);
     tracker->reset(start);
+    ft::FaceParams current = start;
     const ft::ShapedModel shaped(bundle.model, bundle.base(), bundle.selection);
     const std::vector<int> scored = scored_vertices();
     SequenceStats st;
     for (std::size_t i = 0; i < seq.size(); ++i) {
-        const ft::TrackResult r = tracker->track(seq[i].frame);
+        const ft::TrackResult r = best_of_overlap ? track_best_of_overlap(*tracker, seq[i].frame, current)
+                                                  : tracker->track(seq[i].frame);
         const Eigen::Matrix2Xd v = shaped.project(r.params);
         const Eigen::Matrix2Xd& t = seq[i].vertices;
         const double iod = (t.col(20) - t.col(53)).norm();
@@ -318,16 +342,6 @@ std::vector<ft::FaceParams> yaw_sweep_params(const SyntheticWorld& w) {
 
 class SyntheticKinds : public ::testing::TestWithParam<ft::TrackerKind> {};
 
-// The bundle has every view trained from both real turned IMM images and renders.
-TEST(SyntheticWorld, ViewsHaveRealAndRenderedImages) {
-    REQUIRE_SYNTH();
-    const auto& w = synthetic_world();
-    ASSERT_EQ(w.bundle.views.size(), 3u);
-    std::printf("training: %d real IMM images, %d renders of face A; images per view 0/+45/-45: %d %d %d\n",
-                w.real_samples, w.rendered_samples, w.view_images[0], w.view_images[1], w.view_images[2]);
-    for (int n : w.view_images) EXPECT_GE(n, 15);
-}
-
 // Yaw sweep -60 -> +60 -> -60 (weak perspective). Measured (docs/accuracy.md, "Synthetic sequences"):
 // - face A, whose renders train the views (control): every frame within the criteria (yaw error < 5
 // deg,
@@ -344,6 +358,12 @@ constexpr int kStuckFrame = 103;
 TEST_P(SyntheticKinds, YawSweep) {
     REQUIRE_SYNTH();
     const auto& w = synthetic_world();
+    // Every view is trained from both real IMM images and renders (checked here, not in a test of its own:
+    // each ctest case is a process that trains the bundles again).
+    ASSERT_EQ(w.bundle.views.size(), 3u);
+    std::printf("training: %d real IMM images, %d renders; images per view 0/+45/-45: %d %d %d\n",
+                w.real_samples, w.rendered_samples, w.view_images[0], w.view_images[1], w.view_images[2]);
+    for (int n : w.view_images) EXPECT_GE(n, 15);
     const std::vector<ft::FaceParams> ps = yaw_sweep_params(w);
     const cv::Mat bg = make_background(7);
 
@@ -396,6 +416,14 @@ TEST_P(SyntheticKinds, YawSweep) {
                          shaped_b.project(p), p.pose.ry});
     const SequenceStats b =
         track_sequence(w.bundle, GetParam(), seq_b, ps.front(), "yaw sweep B (unseen face)");
+    const SequenceStats a_overlap =
+        track_sequence(w.bundle_a, GetParam(), seq_a, ps.front(), "yaw sweep A, best-of-overlap views", true);
+    const SequenceStats b_overlap =
+        track_sequence(w.bundle, GetParam(), seq_b, ps.front(), "yaw sweep B, best-of-overlap views", true);
+    // The proposed policy brings face A within the criteria on every frame; for face B it picks the frontal
+    // view on the +45 side (its relative residuals there are ~2x the frontal view's), so it is no fix yet.
+    EXPECT_LT(a_overlap.max_yaw_error, 5.0);
+    EXPECT_LT(a_overlap.max_vertex_error, 0.05);
     EXPECT_EQ(b.not_tracking, 0);
     EXPECT_LT(b.max_yaw_error, 25.0);
     EXPECT_LT(b.max_vertex_error, 0.2);
