@@ -279,19 +279,42 @@ TEST_F(Facecapd, VirtualTimeRunEndsByItselfAndMatchesFacecapTrack) {
     std::printf("largest parameter difference to facecap track: %.3g\n", worst);
 }
 
-TEST_F(Facecapd, RealTimeAt25FpsTracksEveryFrame) {
+// On the system clock the sim camera sleeps until each frame's time and facecapd drops the oldest waiting
+// frame if tracking falls behind. Whether it does depends on the machine's load, so this checks what must
+// hold whatever the speed (the no-drop figures at 25-120 fps are in docs/benchmarks.md, "Pipeline"; the
+// virtual-time test above shows every frame tracked at 25 fps clock pacing).
+TEST_F(Facecapd, RealTimeRunAccountsForEveryFrame) {
     const fs::path sessions = tmp_.file("sessions");
     const auto run = test::run_command(args(sessions, subset("first50"), {}), 300s);
     ASSERT_EQ(run.exit_code, 0) << run.output;
     const auto dirs = test::session_dirs(sessions);
     ASSERT_EQ(dirs.size(), 1u);
     const std::string s = summary_of(dirs[0]);
-    EXPECT_EQ(number(s, "frames_captured"), 50) << s;
-    EXPECT_EQ(number(s, "frames_tracked"), 50) << s;
-    EXPECT_EQ(number(s, "frames_dropped"), 0) << s;
-    EXPECT_EQ(number(s, "camera_dropped"), 0) << s;
-    EXPECT_NEAR(number(s, "fps"), 25.0, 1e-6);
-    EXPECT_LT(number(s, "latency_ms_p99"), 1000);
+    // Every frame the camera delivered has a row: tracked, or dropped by the queue (state 3).
+    EXPECT_EQ(number(s, "frames_captured") + number(s, "camera_dropped"), 50) << s;
+    EXPECT_EQ(number(s, "frames_tracked") + number(s, "frames_dropped"), number(s, "frames_captured")) << s;
+    EXPECT_GT(number(s, "frames_tracked"), 0) << s;
+    EXPECT_EQ(number(s, "latency_samples"), number(s, "frames_tracked")) << s;
+    const auto rows = test::read_csv(dirs[0] / "frames.csv");
+    ASSERT_EQ(static_cast<double>(rows.size()), number(s, "frames_captured"));
+    std::int64_t previous = -1;
+    double dropped = 0;
+    for (const auto& r : rows) {
+        const std::int64_t seq = std::stoll(r.at("seq"));
+        EXPECT_GT(seq, previous);
+        previous = seq;
+        // Timestamps at the board's 25 fps on CLOCK_MONOTONIC, whatever the delivery delay.
+        const std::int64_t since_first = std::stoll(r.at("mono_ns")) - std::stoll(rows.front().at("mono_ns"));
+        EXPECT_EQ(since_first % 40'000'000, 0);
+        if (r.at("state") == "3") {
+            ++dropped;
+            EXPECT_EQ(r.at("latency_ms"), "");
+        } else {
+            EXPECT_EQ(r.at("state"), "0") << r.at("stem");
+            EXPECT_GT(std::stod(r.at("latency_ms")), 0.0);  // done after capture, same clock
+        }
+    }
+    EXPECT_EQ(dropped, number(s, "frames_dropped"));
     const std::string events = test::slurp(dirs[0] / "events.log");
     EXPECT_NE(events.find("free disk space before the take: "), std::string::npos) << events;
     EXPECT_NE(events.find("tracker initialised by the automatic search"), std::string::npos) << events;
@@ -334,9 +357,13 @@ TEST_F(Facecapd, TakeMetadataModbusControlAndSigterm) {
         modbus_write_register(ctx, downstream::control_reg::kCommand, downstream::control_reg::kCommandStart),
         -1)
         << "a second start must be refused";
+    // Status registers while the take runs (the first frames wait for the start-up search).
     std::uint16_t status[22] = {};
-    std::this_thread::sleep_for(1s);
-    ASSERT_EQ(modbus_read_input_registers(ctx, 0, 22, status), 22);
+    for (int i = 0; i < 1200; ++i) {
+        ASSERT_EQ(modbus_read_input_registers(ctx, 0, 22, status), 22) << modbus_strerror(errno);
+        if (status[downstream::status_reg::kFramesTracked + 1] > 0) break;
+        std::this_thread::sleep_for(50ms);
+    }
     EXPECT_EQ(status[downstream::status_reg::kRunning], 1);
     EXPECT_EQ(status[downstream::status_reg::kSessionId + 1], 1);
     EXPECT_GT(status[downstream::status_reg::kFramesTracked + 1], 0);
@@ -362,7 +389,14 @@ TEST_F(Facecapd, TakeMetadataModbusControlAndSigterm) {
     put(downstream::control_reg::kActor, "Bo");
     ASSERT_EQ(modbus_write_registers(ctx, downstream::control_reg::kScene, 48, text), 48);
     EXPECT_EQ(hal_reply(sock, "press"), "ok");
-    std::this_thread::sleep_for(1s);
+    for (int i = 0; i < 1200; ++i) {  // until take 2 has tracked frames
+        ASSERT_EQ(modbus_read_input_registers(ctx, 0, 22, status), 22) << modbus_strerror(errno);
+        if (status[downstream::status_reg::kSessionId + 1] == 2 &&
+            status[downstream::status_reg::kFramesTracked + 1] > 0)
+            break;
+        std::this_thread::sleep_for(50ms);
+    }
+    EXPECT_EQ(status[downstream::status_reg::kSessionId + 1], 2);
     daemon.signal(SIGTERM);
     const auto code = daemon.wait(60s);
     modbus_close(ctx);
