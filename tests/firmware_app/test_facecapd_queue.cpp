@@ -13,11 +13,18 @@ using namespace std::chrono_literals;
 
 namespace {
 
+// "f<seq>" (appended, not operator+: GCC 12 -O3 warns falsely about `"f" + std::to_string(n)`).
+std::string stem_of(std::uint64_t seq) {
+    std::string s = "f";
+    s += std::to_string(seq);
+    return s;
+}
+
 CapturedFrame frame(std::uint64_t seq) {
     CapturedFrame f;
     f.seq = seq;
     f.mono_ns = static_cast<std::int64_t>(seq) * 40'000'000;
-    f.stem = "f" + std::to_string(seq);
+    f.stem = stem_of(seq);
     f.luma = cv::Mat(4, 4, CV_8UC1, cv::Scalar(static_cast<double>(seq % 256)));
     return f;
 }
@@ -45,7 +52,7 @@ TEST(FacecapdFrameQueue, FullQueueDropsTheOldestImageAndKeepsItsPlace) {
         auto item = q.pop(0ms);
         const CapturedFrame& f = as_frame(item);
         EXPECT_EQ(f.seq, i);
-        EXPECT_EQ(f.stem, "f" + std::to_string(i));  // a placeholder keeps what its row needs
+        EXPECT_EQ(f.stem, stem_of(i));  // a placeholder keeps what its row needs
         EXPECT_EQ(f.dropped, i < 7) << i;
         EXPECT_EQ(f.luma.empty(), i < 7) << i;
         if (!f.dropped) {
