@@ -65,9 +65,11 @@ bool kind_available(Kind k) {
     return k != Kind::FixedNeon || ft::warp_kernel_available(ft::WarpKernel::Neon);
 }
 
+// Fixed: the best kernels of this CPU (SSE2 dots on x86-64, NEON warp and dots on aarch64).
 fi::FixedKernels kernels_of(Kind k) {
-    return k == Kind::FixedNeon ? fi::FixedKernels{ft::WarpKernel::Neon, fi::DotKernel::Simd}
-                                : fi::FixedKernels::scalar();
+    if (k == Kind::FixedNeon) return {ft::WarpKernel::Neon, fi::DotKernel::Simd};
+    if (k == Kind::Fixed) return {};
+    return fi::FixedKernels::scalar();
 }
 
 #define SKIP_UNAVAILABLE(state, kind)                                \
@@ -104,7 +106,11 @@ void BM_Warp(benchmark::State& state, Kind kind) {
         fi::AlignedI16 s(static_cast<std::size_t>(v.lut.pixel_count()) + 8);
         const ft::WarpKernel k = kernels_of(kind).warp;
         for (auto _ : state) {
-            ft::warp_fixed(t.frames[i], in.q16[i], v.lut, s.data(), nullptr, k);
+            // As the fixed tracker warps: the span warp for the scalar kernel.
+            if (k == ft::WarpKernel::Scalar)
+                fi::warp_fixed_spans(t.frames[i], in.q16[i], v.lut, s.data());
+            else
+                ft::warp_fixed(t.frames[i], in.q16[i], v.lut, s.data(), nullptr, k);
             benchmark::DoNotOptimize(s.data());
             i = (i + 1) % n;
         }
@@ -295,6 +301,7 @@ void BM_TrackFrame_FixedNeon(benchmark::State& s) {
 #define FACECAP_STAGES(stage)          \
     FACECAP_STAGE(stage, Baseline);    \
     FACECAP_STAGE(stage, Float);       \
+    FACECAP_STAGE(stage, Fixed);       \
     FACECAP_STAGE(stage, FixedScalar); \
     FACECAP_STAGE(stage, FixedNeon)
 
