@@ -65,20 +65,9 @@ tracker::FaceParams TrackingStage::initial_params(const cv::Mat& first) {
         init_note_ = "tracker initialised at the model's mean parameters";
         return m;
     }
-    // The multi-start search of `facecap track --init auto` (same grid, same order, best relative residual),
-    // so a take's rows can be reproduced on the host.
-    ft::TrackResult best;
-    best.relative = 1e300;
-    for (double fs : {0.8, 1.0, 1.25})
-        for (double dy : {-0.15, 0.0, 0.15})
-            for (double dx : {-0.2, -0.1, 0.0, 0.1, 0.2}) {
-                ft::FaceParams s = m;
-                s.pose.scale *= fs;
-                s.pose.tx = first.cols * (0.5 + dx);
-                s.pose.ty = first.rows * (0.5 + dy);
-                const ft::TrackResult r = tracker_->fit(first, s, tracker_->choose_view(s.pose.ry, -1));
-                if (r.relative < best.relative) best = r;
-            }
+    // The tracker's own multi-start search, as `facecap track --init auto`, so a take's rows can be
+    // reproduced on the host.
+    const ft::TrackResult best = tracker_->acquire(first);
     char buf[96];
     std::snprintf(buf, sizeof buf, "tracker initialised by the automatic search (45 starts), quality %.3f",
                   best.relative);
