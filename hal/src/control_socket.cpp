@@ -136,11 +136,13 @@ void ControlSocket::serve() {
             break;
         }
         if (fds[0].revents) break;
+        // Only the clients that were polled have an entry in fds; one accepted below waits for the next poll.
+        const std::size_t polled = fds.size() - 2;
         if (fds[1].revents & POLLIN) {
             const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
             if (fd >= 0) clients.push_back({fd, {}});
         }
-        for (std::size_t i = 0; i < clients.size(); ++i) {
+        for (std::size_t i = 0; i < polled; ++i) {
             const short rev = fds[i + 2].revents;
             if (!rev) continue;
             Client& c = clients[i];
