@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "facecap/tracker/error.hpp"
+#include "facecap/tracker/internal/det_math.hpp"
 
 namespace facecap::tracker {
 
@@ -122,7 +123,17 @@ Eigen::Matrix3Xd ShapedModel::deform(const std::vector<double>& alpha) const {
     return g;
 }
 
-Eigen::Matrix2Xd ShapedModel::project(const FaceParams& p) const { return project_weak(deform(p.alpha), p.pose); }
+void ShapedModel::set_camera(const PinholeCamera& cam) {
+    if (!(cam.fx > 0 && cam.fy > 0 && std::isfinite(cam.fx) && std::isfinite(cam.fy) && std::isfinite(cam.cx) &&
+          std::isfinite(cam.cy)))
+        throw std::invalid_argument("pinhole camera: fx and fy must be positive and every intrinsic finite");
+    camera_ = cam;
+    has_camera_ = true;
+}
+
+Eigen::Matrix2Xd ShapedModel::project(const FaceParams& p) const {
+    return has_camera_ ? project_pinhole_params(deform(p.alpha), p.pose, camera_) : project_weak(deform(p.alpha), p.pose);
+}
 
 Eigen::Matrix2Xd project_weak(const Eigen::Matrix3Xd& g, const Pose& pose) {
     const Eigen::Matrix3d mr = mirror_matrix() * rotation_matrix(pose.rx, pose.ry, pose.rz);
@@ -144,6 +155,77 @@ Eigen::Matrix2Xd project_pinhole(const Eigen::Matrix3Xd& g, const HeadPose3d& he
         out(1, i) = cam.fy * xc(1, i) / z + cam.cy;
     }
     return out;
+}
+
+Eigen::Matrix2Xd project_pinhole_params(const Eigen::Matrix3Xd& g, const Pose& pose, const PinholeCamera& cam) {
+    const Eigen::Matrix3d mr = mirror_matrix() * rotation_matrix(pose.rx, pose.ry, pose.rz);
+    const Eigen::Matrix3Xd q = mr * g;
+    Eigen::Matrix2Xd out(2, g.cols());
+    const double s = pose.scale, sy = pose.scale * (cam.fy / cam.fx);
+    for (Eigen::Index i = 0; i < g.cols(); ++i) {
+        const double w = 1.0 + s * q(2, i) / cam.fx;
+        if (!(w > kMinPinholeDepth)) {
+            out(0, i) = out(1, i) = kBehindCameraPx;
+            continue;
+        }
+        out(0, i) = cam.cx + ((pose.tx - cam.cx) + s * q(0, i)) / w;
+        out(1, i) = cam.cy + ((pose.ty - cam.cy) + sy * q(1, i)) / w;
+    }
+    return out;
+}
+
+void project_deterministic_pinhole(const ShapedModel& shaped, const Eigen::VectorXd& p, const PinholeCamera& cam,
+                                   Eigen::Matrix2Xd& out) {
+    double sx, cx, sy, cy, sz, cz;
+    internal::det_sincos_deg(p[0], sx, cx);
+    internal::det_sincos_deg(p[1], sy, cy);
+    internal::det_sincos_deg(p[2], sz, cz);
+    // The three rows of M Rx Ry Rz with M = diag(1, -1, -1), written out (rows 0 and 1 as
+    // project_deterministic).
+    const double r00 = cy * cz, r01 = -cy * sz, r02 = sy;
+    const double r10 = -(sx * sy * cz + cx * sz), r11 = -(-sx * sy * sz + cx * cz), r12 = -(-sx * cy);
+    const double r20 = -(sx * sz - cx * sy * cz), r21 = -(sx * cz + cx * sy * sz), r22 = -(cx * cy);
+    const double s = p[3], tx = p[4] - cam.cx, ty = p[5] - cam.cy;
+    const double s_y = s * (cam.fy / cam.fx), s_z = s / cam.fx;
+    const Eigen::Matrix3Xd& base = shaped.base();
+    const int n = static_cast<int>(base.cols());
+    const int k = static_cast<int>(p.size()) - FaceParams::kPoseDims;
+    for (int i = 0; i < n; ++i) {
+        double x = base(0, i), y = base(1, i), z = base(2, i);
+        for (int a = 0; a < k; ++a) {
+            const double al = p[FaceParams::kPoseDims + a];
+            const Eigen::Matrix3Xd& col = shaped.au_column(a);
+            x += al * col(0, i);
+            y += al * col(1, i);
+            z += al * col(2, i);
+        }
+        const double w = 1.0 + s_z * (r20 * x + r21 * y + r22 * z);
+        if (!(w > kMinPinholeDepth)) {
+            out(0, i) = out(1, i) = kBehindCameraPx;
+            continue;
+        }
+        out(0, i) = cam.cx + (tx + s * (r00 * x + r01 * y + r02 * z)) / w;
+        out(1, i) = cam.cy + (ty + s_y * (r10 * x + r11 * y + r12 * z)) / w;
+    }
+}
+
+HeadPose3d pinhole_head_pose(const Pose& pose, const PinholeCamera& cam, double mm_per_unit) {
+    HeadPose3d h;
+    h.rx = pose.rx, h.ry = pose.ry, h.rz = pose.rz;
+    h.mm_per_unit = mm_per_unit;
+    const double z = cam.fx * mm_per_unit / pose.scale;
+    h.t_mm = Eigen::Vector3d((pose.tx - cam.cx) * z / cam.fx, (pose.ty - cam.cy) * z / cam.fy, z);
+    return h;
+}
+
+Pose pinhole_params(const HeadPose3d& head, const PinholeCamera& cam) {
+    const double z = head.t_mm.z();
+    return {head.rx,
+            head.ry,
+            head.rz,
+            cam.fx * head.mm_per_unit / z,
+            cam.cx + cam.fx * head.t_mm.x() / z,
+            cam.cy + cam.fy * head.t_mm.y() / z};
 }
 
 Gsa to_gsa(const CandideModel& model, const Pose& pose, const std::vector<double>& sigma,

@@ -21,6 +21,7 @@ const char* to_string(TrackerKind k) { return k == TrackerKind::Float ? "float" 
 
 Tracker::Tracker(const ModelBundle& bundle, TrackerConfig config)
     : bundle_(bundle), config_(config), shaped_(bundle.model, bundle.base(), bundle.selection) {
+    if (config_.camera) shaped_.set_camera(*config_.camera);
     for (const auto& v : bundle.views) train_residual_.push_back(v.train_residual);
     vertices_.resize(2, bundle.model.vertex_count());
     current_ = last_good_ = bundle.mean_params;
@@ -66,11 +67,40 @@ double Tracker::evaluate(const cv::Mat& frame, int view, const Eigen::VectorXd& 
     return e;
 }
 
+namespace {
+
+// p -> params without reallocating params.alpha when its size already matches.
+void params_from_vector(const Eigen::VectorXd& p, FaceParams& out) {
+    out.pose = {p[0], p[1], p[2], p[3], p[4], p[5]};
+    out.alpha.resize(static_cast<std::size_t>(p.size() - FaceParams::kPoseDims));
+    for (std::size_t a = 0; a < out.alpha.size(); ++a)
+        out.alpha[a] = p[FaceParams::kPoseDims + static_cast<Eigen::Index>(a)];
+}
+
+void params_to_vector(const FaceParams& f, Eigen::VectorXd& p) {
+    p.resize(f.dims());
+    p[0] = f.pose.rx, p[1] = f.pose.ry, p[2] = f.pose.rz;
+    p[3] = f.pose.scale, p[4] = f.pose.tx, p[5] = f.pose.ty;
+    for (std::size_t a = 0; a < f.alpha.size(); ++a)
+        p[FaceParams::kPoseDims + static_cast<Eigen::Index>(a)] = f.alpha[a];
+}
+
+}  // namespace
+
 TrackResult Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view) {
     TrackResult res;
+    fit(frame, start, view, res);
+    return res;
+}
+
+void Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view, TrackResult& res) {
+    Eigen::VectorXd& p = fit_p_;
+    Eigen::VectorXd &dp = fit_dp_, &dp2 = fit_dp2_, &cand = fit_cand_;
+    params_to_vector(start, p);  // before res is written: start may be res.params
+    dp.resize(p.size()), dp2.resize(p.size()), cand.resize(p.size());
+    res.state = TrackState::Tracking;
     res.view = view;
-    Eigen::VectorXd p = start.to_vector();
-    Eigen::VectorXd dp(p.size()), dp2(p.size()), cand(p.size());
+    res.iterations = 0;
     int oof = 0;
     double e = evaluate(frame, view, p, dp, &oof);
     res.evaluations = 1;
@@ -95,23 +125,28 @@ TrackResult Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view
         ++res.iterations;
         if (dp.isZero(0)) break;
     }
-    res.params = FaceParams::from_vector(p);
+    params_from_vector(p, res.params);
     res.residual = e;
     const double cx = bundle_.views[static_cast<std::size_t>(view)].cx;
     res.relative = e / (cx * train_residual_[static_cast<std::size_t>(view)]);
     res.out_of_frame = oof;
-    return res;
 }
 
 TrackResult Tracker::track(const cv::Mat& frame) {
+    TrackResult res;
+    track(frame, res);
+    return res;
+}
+
+void Tracker::track(const cv::Mat& frame, TrackResult& res) {
     view_ = choose_view(current_.pose.ry, view_);
-    TrackResult res = fit(frame, current_, view_);
+    fit(frame, current_, view_, res);
     const int next_view = choose_view(res.params.pose.ry, view_);
     if (next_view != view_) {
         // The yaw left this view's range: continue in the neighbouring view from where we are.
         const int evals = res.evaluations;
         view_ = next_view;
-        res = fit(frame, res.params, view_);
+        fit(frame, res.params, view_, res);
         res.evaluations += evals;
     }
     const int pixels = bundle_.views[static_cast<std::size_t>(view_)].lut.pixel_count();
@@ -120,17 +155,19 @@ TrackResult Tracker::track(const cv::Mat& frame) {
     if (!bad) {
         res.state = lost_ ? TrackState::Recovering : TrackState::Tracking;
         lost_ = false;
-        current_ = last_good_ = res.params;
-        return res;
+        current_ = res.params;
+        last_good_ = res.params;
+        return;
     }
     if (config_.recover) {
-        TrackResult r = recover(frame);
+        TrackResult r = recover(frame);  // may allocate (a lost frame)
         r.evaluations += res.evaluations;
         if (r.state == TrackState::Recovering) {
             lost_ = false;
             current_ = last_good_ = r.params;
             view_ = r.view;
-            return r;
+            res = r;
+            return;
         }
         res.evaluations = r.evaluations;
     }
@@ -138,7 +175,6 @@ TrackResult Tracker::track(const cv::Mat& frame) {
     lost_ = true;
     res.state = TrackState::Lost;
     current_ = last_good_;
-    return res;
 }
 
 TrackResult Tracker::acquire(const cv::Mat& frame) {
@@ -201,6 +237,7 @@ TrackResult Tracker::recover(const cv::Mat& frame) {
 }
 
 void project_deterministic(const ShapedModel& shaped, const Eigen::VectorXd& p, Eigen::Matrix2Xd& out) {
+    if (const PinholeCamera* cam = shaped.camera()) return project_deterministic_pinhole(shaped, p, *cam, out);
     double sx, cx, sy, cy, sz, cz;
     internal::det_sincos_deg(p[0], sx, cx);
     internal::det_sincos_deg(p[1], sy, cy);

@@ -58,6 +58,12 @@ struct FaceParams {
     static FaceParams from_vector(const Eigen::VectorXd& p);
 };
 
+// A pinhole camera (OpenCV/Bouguet intrinsics, pixels) for a head-mounted camera 10-20 cm from the face.
+struct PinholeCamera {
+    double fx = 1000, fy = 1000;
+    double cx = 0, cy = 0;
+};
+
 // A person's model: g-bar + S sigma folded into one base shape, with the selected AU columns dense.
 class ShapedModel {
 public:
@@ -73,13 +79,21 @@ public:
 
     // g-bar + S sigma + A alpha in model units (3 x N).
     Eigen::Matrix3Xd deform(const std::vector<double>& alpha) const;
-    // Weak-perspective image coordinates (2 x N) of the deformed, posed model.
+    // Image coordinates (2 x N) of the deformed, posed model: weak perspective, or with a camera set the
+    // pinhole projection in the same parameters (project_pinhole_params).
     Eigen::Matrix2Xd project(const FaceParams& p) const;
+
+    // The projection used by project() and by project_deterministic(): none = weak perspective.
+    // Throws std::invalid_argument unless fx, fy > 0 and every intrinsic is finite.
+    void set_camera(const PinholeCamera& cam);
+    const PinholeCamera* camera() const { return has_camera_ ? &camera_ : nullptr; }
 
 private:
     Eigen::Matrix3Xd base_;
     std::vector<Eigen::Matrix3Xd> au_columns_;  // dense displacement field per selected unit
     AuSelection selection_;
+    PinholeCamera camera_;
+    bool has_camera_ = false;
 };
 
 // g-bar + S sigma + A alpha with every unit of the file (sigma and alpha full length, or empty = zeros).
@@ -89,11 +103,6 @@ Eigen::Matrix3Xd deform_full(const CandideModel& model, const std::vector<double
 // Weak perspective: x = s (M R v)_x + tx, y = s (M R v)_y + ty.
 Eigen::Matrix2Xd project_weak(const Eigen::Matrix3Xd& g, const Pose& pose);
 
-// A pinhole camera (OpenCV/Bouguet intrinsics, pixels) for a head-mounted camera 10-20 cm from the face.
-struct PinholeCamera {
-    double fx = 1000, fy = 1000;
-    double cx = 0, cy = 0;
-};
 // Head in the camera frame (x right, y down, z forward): X_cam = t_mm + mm_per_unit * M R v.
 struct HeadPose3d {
     double rx = 0, ry = 0, rz = 0;  // degrees, as Pose
@@ -102,6 +111,24 @@ struct HeadPose3d {
 };
 // Throws std::domain_error if a vertex lies at or behind the camera plane.
 Eigen::Matrix2Xd project_pinhole(const Eigen::Matrix3Xd& g, const HeadPose3d& head, const PinholeCamera& cam);
+
+// The pinhole projection in the tracker's parameters (docs/model.md, "Pinhole tracking"): scale = fx *
+// mm_per_unit / Z and (tx, ty) = the image of the head origin, so with q = M R v (model units)
+//   x = cx + ((tx - cx) + s q_x) / w,  y = cy + ((ty - cy) + s (fy / fx) q_y) / w,  w = 1 + s q_z / fx.
+// It equals project_pinhole of the head pose given by pinhole_head_pose (any mm_per_unit: only mm_per_unit /
+// Z matters) and tends to project_weak as fx and the distance grow together. A vertex at or behind the camera
+// plane (w <= kMinPinholeDepth) is placed at kBehindCameraPx, far outside any frame.
+inline constexpr double kMinPinholeDepth = 0.05;
+inline constexpr double kBehindCameraPx = 1e7;
+Eigen::Matrix2Xd project_pinhole_params(const Eigen::Matrix3Xd& g, const Pose& pose, const PinholeCamera& cam);
+// The same with the deterministic arithmetic of the fixed-point path (sin/cos from basic IEEE operations,
+// scalar loops, no libm): the same bits on every CPU. Writes into out (2 x N, sized by the caller).
+void project_deterministic_pinhole(const ShapedModel& shaped, const Eigen::VectorXd& p, const PinholeCamera& cam,
+                                   Eigen::Matrix2Xd& out);
+// Tracker parameters <-> the head in camera space (mm): Z = fx * mm_per_unit / scale, X = (tx - cx) Z / fx,
+// Y = (ty - cy) Z / fy; rotations unchanged.
+HeadPose3d pinhole_head_pose(const Pose& pose, const PinholeCamera& cam, double mm_per_unit);
+Pose pinhole_params(const HeadPose3d& head, const PinholeCamera& cam);
 
 // GSA conversion: GSA holds every shape and animation unit; the selection picks the tracked ones.
 Gsa to_gsa(const CandideModel& model, const Pose& pose, const std::vector<double>& sigma,

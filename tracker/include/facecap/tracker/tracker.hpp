@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Core>
@@ -28,6 +29,11 @@ struct TrackerConfig {
     double max_out_of_frame = 0.25;  // fraction of samples outside the frame that counts as lost
     bool recover = true;
     int recovery_starts = 9;  // multi-start search size when lost
+    // Pinhole tracking (docs/tracker.md): with a camera the tracker projects with perspective in the same
+    // parameters, scale = fx * head_mm_per_unit / Z and (tx, ty) = the image of the head origin
+    // (project_pinhole_params); pinhole_head_pose() gives the head in camera millimetres.
+    std::optional<PinholeCamera> camera;
+    double head_mm_per_unit = 90;  // the model's size: millimetres per CANDIDE unit (only for the 3D pose)
 };
 
 struct TrackResult {
@@ -46,12 +52,16 @@ public:
     virtual ~Tracker() = default;
     // Starts (or restarts) from known parameters, e.g. a GSA or a landmark fit of the first frame.
     void reset(const FaceParams& p);
-    // Tracks one CV_8UC1 frame from the previous result.
-    TrackResult track(const cv::Mat& frame);
+    // Tracks one CV_8UC1 frame from the previous result into `out`. With `out` reused from frame to frame
+    // nothing is allocated after the first frames (a lost frame's recovery search may allocate).
+    void track(const cv::Mat& frame, TrackResult& out);
+    TrackResult track(const cv::Mat& frame);  // the same, returning a new result
     // Finds the face without any prior: a multi-start search over positions and scales around the training
     // mean pose; returns the best fit (check its `relative` quality). Does not change the tracker's state.
     TrackResult acquire(const cv::Mat& frame);
-    // One AAA run from `start` on `frame` with a given view (no view switching, no recovery).
+    // One AAA run from `start` on `frame` with a given view (no view switching, no recovery), into `out`
+    // (`start` may be out.params). Allocation-free when `out` already holds parameters of this size.
+    void fit(const cv::Mat& frame, const FaceParams& start, int view, TrackResult& out);
     TrackResult fit(const cv::Mat& frame, const FaceParams& start, int view);
     // Residual energy e = c_x ||r||^2 of the parameters, and the update dp = U r it gives.
     double evaluate(const cv::Mat& frame, int view, const Eigen::VectorXd& p, Eigen::VectorXd& dp, int* out_of_frame = nullptr);
@@ -78,6 +88,7 @@ protected:
 
 private:
     TrackResult recover(const cv::Mat& frame);
+    Eigen::VectorXd fit_p_, fit_dp_, fit_dp2_, fit_cand_;  // fit()'s work vectors, kept between calls
     FaceParams current_;
     FaceParams last_good_;
     int view_ = 0;
@@ -87,8 +98,8 @@ private:
 // Both implementations keep a reference to the bundle: it must outlive the tracker.
 std::unique_ptr<Tracker> make_tracker(const ModelBundle& bundle, TrackerKind kind, TrackerConfig config = {});
 
-// Deterministic weak-perspective projection used by the fixed-point path: scalar loops, table-free
-// trigonometry from basic IEEE operations only.
+// Deterministic projection used by the fixed-point path: scalar loops, table-free trigonometry from basic
+// IEEE operations only. Weak perspective, or project_deterministic_pinhole if `shaped` has a camera.
 void project_deterministic(const ShapedModel& shaped, const Eigen::VectorXd& p, Eigen::Matrix2Xd& out);
 
 }  // namespace facecap::tracker
