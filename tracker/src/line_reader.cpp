@@ -2,10 +2,11 @@
 #include "facecap/tracker/internal/line_reader.hpp"
 
 #include <charconv>
+#include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <cerrno>
 #include <limits>
+#include <type_traits>
 
 namespace facecap::tracker::internal {
 namespace {
@@ -87,28 +88,34 @@ int LineReader::parse_int(const TextLine& line, std::size_t field, const std::st
     return value;
 }
 
-double LineReader::parse_double(const TextLine& line, std::size_t field, const std::string& what) const {
-    std::string token(line.fields.at(field));
+namespace {
+// strtod/strtof with the whole token consumed; `range` names the failure when the value is not finite or
+// out of the type's range.
+template <typename T>
+T parse_real(const LineReader& r, const TextLine& line, std::size_t field, const std::string& what,
+             const char* range) {
+    const std::string token(line.fields.at(field));
     char* end = nullptr;
     errno = 0;
-    double value = std::strtod(token.c_str(), &end);
+    T value;
+    if constexpr (std::is_same_v<T, float>)
+        value = std::strtof(token.c_str(), &end);
+    else
+        value = std::strtod(token.c_str(), &end);
     if (end != token.c_str() + token.size() || token.empty())
-        fail(line.number, what + ": '" + printable(token) + "' is not a number");
+        r.fail(line.number, what + ": '" + printable(token) + "' is not a number");
     if (!std::isfinite(value) || errno == ERANGE)
-        fail(line.number, what + ": '" + printable(token) + "' is not a finite number");
+        r.fail(line.number, what + ": '" + printable(token) + "' " + range);
     return value;
+}
+}  // namespace
+
+double LineReader::parse_double(const TextLine& line, std::size_t field, const std::string& what) const {
+    return parse_real<double>(*this, line, field, what, "is not a finite number");
 }
 
 float LineReader::parse_float(const TextLine& line, std::size_t field, const std::string& what) const {
-    std::string token(line.fields.at(field));
-    char* end = nullptr;
-    errno = 0;
-    float value = std::strtof(token.c_str(), &end);
-    if (end != token.c_str() + token.size() || token.empty())
-        fail(line.number, what + ": '" + printable(token) + "' is not a number");
-    if (!std::isfinite(value) || errno == ERANGE)
-        fail(line.number, what + ": '" + printable(token) + "' is out of float range");
-    return value;
+    return parse_real<float>(*this, line, field, what, "is out of float range");
 }
 
 int LineReader::expect_count(const std::string& what, int max_value) {
