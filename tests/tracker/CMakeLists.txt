@@ -18,6 +18,7 @@ facecap_add_test(test_tracker_warp
 # Bit-exactness of the fixed-point warp (scalar and NEON) between x86-64 and aarch64.
 add_executable(warp_digest warp_digest.cpp warp_test_support.cpp)
 target_link_libraries(warp_digest PRIVATE facecap::tracker facecap::hal)
+target_include_directories(warp_digest PRIVATE ${CMAKE_SOURCE_DIR}/tests/common)
 facecap_warnings(warp_digest)
 facecap_add_bitexact_test(bitexact.warp_fixed warp_digest "${FACECAP_DATA}" 200)
 
@@ -48,7 +49,7 @@ facecap_add_test(test_tracker_aaa
 # Bit-exactness of the fixed-point tracker between x86-64 and aarch64: 50 tracked frames (best and scalar
 # kernels). The native build trains the bundle and writes it where the cross build's run reads it.
 add_executable(tracker_digest tracker_digest.cpp)
-target_link_libraries(tracker_digest PRIVATE facecap::tracker facecap::hal)
+target_link_libraries(tracker_digest PRIVATE facecap_tracker_fixture)
 if(NOT CMAKE_CROSSCOMPILING)
   target_compile_definitions(tracker_digest PRIVATE TRACKER_DIGEST_TRAINS=1)
   set(_tracker_digest_bundle "${CMAKE_BINARY_DIR}/tracker_digest_bundle.fcm")

@@ -9,7 +9,6 @@
 #include <cinttypes>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <fstream>
@@ -20,34 +19,17 @@
 #include <unistd.h>
 
 #include "facecap/hal/image_io.hpp"
-#include "facecap/tracker/adapt.hpp"
 #include "facecap/tracker/bundle.hpp"
 #include "facecap/tracker/internal/fixed_dot.hpp"
-#include "facecap/tracker/landmarks.hpp"
 #include "facecap/tracker/tracker.hpp"
+#include "digest.hpp"
+#include "tracker_fixture.hpp"
 
 namespace ft = facecap::tracker;
 namespace fs = std::filesystem;
+using facecap::test::Fnv;
 
 namespace {
-
-struct Fnv {
-    std::uint64_t h = 1469598103934665603ull;
-    void bytes(const void* p, std::size_t n) {
-        const auto* b = static_cast<const std::uint8_t*>(p);
-        for (std::size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
-    }
-    void u64(std::uint64_t v) {
-        std::uint8_t le[8];
-        for (int i = 0; i < 8; ++i) le[i] = static_cast<std::uint8_t>(v >> (8 * i));
-        bytes(le, 8);
-    }
-    void f64(double d) {
-        std::uint64_t v;
-        std::memcpy(&v, &d, 8);
-        u64(v);
-    }
-};
 
 std::string frame_file(const fs::path& data, const char* dir, int i, const char* ext) {
     char n[96];
@@ -56,35 +38,10 @@ std::string frame_file(const fs::path& data, const char* dir, int i, const char*
 }
 
 #if defined(TRACKER_DIGEST_TRAINS)
+// The shared Talking Face bundle of the tracker tests (adapt 0:500:20, train), read from DATA.
 std::vector<std::uint8_t> train_bundle_bytes(const fs::path& data) {
-    std::ifstream f(data / "candide3/candide3.wfm", std::ios::binary);
-    if (!f) throw std::runtime_error((data / "candide3/candide3.wfm").string() + ": cannot open");
-    const std::string wfm((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-    const ft::CandideModel model = ft::CandideModel::parse(wfm, "candide3.wfm");
-    const ft::AuSelection aus = ft::AuSelection::thesis_six(model);
-    std::vector<ft::Landmarks> lms;
-    std::vector<int> idx;
-    for (int i = 0; i < 500; i += 20) {
-        idx.push_back(i);
-        lms.push_back(ft::read_pts(frame_file(data, "points", i, "pts")));
-    }
-    ft::AdaptOptions opt;
-    opt.aus = aus;
-    const ft::PersonFit fit = ft::adapt_person(model, lms, opt);
-    const Eigen::Matrix3Xd base = ft::person_base(model, fit.shape);
-    std::vector<ft::TrainingSample> samples;
-    for (std::size_t k = 0; k < idx.size(); ++k) {
-        ft::TrainingSample s;
-        s.name = "franck_" + std::to_string(idx[k]);
-        s.frame = facecap::hal::read_luma(frame_file(data, "images", idx[k], "jpg"));
-        s.base = base;
-        s.params = {fit.images[k].pose, fit.images[k].alpha};
-        samples.push_back(std::move(s));
-    }
-    ft::BundleOptions bo;
-    bo.name = "tracker_digest";
-    bo.created = "2026-01-01T00:00:00Z";
-    return ft::serialize_bundle(ft::train_bundle(wfm, aus.to_string(model), fit.shape, samples, bo));
+    ::setenv("FACECAP_DATA", data.c_str(), 1);
+    return ft::serialize_bundle(facecap::test::talking_face_training().bundle);
 }
 
 void write_atomically(const fs::path& path, const std::vector<std::uint8_t>& bytes) {
@@ -170,8 +127,7 @@ int main(int argc, char** argv) {
         Fnv luma;
         for (int i = 0; i < n; ++i) {
             frames.push_back(facecap::hal::read_luma(frame_file(data, "images", i, "jpg")));
-            const cv::Mat& m = frames.back();
-            for (int y = 0; y < m.rows; ++y) luma.bytes(m.ptr(y), static_cast<std::size_t>(m.cols));
+            luma.image(frames.back());
         }
         const Run best = track(b, frames, ft::internal::FixedKernels{});
         const Run scalar = track(b, frames, ft::internal::FixedKernels::scalar());

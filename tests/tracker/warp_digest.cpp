@@ -17,29 +17,18 @@
 #include "facecap/tracker/normalized_face.hpp"
 #include "facecap/tracker/render.hpp"
 #include "facecap/tracker/warp.hpp"
+#include "digest.hpp"
 #include "warp_test_support.hpp"
 
 namespace ft = facecap::tracker;
 namespace wt = facecap::warptest;
+using facecap::test::Fnv;
 
 namespace {
 
-struct Fnv {
-    std::uint64_t h = 1469598103934665603ull;
-    void bytes(const void* p, std::size_t n) {
-        const auto* b = static_cast<const std::uint8_t*>(p);
-        for (std::size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
-    }
-    void i32(std::int32_t v) {
-        const std::uint8_t le[4] = {static_cast<std::uint8_t>(v), static_cast<std::uint8_t>(v >> 8),
-                                    static_cast<std::uint8_t>(v >> 16), static_cast<std::uint8_t>(v >> 24)};
-        bytes(le, 4);
-    }
-};
-
 std::uint64_t frame_hash(const cv::Mat& m) {
     Fnv f;
-    for (int y = 0; y < m.rows; ++y) f.bytes(m.ptr(y), static_cast<std::size_t>(m.cols));
+    f.image(m);
     return f.h;
 }
 
