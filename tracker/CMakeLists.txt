@@ -25,6 +25,7 @@ add_library(facecap_tracker
   src/tracker_fixed.cpp
   src/fixed_dot.cpp
   src/smoothing.cpp
+  src/view_policy.cpp
 )
 add_library(facecap::tracker ALIAS facecap_tracker)
 target_include_directories(facecap_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -139,16 +139,7 @@ TrackResult Tracker::track(const cv::Mat& frame) {
 }
 
 void Tracker::track(const cv::Mat& frame, TrackResult& res) {
-    view_ = choose_view(current_.pose.ry, view_);
-    fit(frame, current_, view_, res);
-    const int next_view = choose_view(res.params.pose.ry, view_);
-    if (next_view != view_) {
-        // The yaw left this view's range: continue in the neighbouring view from where we are.
-        const int evals = res.evaluations;
-        view_ = next_view;
-        fit(frame, res.params, view_, res);
-        res.evaluations += evals;
-    }
+    fit_views(frame, current_, view_, res);  // view choice (view_policy.cpp)
     const int pixels = bundle_.views[static_cast<std::size_t>(view_)].lut.pixel_count();
     const bool bad = !(res.relative <= config_.lost_factor) ||
                      res.out_of_frame > config_.max_out_of_frame * pixels;

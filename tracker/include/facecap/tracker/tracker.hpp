@@ -20,6 +20,16 @@ const char* to_string(TrackState s);
 enum class TrackerKind { Float, Fixed };
 const char* to_string(TrackerKind k);
 
+// How track() picks the view of a frame (docs/tracker.md, "Views").
+enum class ViewPolicy {
+    // Stay in the current view while the yaw is inside its range; switch when a fit leaves it.
+    Hysteresis,
+    // As Hysteresis where the previous yaw is inside one view's range only; inside the overlap of two views
+    // fit both, and the outer view takes the frame if its own fitted yaw is beyond the overlap's middle.
+    Overlap,
+};
+const char* to_string(ViewPolicy p);
+
 struct TrackerConfig {
     int max_iterations = 20;  // thesis 3.7
     int max_halvings = 3;     // k = 1, 2, 3
@@ -34,6 +44,7 @@ struct TrackerConfig {
     // (project_pinhole_params); pinhole_head_pose() gives the head in camera millimetres.
     std::optional<PinholeCamera> camera;
     double head_mm_per_unit = 90;  // the model's size: millimetres per CANDIDE unit (only for the 3D pose)
+    ViewPolicy view_policy = ViewPolicy::Overlap;  // measured better on the synthetic yaw sweep (docs/accuracy.md)
 };
 
 struct TrackResult {
@@ -88,6 +99,12 @@ protected:
 
 private:
     TrackResult recover(const cv::Mat& frame);
+    // The view choice and fit of one frame from `start` (view_policy.cpp); `view` in: the current view, out:
+    // the view of the result.
+    void fit_views(const cv::Mat& frame, const FaceParams& start, int& view, TrackResult& res);
+    // Another view whose range also holds `yaw` (the nearest to `view`), or -1.
+    int overlap_neighbour(double yaw, int view) const;
+    TrackResult view_alt_;  // the second view's fit in an overlap (ViewPolicy::Overlap)
     Eigen::VectorXd fit_p_, fit_dp_, fit_dp2_, fit_cand_;  // fit()'s work vectors, kept between calls
     FaceParams current_;
     FaceParams last_good_;
