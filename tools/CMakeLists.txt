@@ -9,7 +9,69 @@ add_executable(facecap
   facecap/cmd_markers.cpp
   facecap/cmd_track.cpp
   facecap/cmd_eval.cpp
+  facecap/cmd_pick.cpp
+  facecap/cmd_enrol.cpp
 )
 target_link_libraries(facecap PRIVATE facecap::tracker facecap::hal CLI11::CLI11)
 target_compile_definitions(facecap PRIVATE FACECAP_DEFAULT_DATA="${FACECAP_DATA}")
 facecap_warnings(facecap)
+
+# Build artefact (issue 10): the generic multi-person model <build>/models/generic_imm.fcm, trained by this
+# build's `facecap adapt` + `facecap train` on the IMM database's frontal images (types 1, 2, 5, 6: 32 people,
+# their .asf landmarks, one person shape each, the bundle's shape = their mean) when FACECAP_DATA holds them.
+# Never committed. `cmake --build <dir> --target generic_model`; the enrolment tests depend on it. Not in a
+# cross build (the tool would run under the emulator for minutes; the board gets models from the host).
+set(FACECAP_IMM_DIR "${FACECAP_DATA}/imm_face_db")
+if(NOT CMAKE_CROSSCOMPILING AND EXISTS "${FACECAP_IMM_DIR}/01-1m.asf")
+  file(GLOB _imm_frontal RELATIVE "${FACECAP_IMM_DIR}" "${FACECAP_IMM_DIR}/*-[1256][mf].asf")
+  list(SORT _imm_frontal)
+  list(TRANSFORM _imm_frontal REPLACE "\\.asf$" "")
+  list(JOIN _imm_frontal "\n" _imm_list)
+  set(_models "${CMAKE_BINARY_DIR}/models")
+  file(MAKE_DIRECTORY "${_models}")
+  file(CONFIGURE OUTPUT "${_models}/imm_frontal.txt" CONTENT "${_imm_list}\n")
+  set(FACECAP_GENERIC_MODEL "${_models}/generic_imm.fcm" CACHE INTERNAL "the generic IMM bundle (build artefact)")
+  add_custom_command(
+    OUTPUT "${FACECAP_GENERIC_MODEL}"
+    COMMAND ${CMAKE_COMMAND} -E rm -rf "${_models}/fit_imm"
+    COMMAND ${CMAKE_COMMAND} -E env FACECAP_DATA=${FACECAP_DATA} $<TARGET_FILE:facecap> adapt
+            --sequence "${FACECAP_IMM_DIR}" --list "${_models}/imm_frontal.txt" --out "${_models}/fit_imm" --no-overlays
+    COMMAND ${CMAKE_COMMAND} -E env FACECAP_DATA=${FACECAP_DATA} $<TARGET_FILE:facecap> train
+            --sequence "${FACECAP_IMM_DIR}" --fits "${_models}/fit_imm" --list "${_models}/imm_frontal.txt"
+            --out "${FACECAP_GENERIC_MODEL}" --name generic_imm
+    DEPENDS facecap "${_models}/imm_frontal.txt"
+    COMMENT "Training the generic IMM model (models/generic_imm.fcm)"
+    VERBATIM)
+  add_custom_target(generic_model DEPENDS "${FACECAP_GENERIC_MODEL}")
+else()
+  unset(FACECAP_GENERIC_MODEL CACHE)
+endif()
+
+# `facecap studio` (browser tool, host only): Debian's cpp-httplib (libcpp-httplib-dev, a header plus a shared
+# library built with OpenSSL/zlib/brotli support, so its pkg-config flags are used) and nlohmann-json. Without
+# them the rest of the tool builds and the command is absent.
+if(NOT CMAKE_CROSSCOMPILING)
+  pkg_check_modules(CPPHTTPLIB QUIET IMPORTED_TARGET cpp-httplib)
+  find_package(nlohmann_json 3 CONFIG QUIET)
+endif()
+if(CPPHTTPLIB_FOUND AND nlohmann_json_FOUND)
+  set(_studio_dir ${CMAKE_CURRENT_SOURCE_DIR}/facecap/studio)
+  set(_studio_files index.html studio.js studio.css)
+  list(TRANSFORM _studio_files PREPEND ${_studio_dir}/ OUTPUT_VARIABLE _studio_paths)
+  add_custom_command(
+    OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/studio_assets.cpp
+    COMMAND ${CMAKE_COMMAND} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/studio_assets.cpp -DDIR=${_studio_dir}
+            "-DFILES=index.html\;studio.js\;studio.css" -P ${_studio_dir}/embed.cmake
+    DEPENDS ${_studio_paths} ${_studio_dir}/embed.cmake
+    COMMENT "Embedding the studio page")
+  target_sources(facecap PRIVATE facecap/cmd_studio.cpp facecap/studio_session.cpp
+                                 ${CMAKE_CURRENT_BINARY_DIR}/studio_assets.cpp)
+  target_link_libraries(facecap PRIVATE PkgConfig::CPPHTTPLIB nlohmann_json::nlohmann_json)
+  target_compile_definitions(facecap PRIVATE FACECAP_HAVE_STUDIO=1)
+  set(FACECAP_HAVE_STUDIO ON PARENT_SCOPE)
+  set(FACECAP_HAVE_STUDIO ON CACHE INTERNAL "facecap studio is built")
+  message(STATUS "facecap: studio enabled (cpp-httplib ${CPPHTTPLIB_VERSION})")
+else()
+  set(FACECAP_HAVE_STUDIO OFF CACHE INTERNAL "facecap studio is built")
+  message(STATUS "facecap: studio not built (needs libcpp-httplib-dev and nlohmann-json3-dev, host build only)")
+endif()

@@ -26,6 +26,8 @@ add_library(facecap_tracker
   src/fixed_dot.cpp
   src/smoothing.cpp
   src/view_policy.cpp
+  src/enrol.cpp
+  src/pick.cpp
 )
 add_library(facecap::tracker ALIAS facecap_tracker)
 target_include_directories(facecap_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -15,6 +15,10 @@ void register_train(CLI::App& app, std::function<int()>& action);
 void register_markers(CLI::App& app, std::function<int()>& action);
 void register_track(CLI::App& app, std::function<int()>& action);
 void register_eval(CLI::App& app, std::function<int()>& action);
+// Only when built with cpp-httplib (FACECAP_HAVE_STUDIO).
+void register_studio(CLI::App& app, std::function<int()>& action);
+void register_pick(CLI::App& app, std::function<int()>& action);
+void register_enrol(CLI::App& app, std::function<int()>& action);
 
 // FACECAP_DATA (environment, else the configure-time default) and the CANDIDE-3 model inside it.
 std::string data_dir();

@@ -62,6 +62,11 @@ int main(int argc, char** argv) {
     t::register_markers(app, action);
     t::register_track(app, action);
     t::register_eval(app, action);
+#ifdef FACECAP_HAVE_STUDIO
+    t::register_studio(app, action);
+#endif
+    t::register_pick(app, action);
+    t::register_enrol(app, action);
     CLI11_PARSE(app, argc, argv);
     try {
         return action ? action() : 0;
