@@ -374,8 +374,10 @@ TEST_P(SyntheticKinds, YawSweep) {
     for (const auto& p : ps)
         seq_a.push_back({ft::render_synthetic_frame(w.texture_a, w.texture_face, shaped_a, p, bg),
                          shaped_a.project(p), p.pose.ry});
-    const SequenceStats a =
-        track_sequence(w.bundle_a, GetParam(), seq_a, ps.front(), "yaw sweep A (trained face)");
+    ft::TrackerConfig hysteresis;
+    hysteresis.view_policy = ft::ViewPolicy::Hysteresis;
+    const SequenceStats a = track_sequence(w.bundle_a, GetParam(), seq_a, ps.front(),
+                                           "yaw sweep A (trained face), hysteresis policy", false, hysteresis);
     EXPECT_EQ(a.not_tracking, 0);
     double prefix_yaw = 0, prefix_vertex = 0, prefix_mean = 0;
     for (int i = 0; i <= kStuckFrame - 1; ++i) {
@@ -417,7 +419,22 @@ TEST_P(SyntheticKinds, YawSweep) {
         seq_b.push_back({ft::render_synthetic_frame(w.texture_b, w.texture_face, shaped_b, p, bg),
                          shaped_b.project(p), p.pose.ry});
     const SequenceStats b =
-        track_sequence(w.bundle, GetParam(), seq_b, ps.front(), "yaw sweep B (unseen face)");
+        track_sequence(w.bundle, GetParam(), seq_b, ps.front(), "yaw sweep B (unseen face), hysteresis policy",
+                       false, hysteresis);
+    // The default view policy (Overlap): face A within the criteria on every frame; face B (unseen) not
+    // (measured 17.3 deg / 0.129 IOD max, 4.4 deg / 0.061 mean: its side views underestimate |yaw|).
+    const SequenceStats a_policy =
+        track_sequence(w.bundle_a, GetParam(), seq_a, ps.front(), "yaw sweep A, overlap policy (default)");
+    const SequenceStats b_policy =
+        track_sequence(w.bundle, GetParam(), seq_b, ps.front(), "yaw sweep B, overlap policy (default)");
+    EXPECT_EQ(a_policy.not_tracking, 0);
+    EXPECT_LT(a_policy.max_yaw_error, 5.0);
+    EXPECT_LT(a_policy.max_vertex_error, 0.05);
+    EXPECT_EQ(b_policy.not_tracking, 0);
+    EXPECT_LT(b_policy.max_yaw_error, 20.0);
+    EXPECT_LT(b_policy.max_vertex_error, 0.15);
+    EXPECT_LT(b_policy.mean_yaw_error, 5.5);
+    EXPECT_LT(b_policy.mean_vertex_error, 0.07);
     const SequenceStats a_overlap =
         track_sequence(w.bundle_a, GetParam(), seq_a, ps.front(), "yaw sweep A, best-of-overlap views", true);
     const SequenceStats b_overlap =
