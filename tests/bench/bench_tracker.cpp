@@ -108,7 +108,7 @@ void BM_Warp(benchmark::State& state, Kind kind) {
         for (auto _ : state) {
             // As the fixed tracker warps: the span warp for the scalar kernel.
             if (k == ft::WarpKernel::Scalar)
-                fi::warp_fixed_spans(t.frames[i], in.q16[i], v.lut, s.data());
+                fi::warp_fixed_spans(t.frames[i], in.q16[i], v.lut, s.data(), kernels_of(kind).span_simd);
             else
                 ft::warp_fixed(t.frames[i], in.q16[i], v.lut, s.data(), nullptr, k);
             benchmark::DoNotOptimize(s.data());

@@ -4,6 +4,7 @@
 // GCC 12 flags free() in the replacement operator delete once the standard allocators are inlined into it.
 #pragma GCC diagnostic ignored "-Wmismatched-new-delete"
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -195,16 +196,33 @@ TEST(TrackerAlloc, PackedKernelsAgree) {
     }
 }
 
-// The tracker's span warp gives warp_fixed's samples and out-of-frame count exactly, inside the frame and
-// across its borders.
+// The tracker's span warp (scalar and, on x86-64, SSE2 sampler) gives warp_fixed's samples and out-of-frame
+// count exactly, inside the frame and across its borders.
 TEST(TrackerAlloc, SpanWarpMatchesWarpFixed) {
     REQUIRE_TF();
     const auto& b = talking_face_training().bundle;
     const auto& lut = b.views[0].lut;
     ft::ShapedModel shaped(b.model, b.base(), b.selection);
     const std::size_t n = static_cast<std::size_t>(lut.pixel_count());
-    std::vector<std::int16_t> ref(n), got(n);
+    // One sentinel past the pixels: the span warp writes exactly pixel_count() samples.
+    std::vector<std::int16_t> ref(n), got(n + 1), got_simd(n + 1);
     int checked = 0, crossing = 0;
+    const auto compare = [&](const cv::Mat& img, const ft::FaceParams& p, const char* what) {
+        const auto q16 = ft::vertices_to_q16(shaped.project(p));
+        const ft::WarpResult a = ft::warp_fixed(img, q16, lut, ref.data(), nullptr, ft::WarpKernel::Scalar);
+        got[n] = got_simd[n] = 12345;
+        const ft::WarpResult c = fi::warp_fixed_spans(img, q16, lut, got.data(), false);
+        const ft::WarpResult d = fi::warp_fixed_spans(img, q16, lut, got_simd.data(), true);
+        ASSERT_TRUE(a.ok() && c.ok() && d.ok());
+        EXPECT_EQ(a.out_of_frame, c.out_of_frame) << what;
+        EXPECT_EQ(a.out_of_frame, d.out_of_frame) << what;
+        EXPECT_TRUE(std::equal(ref.begin(), ref.end(), got.begin())) << what;
+        EXPECT_TRUE(std::equal(ref.begin(), ref.end(), got_simd.begin())) << what;
+        EXPECT_EQ(got[n], 12345) << what;
+        EXPECT_EQ(got_simd[n], 12345) << what;
+        ++checked;
+        crossing += a.out_of_frame > 0 && a.out_of_frame < lut.pixel_count() ? 1 : 0;
+    };
     for (int frame : {0, 250}) {
         const cv::Mat img = talking_face_frame(frame);
         const ft::FaceParams p0 = landmark_start(b, frame);
@@ -213,22 +231,34 @@ TEST(TrackerAlloc, SpanWarpMatchesWarpFixed) {
                 for (double ds : {1.0, 0.6, 1.7}) {
                     ft::FaceParams p = p0;
                     p.pose.tx += dx, p.pose.ty += dy, p.pose.scale *= ds, p.pose.rz += dx / 40;
-                    const auto q16 = ft::vertices_to_q16(shaped.project(p));
-                    const ft::WarpResult a =
-                        ft::warp_fixed(img, q16, lut, ref.data(), nullptr, ft::WarpKernel::Scalar);
-                    const ft::WarpResult c = fi::warp_fixed_spans(img, q16, lut, got.data());
-                    ASSERT_TRUE(a.ok() && c.ok());
-                    EXPECT_EQ(a.out_of_frame, c.out_of_frame) << "dx " << dx << " dy " << dy << " ds " << ds;
-                    EXPECT_EQ(ref, got) << "dx " << dx << " dy " << dy << " ds " << ds;
-                    ++checked;
-                    crossing += a.out_of_frame > 0 && a.out_of_frame < lut.pixel_count() ? 1 : 0;
+                    compare(img, p, "grid");
                 }
+        // Random poses and expressions around the face, some across the borders (sub-pixel positions,
+        // rotations and shears exercise every bilinear weight).
+        cv::RNG rng(static_cast<std::uint64_t>(frame) + 7);
+        for (int k = 0; k < 200; ++k) {
+            ft::FaceParams p = p0;
+            p.pose.rx += rng.uniform(-20.0, 20.0), p.pose.ry += rng.uniform(-25.0, 25.0);
+            p.pose.rz += rng.uniform(-40.0, 40.0), p.pose.scale *= rng.uniform(0.4, 2.5);
+            p.pose.tx += rng.uniform(-420.0, 420.0), p.pose.ty += rng.uniform(-320.0, 320.0);
+            for (double& a : p.alpha) a += rng.uniform(-0.6, 0.6);
+            compare(img, p, "random");
+        }
+        // A frame whose rows are far apart (stride above the SSE2 sampler's 32767 bytes: scalar fallback).
+        cv::Mat wide(img.rows, 33000, CV_8UC1, cv::Scalar(0));
+        img.copyTo(wide(cv::Rect(0, 0, img.cols, img.rows)));
+        compare(wide(cv::Rect(0, 0, img.cols, img.rows)), p0, "stride 33000");
     }
-    EXPECT_GT(crossing, 5) << "too few poses across the frame border to test the slow path";
+    EXPECT_GT(crossing, 40) << "too few poses across the frame border to test the slow path";
     // Errors as warp_fixed reports them.
-    EXPECT_EQ(fi::warp_fixed_spans(cv::Mat(1, 1, CV_8UC1), std::vector<std::int32_t>(2 * lut.vertex_count()),
-                                   lut, got.data())
-                  .status,
-              ft::WarpStatus::BadFrame);
-    EXPECT_EQ(checked, 90);
+    for (bool simd : {false, true}) {
+        EXPECT_EQ(fi::warp_fixed_spans(cv::Mat(1, 1, CV_8UC1), std::vector<std::int32_t>(2 * lut.vertex_count()),
+                                       lut, got.data(), simd)
+                      .status,
+                  ft::WarpStatus::BadFrame);
+        EXPECT_EQ(fi::warp_fixed_spans(talking_face_frame(0), std::vector<std::int32_t>(4), lut, got.data(), simd)
+                      .status,
+                  ft::WarpStatus::BadVertices);
+    }
+    EXPECT_EQ(checked, 2 * (90 / 2 + 200 + 1));
 }

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -444,41 +445,30 @@ void packed_update(const PackedView& v, const std::int16_t* samples, const Fixed
 
 namespace {
 
-bool warp_frame_ok(const cv::Mat& frame) {  // as warp_fixed
-    return frame.type() == CV_8UC1 && frame.dims == 2 && frame.cols >= 2 && frame.rows >= 2 &&
-           frame.cols <= kMaxFrameSide && frame.rows <= kMaxFrameSide &&
-           static_cast<double>(frame.step[0]) * frame.rows < 2147483647.0;
+constexpr int kDrop = kVertexFracBits - kBilinearBits;
+constexpr std::int32_t kOne = std::int32_t{1} << kBilinearBits;
+constexpr int kShift = 2 * kBilinearBits - kSampleFracBits;
+
+// Coordinates are linear along a span: both ends inside the clamp box means every pixel is, so the per-pixel
+// clamp and frame test are identities there.
+inline bool span_inside(const FrameGeometry& g, const TriangleSetup& s, std::int32_t x, std::int32_t y, int n) {
+    const std::int64_t xe = x + static_cast<std::int64_t>(n - 1) * s.step_x;
+    const std::int64_t ye = y + static_cast<std::int64_t>(n - 1) * s.step_y;
+    return std::min<std::int64_t>(x, xe) >= 0 && std::max<std::int64_t>(x, xe) <= g.xclamp_q &&
+           std::min<std::int64_t>(y, ye) >= 0 && std::max<std::int64_t>(y, ye) <= g.yclamp_q;
 }
 
-constexpr int kSpanStackTriangles = 512;
+// sample_bilinear without the clamps, for coordinates inside the clamp box.
+inline std::int16_t sample_inside(const std::uint8_t* base, std::ptrdiff_t stride, std::int32_t x, std::int32_t y) {
+    const std::int32_t fx = (x >> kDrop) & (kOne - 1), fy = (y >> kDrop) & (kOne - 1);
+    const std::uint8_t* p = base + static_cast<std::ptrdiff_t>(y >> 16) * stride + (x >> 16);
+    const std::int32_t top = p[0] * (kOne - fx) + p[1] * fx;
+    const std::int32_t bottom = p[stride] * (kOne - fx) + p[stride + 1] * fx;
+    const std::int32_t val = top * (kOne - fy) + bottom * fy;
+    return static_cast<std::int16_t>((val + (1 << (kShift - 1))) >> kShift);
+}
 
-}  // namespace
-
-WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> v, const BaryLut& lut,
-                            std::int16_t* out) {
-    if (!warp_frame_ok(frame)) return {WarpStatus::BadFrame, 0};
-    if (v.size() != 2 * static_cast<std::size_t>(lut.vertex_count())) return {WarpStatus::BadVertices, 0};
-    std::array<TriangleSetup, kSpanStackTriangles> stack_setups;
-    std::vector<TriangleSetup> heap_setups;
-    TriangleSetup* setups = stack_setups.data();
-    if (lut.triangle_count() > kSpanStackTriangles) {
-        heap_setups.resize(static_cast<std::size_t>(lut.triangle_count()));
-        setups = heap_setups.data();
-    }
-    const auto tris = lut.triangles();
-    for (std::size_t t = 0; t < tris.size(); ++t) setups[t] = setup_triangle(tris[t], v);
-
-    FrameGeometry g;
-    g.base = frame.ptr<std::uint8_t>(0);
-    g.stride = static_cast<std::ptrdiff_t>(frame.step[0]);
-    g.xmax_q = (frame.cols - 1) << 16;
-    g.ymax_q = (frame.rows - 1) << 16;
-    g.xclamp_q = g.xmax_q - 1;
-    g.yclamp_q = g.ymax_q - 1;
-
-    constexpr int kDrop = kVertexFracBits - kBilinearBits;
-    constexpr std::int32_t kOne = std::int32_t{1} << kBilinearBits;
-    constexpr int kShift = 2 * kBilinearBits - kSampleFracBits;
+int warp_spans_scalar(const FrameGeometry& g, const TriangleSetup* setups, const BaryLut& lut, std::int16_t* out) {
     int outside = 0;
     for (const LutSpan& span : lut.spans()) {
         const TriangleSetup& s = setups[span.triangle];
@@ -486,22 +476,10 @@ WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> 
         span_start(s, span, x, y);
         std::int16_t* o = out + span.first_pixel;
         const int n = span.length;
-        // Coordinates are linear along a span: both ends inside the clamp box means every pixel is, so the
-        // per-pixel clamp and frame test are identities there.
-        const std::int64_t xe = x + static_cast<std::int64_t>(n - 1) * s.step_x;
-        const std::int64_t ye = y + static_cast<std::int64_t>(n - 1) * s.step_y;
-        if (std::min<std::int64_t>(x, xe) >= 0 && std::max<std::int64_t>(x, xe) <= g.xclamp_q &&
-            std::min<std::int64_t>(y, ye) >= 0 && std::max<std::int64_t>(y, ye) <= g.yclamp_q) {
-            const std::uint8_t* base = g.base;
-            const std::ptrdiff_t stride = g.stride;
+        if (span_inside(g, s, x, y, n)) {
             const std::int32_t sx = s.step_x, sy = s.step_y;
             for (int i = 0; i < n; ++i) {
-                const std::int32_t fx = (x >> kDrop) & (kOne - 1), fy = (y >> kDrop) & (kOne - 1);
-                const std::uint8_t* p = base + static_cast<std::ptrdiff_t>(y >> 16) * stride + (x >> 16);
-                const std::int32_t top = p[0] * (kOne - fx) + p[1] * fx;
-                const std::int32_t bottom = p[stride] * (kOne - fx) + p[stride + 1] * fx;
-                const std::int32_t val = top * (kOne - fy) + bottom * fy;
-                o[i] = static_cast<std::int16_t>((val + (1 << (kShift - 1))) >> kShift);
+                o[i] = sample_inside(g.base, g.stride, x, y);
                 x += sx;
                 y += sy;
             }
@@ -514,7 +492,143 @@ WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> 
             }
         }
     }
-    return {WarpStatus::Ok, outside};
+    return outside;
+}
+
+#if defined(__SSE2__) && !defined(__aarch64__)
+#define FACECAP_HAVE_SPAN_SSE2 1
+constexpr int kSpanBlock = 256;  // coordinates gathered per SSE2 pass
+// The SSE2 pass computes y * stride with pmaddwd on the low 16 bits of each lane.
+constexpr std::ptrdiff_t kSse2MaxStride = 32767;
+
+inline int load_pair(const std::uint8_t* p) {  // a pixel and its right neighbour, left in the low byte
+    std::uint16_t v;
+    std::memcpy(&v, p, 2);
+    return v;
+}
+
+// Samples n coordinates inside the clamp box, 4 at a time, with the integer arithmetic of sample_bilinear:
+// pmaddwd forms p0 (1 - fx) + p1 fx per row, and the vertical blend of the two rows (up to 19 bits) is split
+// into its high and low parts, t = 256 t1 + t0, each blended exactly by pmaddwd. xs and ys hold at least n
+// rounded up to 4 entries, those past n repeating entry n - 1.
+void sample_inside_sse2(const FrameGeometry& g, const std::int32_t* xs, const std::int32_t* ys, int n,
+                        std::int16_t* out) {
+    const __m128i frac = _mm_set1_epi32(kOne - 1), one = _mm_set1_epi32(kOne), zero = _mm_setzero_si128();
+    const __m128i stride = _mm_set1_epi32(static_cast<std::int32_t>(g.stride));
+    const __m128i low8 = _mm_set1_epi32(0xff), round = _mm_set1_epi32(1 << (kShift - 1));
+    const std::uint8_t* base = g.base;
+    const std::ptrdiff_t st = g.stride;
+    alignas(16) std::int32_t off[4];
+    for (int i = 0; i < n; i += 4) {
+        const __m128i x = _mm_load_si128(reinterpret_cast<const __m128i*>(xs + i));
+        const __m128i y = _mm_load_si128(reinterpret_cast<const __m128i*>(ys + i));
+        const __m128i fx = _mm_and_si128(_mm_srai_epi32(x, kDrop), frac);
+        const __m128i fy = _mm_and_si128(_mm_srai_epi32(y, kDrop), frac);
+        // int16 pairs (1 - f, f) per lane.
+        const __m128i wx = _mm_or_si128(_mm_sub_epi32(one, fx), _mm_slli_epi32(fx, 16));
+        const __m128i wy = _mm_or_si128(_mm_sub_epi32(one, fy), _mm_slli_epi32(fy, 16));
+        // Row y >> 16 < 2^13 and the stride < 2^15 sit in the low halves of the lanes (high halves zero).
+        const __m128i o = _mm_add_epi32(_mm_madd_epi16(_mm_srai_epi32(y, 16), stride), _mm_srai_epi32(x, 16));
+        _mm_store_si128(reinterpret_cast<__m128i*>(off), o);
+        __m128i px = _mm_cvtsi32_si128(load_pair(base + off[0]));
+        px = _mm_insert_epi16(px, load_pair(base + off[1]), 1);
+        px = _mm_insert_epi16(px, load_pair(base + off[2]), 2);
+        px = _mm_insert_epi16(px, load_pair(base + off[3]), 3);
+        px = _mm_insert_epi16(px, load_pair(base + off[0] + st), 4);
+        px = _mm_insert_epi16(px, load_pair(base + off[1] + st), 5);
+        px = _mm_insert_epi16(px, load_pair(base + off[2] + st), 6);
+        px = _mm_insert_epi16(px, load_pair(base + off[3] + st), 7);
+        const __m128i top = _mm_madd_epi16(_mm_unpacklo_epi8(px, zero), wx);  // <= 255 * 2^11
+        const __m128i bot = _mm_madd_epi16(_mm_unpackhi_epi8(px, zero), wx);
+        const __m128i hi = _mm_or_si128(_mm_srli_epi32(top, 8), _mm_slli_epi32(_mm_srli_epi32(bot, 8), 16));
+        const __m128i lo =
+            _mm_or_si128(_mm_and_si128(top, low8), _mm_slli_epi32(_mm_and_si128(bot, low8), 16));
+        const __m128i v = _mm_add_epi32(_mm_slli_epi32(_mm_madd_epi16(hi, wy), 8), _mm_madd_epi16(lo, wy));
+        const __m128i r = _mm_srai_epi32(_mm_add_epi32(v, round), kShift);  // 0 .. 4080
+        const __m128i r16 = _mm_packs_epi32(r, r);
+        const int left = n - i;
+        if (left >= 4) {
+            _mm_storel_epi64(reinterpret_cast<__m128i*>(out + i), r16);
+        } else {
+            std::int16_t tail[8];
+            _mm_storeu_si128(reinterpret_cast<__m128i*>(tail), r16);
+            std::memcpy(out + i, tail, static_cast<std::size_t>(left) * sizeof(std::int16_t));
+        }
+    }
+}
+
+int sample_clamped(const FrameGeometry& g, const std::int32_t* xs, const std::int32_t* ys, int n,
+                   std::int16_t* out) {
+    int outside = 0;
+    for (int i = 0; i < n; ++i) {
+        outside += inside_frame(g, xs[i], ys[i]) ? 0 : 1;
+        out[i] = sample_bilinear(g, xs[i], ys[i]);
+    }
+    return outside;
+}
+
+// Pass 1 (scalar adds) lists the coordinates of up to kSpanBlock pixels, pass 2 samples them: SSE2 when every
+// span of the block lies inside the clamp box, else the clamped scalar sample. The LUT's spans cover the
+// pixels in order, so the output is written sequentially.
+int warp_spans_sse2(const FrameGeometry& g, const TriangleSetup* setups, const BaryLut& lut, std::int16_t* out) {
+    alignas(16) std::int32_t xs[kSpanBlock + 4], ys[kSpanBlock + 4];
+    int outside = 0, n = 0, done = 0;
+    bool clamp = false;
+    const auto flush = [&] {
+        if (clamp) {
+            outside += sample_clamped(g, xs, ys, n, out + done);
+        } else {
+            for (int k = n; k < (n + 3) / 4 * 4; ++k) xs[k] = xs[n - 1], ys[k] = ys[n - 1];
+            sample_inside_sse2(g, xs, ys, n, out + done);
+        }
+        done += n;
+        n = 0;
+    };
+    for (const LutSpan& span : lut.spans()) {
+        const TriangleSetup& s = setups[span.triangle];
+        std::int32_t x, y;
+        span_start(s, span, x, y);
+        const bool inside = span_inside(g, s, x, y, span.length);
+        clamp = clamp || !inside;
+        const std::int32_t sx = s.step_x, sy = s.step_y;
+        for (int i = 0; i < span.length; ++i) {
+            xs[n] = x;
+            ys[n] = y;
+            x += sx;
+            y += sy;
+            if (++n == kSpanBlock) {
+                flush();
+                clamp = !inside;  // the rest of this span goes into the next block
+            }
+        }
+    }
+    if (n > 0) flush();
+    return outside;
+}
+#endif
+
+}  // namespace
+
+bool span_warp_simd_available() {
+#if defined(FACECAP_HAVE_SPAN_SSE2)
+    return true;
+#else
+    return false;
+#endif
+}
+
+WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> v, const BaryLut& lut,
+                            std::int16_t* out, bool simd) {
+    TriangleSetups setups;
+    const WarpStatus status = setups.prepare(frame, v, lut);
+    if (status != WarpStatus::Ok) return {status, 0};
+    const FrameGeometry g = frame_geometry(frame);
+#if defined(FACECAP_HAVE_SPAN_SSE2)
+    if (simd && g.stride <= kSse2MaxStride) return {WarpStatus::Ok, warp_spans_sse2(g, setups.data(), lut, out)};
+#else
+    (void)simd;
+#endif
+    return {WarpStatus::Ok, warp_spans_scalar(g, setups.data(), lut, out)};
 }
 
 }  // namespace facecap::tracker::internal

@@ -46,9 +46,9 @@ class FixedTracker final : public Tracker {
         const internal::PackedView& pv = packed_[static_cast<std::size_t>(view)];
         project_deterministic(shaped_, p, verts_);
         vertices_to_q16(verts_, q16_);
-        // Scalar: the span warp (same samples as warp_fixed's scalar kernel, fewer instructions).
+        // Scalar: the span warp (same samples as warp_fixed's scalar kernel, fewer instructions; SSE2 on x86-64).
         const WarpResult w = kernels_.warp == WarpKernel::Scalar
-                                 ? internal::warp_fixed_spans(frame, q16_, v.lut, samples_.data())
+                                 ? internal::warp_fixed_spans(frame, q16_, v.lut, samples_.data(), kernels_.span_simd)
                                  : warp_fixed(frame, q16_, v.lut, samples_.data(), nullptr, kernels_.warp);
         out_of_frame = w.out_of_frame;
         dp.setZero(p.size());

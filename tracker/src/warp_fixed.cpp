@@ -13,25 +13,6 @@ namespace {
 using internal::FrameGeometry;
 using internal::TriangleSetup;
 
-constexpr int kStackTriangles = 512;
-
-bool frame_ok(const cv::Mat& frame) {
-    return frame.type() == CV_8UC1 && frame.dims == 2 && frame.cols >= 2 && frame.rows >= 2 &&
-           frame.cols <= kMaxFrameSide && frame.rows <= kMaxFrameSide &&
-           static_cast<double>(frame.step[0]) * frame.rows < 2147483647.0;
-}
-
-FrameGeometry geometry(const cv::Mat& frame) {
-    FrameGeometry g;
-    g.base = frame.ptr<std::uint8_t>(0);
-    g.stride = static_cast<std::ptrdiff_t>(frame.step[0]);
-    g.xmax_q = (frame.cols - 1) << 16;
-    g.ymax_q = (frame.rows - 1) << 16;
-    g.xclamp_q = g.xmax_q - 1;
-    g.yclamp_q = g.ymax_q - 1;
-    return g;
-}
-
 int warp_scalar(const FrameGeometry& g, const TriangleSetup* setups, const BaryLut& lut, std::int16_t* out,
                 std::uint8_t* valid) {
     int outside = 0;
@@ -123,22 +104,12 @@ WarpKernel best_warp_kernel() {
 WarpResult warp_fixed(const cv::Mat& frame, std::span<const std::int32_t> src_vertices_q16,
                       const BaryLut& lut, std::int16_t* out, std::uint8_t* valid, WarpKernel kernel) {
     if (!warp_kernel_available(kernel)) return {WarpStatus::KernelUnavailable, 0};
-    if (!frame_ok(frame)) return {WarpStatus::BadFrame, 0};
-    if (src_vertices_q16.size() != 2 * static_cast<std::size_t>(lut.vertex_count()))
-        return {WarpStatus::BadVertices, 0};
+    internal::TriangleSetups prepared;
+    const WarpStatus status = prepared.prepare(frame, src_vertices_q16, lut);
+    if (status != WarpStatus::Ok) return {status, 0};
+    const TriangleSetup* setups = prepared.data();
 
-    std::array<TriangleSetup, kStackTriangles> stack_setups;
-    std::vector<TriangleSetup> heap_setups;
-    TriangleSetup* setups = stack_setups.data();
-    if (lut.triangle_count() > kStackTriangles) {
-        heap_setups.resize(static_cast<std::size_t>(lut.triangle_count()));
-        setups = heap_setups.data();
-    }
-    const auto tris = lut.triangles();
-    for (std::size_t t = 0; t < tris.size(); ++t)
-        setups[t] = internal::setup_triangle(tris[t], src_vertices_q16);
-
-    const FrameGeometry g = geometry(frame);
+    const FrameGeometry g = internal::frame_geometry(frame);
     WarpResult r;
 #if defined(__aarch64__)
     if (kernel == WarpKernel::Neon) {

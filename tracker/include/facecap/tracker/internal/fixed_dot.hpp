@@ -104,17 +104,21 @@ double packed_error(const PackedView& v, double cx, const std::int16_t* samples,
 void packed_update(const PackedView& v, const std::int16_t* samples, const FixedEvalState& state, double* dp,
                    DotKernel kernel);
 
-// The tracker's scalar warp: the same integer arithmetic as warp_fixed (bit-identical samples and
+// The tracker's warp off aarch64: the same integer arithmetic as warp_fixed (bit-identical samples and
 // out-of-frame count, no validity flags), with the per-pixel clamping and frame test hoisted to whole spans
-// that lie inside the frame.
+// that lie inside the frame. simd: sample those with SSE2, four pixels at a time (x86-64; ignored where
+// span_warp_simd_available() is false). Writes exactly lut.pixel_count() samples.
 WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> src_vertices_q16,
-                            const BaryLut& lut, std::int16_t* out);
+                            const BaryLut& lut, std::int16_t* out, bool simd = false);
+bool span_warp_simd_available();
 
 // The fixed-point tracker with chosen kernels (make_tracker(bundle, TrackerKind::Fixed) uses the best ones).
 struct FixedKernels {
     WarpKernel warp = best_warp_kernel();
     DotKernel dot = best_dot_kernel();
-    static FixedKernels scalar() { return {WarpKernel::Scalar, DotKernel::Scalar}; }
+    // With WarpKernel::Scalar: the span warp's SSE2 sampler (x86-64).
+    bool span_simd = span_warp_simd_available();
+    static FixedKernels scalar() { return {WarpKernel::Scalar, DotKernel::Scalar, false}; }
 };
 // Throws std::invalid_argument for a kernel this CPU lacks or a bundle without quantised tables.
 std::unique_ptr<Tracker> make_fixed_tracker(const ModelBundle& bundle, TrackerConfig config,

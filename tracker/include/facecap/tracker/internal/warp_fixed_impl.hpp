@@ -3,9 +3,11 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -86,6 +88,53 @@ inline std::int16_t sample_bilinear(const FrameGeometry& g, std::int32_t x, std:
     constexpr int kShift = 2 * kBilinearBits - kSampleFracBits;
     return static_cast<std::int16_t>((v + (1 << (kShift - 1))) >> kShift);
 }
+
+// The frames every fixed-point warp accepts (else WarpStatus::BadFrame).
+inline bool warp_frame_ok(const cv::Mat& frame) {
+    return frame.type() == CV_8UC1 && frame.dims == 2 && frame.cols >= 2 && frame.rows >= 2 &&
+           frame.cols <= kMaxFrameSide && frame.rows <= kMaxFrameSide &&
+           static_cast<double>(frame.step[0]) * frame.rows < 2147483647.0;
+}
+
+inline FrameGeometry frame_geometry(const cv::Mat& frame) {
+    FrameGeometry g;
+    g.base = frame.ptr<std::uint8_t>(0);
+    g.stride = static_cast<std::ptrdiff_t>(frame.step[0]);
+    g.xmax_q = (frame.cols - 1) << 16;
+    g.ymax_q = (frame.rows - 1) << 16;
+    g.xclamp_q = g.xmax_q - 1;
+    g.yclamp_q = g.ymax_q - 1;
+    return g;
+}
+
+// One warp's per-triangle setup (the affine steps from the Q16.16 vertices), on the stack for up to
+// kStackTriangles triangles. Shared by warp_fixed and the tracker's span warp.
+class TriangleSetups {
+  public:
+    static constexpr int kStackTriangles = 512;
+    TriangleSetups() = default;
+    TriangleSetups(const TriangleSetups&) = delete;
+    TriangleSetups& operator=(const TriangleSetups&) = delete;
+
+    // Checks the frame and the vertex count as every warp reports them, then sets up every triangle.
+    WarpStatus prepare(const cv::Mat& frame, std::span<const std::int32_t> v, const BaryLut& lut) {
+        if (!warp_frame_ok(frame)) return WarpStatus::BadFrame;
+        if (v.size() != 2 * static_cast<std::size_t>(lut.vertex_count())) return WarpStatus::BadVertices;
+        if (lut.triangle_count() > kStackTriangles) {
+            heap_.resize(static_cast<std::size_t>(lut.triangle_count()));
+            p_ = heap_.data();
+        }
+        const auto tris = lut.triangles();
+        for (std::size_t t = 0; t < tris.size(); ++t) p_[t] = setup_triangle(tris[t], v);
+        return WarpStatus::Ok;
+    }
+    const TriangleSetup* data() const { return p_; }
+
+  private:
+    std::array<TriangleSetup, kStackTriangles> stack_;
+    std::vector<TriangleSetup> heap_;
+    TriangleSetup* p_ = stack_.data();
+};
 
 // The NEON second pass; defined only on aarch64.
 int sample_block_neon(const FrameGeometry& g, const std::int32_t* xs, const std::int32_t* ys, int n,
