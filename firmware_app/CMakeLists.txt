@@ -8,6 +8,7 @@ add_library(facecapd_core STATIC
   src/controller.cpp
   src/tracking_stage.cpp
   src/frame_writers.cpp
+  src/model_store.cpp
   src/pipeline.cpp
   src/daemon.cpp
   src/notify.cpp

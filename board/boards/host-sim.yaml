@@ -25,6 +25,8 @@ gpio:
   backend: sim
   button:
     debounce_ms: 30
+    # held this long while idle: a training take (sim script: "train@frame:0+2.5s")
+    long_press_ms: 2000
   sim:
     script: "start@frame:0, stop@end"
     socket: "${XDG_RUNTIME_DIR:-/tmp}/facecap-host-sim.sock"
@@ -41,6 +43,9 @@ calibration:
   kc: [ -0.3681, 1.5805, -0.0003, -0.0031, 0 ]
 model:
   path: "${FACECAP_DATA}/../models/talking_face.fcm"
+# the model store (select with `select-model NAME` on the socket or SELECT_MODEL over Modbus)
+models:
+  dir: "${FACECAP_DATA}/../models"
 downstream:
   modbus:
     enabled: true

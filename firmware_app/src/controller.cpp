@@ -47,7 +47,7 @@ bool Controller::disk_ok_locked(std::string& problem) {
 }
 
 session::SessionActions Controller::handle_locked(SessionEvent event, std::string_view origin,
-                                                  const std::string& reason) {
+                                                  const std::string& reason, bool training) {
     const SessionState before = machine_.state();
     // A take only starts with room on the disk; otherwise the start becomes a fault (LED shows error).
     if ((event == SessionEvent::ButtonPress || event == SessionEvent::ControlStart) &&
@@ -75,6 +75,8 @@ session::SessionActions Controller::handle_locked(SessionEvent event, std::strin
         PendingAction p;
         p.kind = PendingAction::Kind::Begin;
         p.begin.take = a.take;
+        p.begin.training = training;
+        training_ = training;
         p.begin.start_mono_ns = opt_.clock->monotonic_ns();
         p.begin.start_real_ns = opt_.clock->realtime_ns();
         try {
@@ -97,8 +99,9 @@ session::SessionActions Controller::handle_locked(SessionEvent event, std::strin
                        : std::string(session::to_string(event)) + " from " + std::string(origin);
         pending_.push_back(std::move(p));
     }
-    log(std::string(session::to_string(event)) + " from " + std::string(origin) + ": " +
-        std::string(session::to_string(before)) + " -> " + std::string(session::to_string(a.state)) +
+    log(std::string(session::to_string(event)) + (training && a.start_session ? " (training take)" : "") +
+        " from " + std::string(origin) + ": " + std::string(session::to_string(before)) + " -> " +
+        std::string(session::to_string(a.state)) +
         (event == SessionEvent::Fault ? " (" + reason + ")" : ""));
     ++changes_;
     changed_.notify_all();
@@ -108,6 +111,22 @@ session::SessionActions Controller::handle_locked(SessionEvent event, std::strin
 session::SessionActions Controller::button(std::string_view origin) {
     std::lock_guard lock(mu_);
     return handle_locked(SessionEvent::ButtonPress, origin);
+}
+
+session::SessionActions Controller::long_press(std::string_view origin) {
+    std::lock_guard lock(mu_);
+    const bool idle = machine_.state() == SessionState::Idle;
+    return handle_locked(SessionEvent::ButtonPress, origin, {}, idle);
+}
+
+bool Controller::control_start_training(std::string_view origin) {
+    std::lock_guard lock(mu_);
+    return handle_locked(SessionEvent::ControlStart, origin, {}, true).start_session;
+}
+
+bool Controller::training_take() const {
+    std::lock_guard lock(mu_);
+    return training_;
 }
 
 bool Controller::control_start(std::string_view origin) {
@@ -191,7 +210,8 @@ std::string Controller::status_line() const {
     std::lock_guard lock(mu_);
     const auto& t = machine_.session_open() ? machine_.current_take() : machine_.next_take();
     std::string s = "state=" + std::string(session::to_string(machine_.state())) +
-                    " open=" + (machine_.session_open() ? "1" : "0") + " session=" + session_id_ +
+                    " open=" + (machine_.session_open() ? "1" : "0") +
+                    " kind=" + (training_ ? "training" : "track") + " session=" + session_id_ +
                     " scene=\"" + t.scene + "\" take=\"" + t.take + "\" actor=\"" + t.actor + "\"";
     if (!last_error_.empty()) s += " error=\"" + last_error_ + "\"";
     return s;

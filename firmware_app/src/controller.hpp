@@ -45,6 +45,13 @@ class Controller {
 
     // A debounced press of the unit's button (origin "gpio", "script:start", "socket", ...).
     session::SessionActions button(std::string_view origin);
+    // The button held for gpio.button.long_press_ms: in Idle it starts a training take; in any other
+    // state it acts like a press (stops a running take).
+    session::SessionActions long_press(std::string_view origin);
+    // Starts a training take (Modbus COMMAND 3, socket `train-take start`). False: refused.
+    bool control_start_training(std::string_view origin);
+    // True while the open take (or the last one) is a training take.
+    bool training_take() const;
     // Modbus or socket requests. False: refused (the Modbus write gets exception 04). A stop while in
     // Error acknowledges the error (ClearError): Modbus has no other way to leave Error.
     bool control_start(std::string_view origin);
@@ -78,7 +85,7 @@ class Controller {
 
   private:
     session::SessionActions handle_locked(session::SessionEvent event, std::string_view origin,
-                                          const std::string& reason = {});
+                                          const std::string& reason = {}, bool training = false);
     bool disk_ok_locked(std::string& problem);
     void log(const std::string& line) const;
 
@@ -91,6 +98,7 @@ class Controller {
     std::uint32_t session_number_ = 0;
     std::string session_id_;
     std::uint64_t changes_ = 0;
+    bool training_ = false;  // the open (or last) take is a training take
 };
 
 // Parses the control socket's `take scene=.. take=.. actor=..` arguments (values may be "double quoted"

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <system_error>
 
 #include "controller.hpp"
@@ -23,6 +24,7 @@
 #include "facecap/tracker/error.hpp"
 #include "facecap/tracker/warp.hpp"
 #include "frame_writers.hpp"
+#include "model_store.hpp"
 #include "notify.hpp"
 #include "pipeline.hpp"
 
@@ -46,20 +48,94 @@ std::int64_t steady_ns() {
     return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
+// The models offered for selection: the start-up model plus <models.dir>/*.fcm, rescanned on request.
+class ModelCatalog {
+  public:
+    ModelCatalog(fs::path dir, ModelEntry startup, ModelSlot& slot) : dir_(std::move(dir)), startup_(std::move(startup)), slot_(slot) {}
+
+    // Rescans the folder; returns the notes (files not offered) that are new since the last scan.
+    std::vector<std::string> refresh() {
+        std::vector<std::string> notes;
+        std::vector<ModelEntry> found = list_models(dir_, notes, downstream::status_reg::kMaxModels);
+        std::error_code ec;
+        bool startup_listed = false;
+        for (const auto& m : found)
+            if (fs::equivalent(m.path, startup_.path, ec)) startup_listed = true;
+        if (!startup_listed) {
+            found.erase(std::remove_if(found.begin(), found.end(),
+                                       [&](const ModelEntry& m) { return m.name == startup_.name; }),
+                        found.end());
+            found.insert(found.begin(), startup_);
+            if (found.size() > static_cast<std::size_t>(downstream::status_reg::kMaxModels)) found.pop_back();
+        }
+        std::lock_guard lock(mu_);
+        entries_ = std::move(found);
+        std::vector<std::string> fresh;
+        for (auto& n : notes)
+            if (seen_notes_.insert(n).second) fresh.push_back(n);
+        return fresh;
+    }
+    std::vector<ModelEntry> entries() const {
+        std::lock_guard lock(mu_);
+        return entries_;
+    }
+    std::vector<std::string> names() const {
+        std::vector<std::string> out;
+        for (const auto& e : entries()) out.push_back(e.name);
+        return out;
+    }
+    int active_index() const {
+        const std::string active = slot_.active_name();
+        const auto e = entries();
+        for (std::size_t i = 0; i < e.size(); ++i)
+            if (e[i].name == active) return static_cast<int>(i);
+        return -1;
+    }
+    // "" on success; else the reason (bad name, unknown model, a bundle that does not load).
+    std::string select(const std::string& name) {
+        if (std::string why = model_name_problem(name); !why.empty()) return why;
+        refresh();
+        for (const auto& e : entries())
+            if (e.name == name) return slot_.select(e.name, e.path);
+        return "no model '" + name + "' in " + dir_.string() + " (see `models`)";
+    }
+    std::string select_index(int index) {
+        const auto e = entries();
+        if (index < 0 || static_cast<std::size_t>(index) >= e.size()) return "model index " + std::to_string(index) + " is not offered";
+        return slot_.select(e[static_cast<std::size_t>(index)].name, e[static_cast<std::size_t>(index)].path);
+    }
+    const fs::path& dir() const { return dir_; }
+
+  private:
+    fs::path dir_;
+    ModelEntry startup_;
+    ModelSlot& slot_;
+    mutable std::mutex mu_;
+    std::vector<ModelEntry> entries_;
+    std::set<std::string> seen_notes_;
+};
+
 class ModbusControl final : public downstream::ControlHandler {
   public:
-    explicit ModbusControl(Controller& c) : c_(c) {}
+    ModbusControl(Controller& c, ModelCatalog& models) : c_(c), models_(models) {}
     bool on_start() override { return c_.control_start("modbus"); }
     bool on_stop() override { return c_.control_stop("modbus"); }
+    bool on_start_training() override { return c_.control_start_training("modbus"); }
     bool on_metadata(const std::string& scene, const std::string& take, const std::string& actor) override {
         c_.set_take({scene, take, actor}, "modbus");
         return true;
     }
-    // One model per daemon: index 0 is the one loaded (switching models is not supported yet).
-    bool on_select_model(int index) override { return index == 0; }
+    // Loads and validates the model on this (the server's) thread; it is used from the next tracking take.
+    bool on_select_model(int index) override {
+        const std::string why = models_.select_index(index);
+        log_line(why.empty() ? "select model " + std::to_string(index) + " from modbus: " + models_.names()[static_cast<std::size_t>(index)] + " (used from the next take)"
+                             : "select model " + std::to_string(index) + " from modbus refused: " + why);
+        return why.empty();
+    }
 
   private:
     Controller& c_;
+    ModelCatalog& models_;
 };
 
 tracker::TrackerKind tracker_kind(const board::BoardConfig& b) {
@@ -89,49 +165,6 @@ std::uint16_t numeric_unit_id(const std::string& unit_id) {
     return static_cast<std::uint16_t>(std::min<unsigned long>(v, 65535));
 }
 
-std::vector<std::string> expand_allow_list(const std::vector<std::string>& entries,
-                                           std::vector<std::string>& notes) {
-    std::vector<std::string> out;
-    for (const std::string& entry : entries) {
-        const auto slash = entry.find('/');
-        const std::string address = entry.substr(0, slash);
-        in_addr a{};
-        if (inet_pton(AF_INET, address.c_str(), &a) != 1)
-            throw ConfigError("control.modbus.allow: '" + entry + "' is not an IPv4 address or CIDR");
-        int prefix = 32;
-        if (slash != std::string::npos) {
-            try {
-                std::size_t used = 0;
-                prefix = std::stoi(entry.substr(slash + 1), &used);
-                if (used != entry.size() - slash - 1) prefix = -1;
-            } catch (const std::exception&) {
-                prefix = -1;
-            }
-            if (prefix < 0 || prefix > 32)
-                throw ConfigError("control.modbus.allow: '" + entry + "' has a bad prefix length (0..32)");
-        }
-        const std::uint32_t host = ntohl(a.s_addr);
-        const std::uint32_t mask = prefix == 0 ? 0 : ~std::uint32_t{0} << (32 - prefix);
-        const std::uint32_t network = host & mask;
-        std::uint64_t count = std::uint64_t{1} << (32 - prefix);
-        if (count > 1024) {
-            notes.push_back(
-                "control.modbus.allow: " + entry +
-                " is wider than /22; the control server takes single addresses, so only the first "
-                "1024 addresses of the network are admitted");
-            count = 1024;
-        }
-        for (std::uint64_t k = 0; k < count; ++k) {
-            in_addr x{};
-            x.s_addr = htonl(network + static_cast<std::uint32_t>(k));
-            char buf[INET_ADDRSTRLEN];
-            inet_ntop(AF_INET, &x, buf, sizeof buf);
-            out.emplace_back(buf);
-        }
-    }
-    return out;
-}
-
 DaemonConfig resolve_config(const DaemonArgs& args) {
     DaemonConfig c;
     if (args.board_file.empty()) throw ConfigError("no board file (--board FILE)");
@@ -155,9 +188,13 @@ DaemonConfig resolve_config(const DaemonArgs& args) {
         c.tracking.config.max_iterations = static_cast<int>(b.integer("tracker.max_iterations"));
         c.tracking.smoothing = b.text("tracker.smoothing") == "causal";
         if (b.has("tracker.lost_residual")) c.tracking.lost_residual = b.number("tracker.lost_residual");
-        c.tracking.init = args.init;
-        if (args.init != "auto" && args.init != "mean" && args.init.rfind("gsa:", 0) != 0)
-            throw ConfigError("--init '" + args.init + "': expected auto, mean or gsa:FILE");
+        c.tracking.init = args.init ? *args.init : b.text("tracker.init");
+        if (c.tracking.init != "auto" && c.tracking.init != "mean" && c.tracking.init.rfind("gsa:", 0) != 0)
+            throw ConfigError(std::string(args.init ? "--init" : b.file().string() + ": tracker.init") + ": '" +
+                              c.tracking.init + "': expected auto, mean or gsa:FILE");
+        c.min_free_mib = args.min_free_mib ? *args.min_free_mib : static_cast<std::uint64_t>(b.integer("sessions.min_free_mib"));
+        c.models_dir = b.text("models.dir");
+        c.long_press_ns = b.integer("gpio.button.long_press_ms") * 1'000'000;
 
         c.sim_camera = b.text("camera.backend") == "sim";
         c.sim_gpio = b.text("gpio.backend") == "sim";
@@ -197,24 +234,24 @@ DaemonConfig resolve_config(const DaemonArgs& args) {
 
 int run_daemon(const DaemonArgs& args) {
     DaemonConfig cfg;
-    tracker::ModelBundle bundle;
-    std::unique_ptr<TrackingStage> stage;
+    std::unique_ptr<ModelSlot> stage;
     try {
         cfg = resolve_config(args);
         try {
-            bundle = tracker::load_bundle(cfg.model_path);
+            (void)tracker::load_bundle(cfg.model_path);
         } catch (const std::exception& e) {
             throw ConfigError(std::string("model.path: ") + e.what());
         }
         try {
-            stage = std::make_unique<TrackingStage>(bundle, cfg.tracking);
+            stage = std::make_unique<ModelSlot>(cfg.model_path.stem().string(), cfg.model_path, cfg.tracking);
         } catch (const std::exception& e) {
-            throw ConfigError(std::string("--init: ") + e.what());
+            throw ConfigError(std::string("tracker.init: ") + e.what());
         }
     } catch (const ConfigError& e) {
         log_line(std::string("configuration error: ") + e.what());
         return 1;
     }
+    const tracker::ModelBundle& bundle = stage->startup_bundle();
     const std::string model_line = cfg.model_path.string() + " (" + bundle.name + ", " +
                                    std::to_string(bundle.views.size()) + " view(s), AUs " + bundle.aus + ")";
     if (args.check_config) {
@@ -310,7 +347,7 @@ int run_daemon(const DaemonArgs& args) {
     ControllerOptions co;
     co.sessions_root = cfg.sessions_root;
     co.unit = cfg.session_unit;
-    co.min_free_bytes = args.min_free_mib * 1024 * 1024;
+    co.min_free_bytes = cfg.min_free_mib * 1024 * 1024;
     co.clock = &clock;
     co.log = log_line;
     Controller controller(co);
@@ -337,6 +374,16 @@ int run_daemon(const DaemonArgs& args) {
         const std::string kind = cfg.record_frames;
         po.frame_writer = [kind, cam] { return make_frame_writer(kind, cam.width, cam.height, cam.fps); };
     }
+    po.training_writer = [cam, root = cfg.sessions_root, guard = co.min_free_bytes] {
+        TrainingFrameWriter::Options o;
+        o.width = cam.width;
+        o.height = cam.height;
+        o.fps = cam.fps;
+        o.guard_root = root;
+        o.min_free_bytes = guard;
+        return std::make_shared<TrainingFrameWriter>(o);
+    };
+    po.long_press_ns = cfg.long_press_ns;
     po.unit_id = cfg.unit_id;
     po.log = log_line;
     po.extra_summary = [] {
@@ -350,21 +397,30 @@ int run_daemon(const DaemonArgs& args) {
     }
     Pipeline pipeline(po, *camera, *gpio, clock, controller, *stage, error.get(), sender_refs);
 
+    // The model store: the start-up model and <models.dir>/*.fcm.
+    ModelEntry startup_model;
+    startup_model.name = cfg.model_path.stem().string();
+    startup_model.path = cfg.model_path;
+    ModelCatalog models(cfg.models_dir, startup_model, *stage);
+    for (const auto& n : models.refresh()) log_line("models: " + n);
+    {
+        std::string list;
+        for (const auto& n : models.names()) list += (list.empty() ? "" : ", ") + n;
+        log_line("models offered (" + cfg.models_dir.string() + "): " + list + "; active " + stage->active_name());
+    }
+
     // Modbus status and control.
-    ModbusControl modbus_handler(controller);
+    ModbusControl modbus_handler(controller, models);
     std::unique_ptr<downstream::ControlServer> control;
     if (cfg.board.boolean("control.modbus.enabled")) {
         try {
             downstream::ControlServerConfig sc;
             sc.bind_address = cfg.board.text("control.modbus.bind");
             sc.port = static_cast<int>(cfg.board.integer("control.modbus.port"));
-            std::vector<std::string> notes;
-            if (cfg.board.has("control.modbus.allow"))
-                sc.allow_list = expand_allow_list(cfg.board.strings("control.modbus.allow"), notes);
-            for (const auto& n : notes) log_line(n);
+            if (cfg.board.has("control.modbus.allow")) sc.allow_list = cfg.board.strings("control.modbus.allow");
             sc.unit_id = cfg.unit_id;
             control = std::make_unique<downstream::ControlServer>(sc, modbus_handler);
-            control->set_models({cfg.model_path.filename().string()});
+            control->set_models(models.names());
             log_line("Modbus control server on " + sc.bind_address + ":" + std::to_string(control->port()));
         } catch (const std::exception& e) {
             log_line(std::string("start-up error: control server: ") + e.what());
@@ -395,13 +451,47 @@ int run_daemon(const DaemonArgs& args) {
             return controller.clear_error("socket") ? std::string("ok")
                                                     : "refused " + controller.status_line();
         });
+        sock->add_command("train-take", [&controller](std::string_view a) {
+            std::string v(a);
+            while (!v.empty() && v.back() == ' ') v.pop_back();
+            while (!v.empty() && v.front() == ' ') v.erase(v.begin());
+            if (v == "start")
+                return controller.control_start_training("socket") ? std::string("ok")
+                                                                    : "refused " + controller.status_line();
+            if (v == "stop") {
+                if (!controller.training_take() || !controller.session_open())
+                    return "refused no training take running: " + controller.status_line();
+                return controller.control_stop("socket") ? std::string("ok") : "refused " + controller.status_line();
+            }
+            return std::string("error train-take: expected start or stop, got '") + v + "'";
+        });
+        sock->add_command("models", [&models, &stage](std::string_view) {
+            models.refresh();
+            std::string out = "ok active=" + stage->active_name();
+            for (const auto& e : models.entries()) {
+                out += " " + e.name;
+            }
+            return out;
+        });
+        sock->add_command("select-model", [&models, &stage](std::string_view a) {
+            std::string v(a);
+            while (!v.empty() && v.back() == ' ') v.pop_back();
+            while (!v.empty() && v.front() == ' ') v.erase(v.begin());
+            const std::string why = models.select(v);
+            if (!why.empty()) {
+                log_line("select-model from socket refused: " + why);
+                return "error " + why;
+            }
+            log_line("select-model from socket: " + v + " (used from the next take)");
+            return "ok active=" + stage->active_name() + " (from the next take)";
+        });
         sock->add_command("state", [&controller, &pipeline](std::string_view) {
             const downstream::StatusSnapshot s = pipeline.status();
             return controller.status_line() + " frames_tracked=" + std::to_string(s.frames_tracked) +
                    " frames_dropped=" + std::to_string(s.frames_dropped);
         });
         log_line("control socket " + sock->path().string() +
-                 ": press, status, take, start, stop, clear-error, state");
+                 ": press, hold, status, take, start, stop, train-take, models, select-model, clear-error, state");
     }
 
     try {
@@ -421,7 +511,7 @@ int run_daemon(const DaemonArgs& args) {
     sigaddset(&signals, SIGINT);
     sigaddset(&signals, SIGTERM);
     const std::optional<std::chrono::microseconds> wd = watchdog_interval();
-    std::int64_t next_watchdog = 0, next_status = 0, shutdown_deadline = 0;
+    std::int64_t next_watchdog = 0, next_status = 0, next_models = 0, shutdown_deadline = 0;
     auto last_beats = pipeline.heartbeats();
     bool shutting_down = false;
     int exit_code = 0;
@@ -441,9 +531,15 @@ int run_daemon(const DaemonArgs& args) {
                      ": ending the session");
             if (controller.session_open()) controller.control_stop("signal");
         }
+        if (control && now >= next_models) {
+            // Models deployed while running show up within 2 s.
+            for (const auto& n : models.refresh()) log_line("models: " + n);
+            control->set_models(models.names());
+            next_models = now + 2'000'000'000LL;
+        }
         if (control && now >= next_status) {
             downstream::StatusSnapshot s = pipeline.status();
-            s.active_model = 0;
+            s.active_model = models.active_index();
             control->update_status(s);
             next_status = now + 100'000'000;
         }

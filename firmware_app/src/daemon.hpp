@@ -22,8 +22,8 @@ struct DaemonArgs {
     std::optional<std::filesystem::path> sessions;  // --sessions DIR (else sessions.dir)
     bool check_config = false;
     bool virtual_time = false;  // the sim devices run on a virtual clock (tests): no frame is ever dropped
-    std::string init = "auto";  // tracker initialisation of each take: auto | mean | gsa:FILE
-    std::uint64_t min_free_mib = 64;  // a take needs this much free disk space
+    std::optional<std::string> init;  // --init: tracker start of each take (else tracker.init)
+    std::optional<std::uint64_t> min_free_mib;  // --min-free-mib (else sessions.min_free_mib)
     std::size_t frame_queue = 16;     // frames waiting for the tracker before the oldest is dropped
 };
 
@@ -43,6 +43,9 @@ struct DaemonConfig {
     std::uint16_t unit_id = 0;  // packets and status registers: the number unit.id ends with, else 0
     TrackingOptions tracking;
     std::string record_frames = "none";
+    std::uint64_t min_free_mib = 64;          // a take needs this much free disk space
+    std::filesystem::path models_dir;         // models.dir: <actor>.fcm bundles offered for selection
+    std::int64_t long_press_ns = 2'000'000'000;  // gpio.button.long_press_ms
     bool sim_camera = false, sim_gpio = false;
     bool finite_source = false;  // a non-looping sim camera: its end of stream ends a host-sim run
     bool replay = false;         // asfast sim or virtual time: lossless queue, latency from arrival
@@ -62,9 +65,5 @@ int run_daemon(const DaemonArgs& args);
 std::string session_unit_name(const std::string& unit_id);
 // The number a unit id ends with ("rpi4-3" -> 3), or 0; clamped to 65535.
 std::uint16_t numeric_unit_id(const std::string& unit_id);
-// control.modbus.allow entries (IPv4 or CIDR) as the single addresses ControlServer takes. A network wider
-// than /22 is cut to its first 1024 addresses (`notes` says so). Throws ConfigError for a bad entry.
-std::vector<std::string> expand_allow_list(const std::vector<std::string>& entries,
-                                           std::vector<std::string>& notes);
 
 }  // namespace facecap::daemon

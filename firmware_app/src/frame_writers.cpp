@@ -4,7 +4,10 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
+#include <tuple>
 #include <cstdio>
 #include <numeric>
 #include <stdexcept>
@@ -102,6 +105,133 @@ bool JpegFrameWriter::sync() {
 
 bool JpegFrameWriter::finish() {
     return sync();
+}
+
+namespace {
+std::pair<int, int> fps_fraction(double fps) {
+    int num = static_cast<int>(std::lround(fps * 1000.0)), den = 1000;
+    if (num <= 0) throw std::invalid_argument("y4m recording: frame rate must be positive");
+    const int g = std::gcd(num, den);
+    return {num / g, den / g};
+}
+}  // namespace
+
+TrainingFrameWriter::TrainingFrameWriter(Options options) : opt_(std::move(options)) {
+    if (opt_.width <= 0 || opt_.height <= 0) throw std::invalid_argument("training take: frame size unknown");
+    std::tie(fps_num_, fps_den_) = fps_fraction(opt_.fps);
+    if (!opt_.free_bytes) opt_.free_bytes = [](const std::filesystem::path& p) { return session::free_disk_bytes(p); };
+}
+
+TrainingFrameWriter::~TrainingFrameWriter() {
+    if (csv_fd_ >= 0) ::close(csv_fd_);
+}
+
+std::string TrainingFrameWriter::begin(const std::filesystem::path& session_dir) {
+    dir_ = session_dir / "training";
+    std::filesystem::create_directory(dir_);  // throws filesystem_error naming the path
+    writer_ = std::make_unique<hal::Y4mWriter>(dir_ / "frames.y4m", opt_.width, opt_.height, fps_num_, fps_den_,
+                                               hal::Y4mWriter::Chroma::mono);
+    const std::filesystem::path csv = dir_ / "frames.csv";
+    csv_fd_ = ::open(csv.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (csv_fd_ < 0) throw std::runtime_error(csv.string() + ": cannot create: " + std::strerror(errno));
+    static constexpr char kHeader[] = "index,sequence,monotonic_ns,realtime_ns\n";
+    if (::write(csv_fd_, kHeader, sizeof kHeader - 1) != static_cast<ssize_t>(sizeof kHeader - 1))
+        throw std::runtime_error(csv.string() + ": write failed: " + std::strerror(errno));
+    if (opt_.guard_root.empty()) opt_.guard_root = session_dir;
+    return "training/frames.y4m";
+}
+
+bool TrainingFrameWriter::write(std::uint64_t seq, const std::uint8_t* luma, int width, int height, int stride) {
+    return write_timed(seq, 0, 0, luma, width, height, stride);
+}
+
+bool TrainingFrameWriter::write_timed(std::uint64_t seq, std::int64_t mono_ns, std::int64_t real_ns,
+                                      const std::uint8_t* luma, int width, int height, int stride) {
+    if (!writer_ || csv_fd_ < 0) {
+        if (error_.empty()) error_ = "training take: writer not open";
+        return false;
+    }
+    if (opt_.min_free_bytes > 0 && (!have_guard_time_ || mono_ns >= next_guard_ns_)) {
+        have_guard_time_ = true;
+        next_guard_ns_ = mono_ns + 1'000'000'000;
+        std::uint64_t free = 0;
+        try {
+            free = opt_.free_bytes(opt_.guard_root);
+        } catch (const std::exception& e) {
+            error_ = (dir_ / "frames.y4m").string() + ": stopped: " + e.what();
+            return false;
+        }
+        if (free < opt_.min_free_bytes) {
+            error_ = (dir_ / "frames.y4m").string() + ": stopped: free space " + std::to_string(free / (1024 * 1024)) +
+                     " MiB below sessions.min_free_mib " + std::to_string(opt_.min_free_bytes / (1024 * 1024));
+            return false;
+        }
+    }
+    if (width != opt_.width || height != opt_.height) {
+        error_ = (dir_ / "frames.y4m").string() + ": frame " + std::to_string(seq) + " is " + std::to_string(width) +
+                 "x" + std::to_string(height) + ", the take started with " + std::to_string(opt_.width) + "x" +
+                 std::to_string(opt_.height);
+        return false;
+    }
+    try {
+        writer_->write(view(luma, width, height, stride));
+    } catch (const std::exception& e) {
+        error_ = e.what();
+        return false;
+    }
+    const std::string line = std::to_string(index_) + "," + std::to_string(seq) + "," + std::to_string(mono_ns) +
+                             "," + std::to_string(real_ns) + "\n";
+    if (::write(csv_fd_, line.data(), line.size()) != static_cast<ssize_t>(line.size())) {
+        error_ = (dir_ / "frames.csv").string() + ": write failed: " + std::strerror(errno);
+        return false;
+    }
+    ++index_;
+    return true;
+}
+
+bool TrainingFrameWriter::sync() {
+    if (!writer_) return finished_;
+    // What Y4mWriter handed to the kernel becomes durable; its stdio buffer (under one frame) follows at
+    // the next sync or at finish, which is why readers use min(index lines, whole frames).
+    if (!fsync_path(dir_ / "frames.y4m", false) || ::fsync(csv_fd_) != 0) {
+        error_ = (dir_ / "frames.y4m").string() + ": fsync failed: " + std::strerror(errno);
+        return false;
+    }
+    return true;
+}
+
+bool TrainingFrameWriter::finish() {
+    if (finished_) return true;
+    finished_ = true;
+    bool ok = true;
+    if (writer_) {
+        try {
+            writer_->close();
+        } catch (const std::exception& e) {
+            error_ = e.what();
+            ok = false;
+        }
+        writer_.reset();
+        ok = fsync_path(dir_ / "frames.y4m", false) && ok;
+    }
+    if (csv_fd_ >= 0) {
+        if (::fsync(csv_fd_) != 0) {
+            if (error_.empty()) error_ = (dir_ / "frames.csv").string() + ": fsync failed: " + std::strerror(errno);
+            ok = false;
+        }
+        ::close(csv_fd_);
+        csv_fd_ = -1;
+    }
+    return fsync_path(dir_, true) && ok;
+}
+
+std::vector<std::pair<std::string, std::string>> TrainingFrameWriter::manifest_values() const {
+    return {{"frames_file", "training/frames.y4m"},
+            {"index_file", "training/frames.csv"},
+            {"width", std::to_string(opt_.width)},
+            {"height", std::to_string(opt_.height)},
+            {"frames", std::to_string(index_)},
+            {"frames_skipped", std::to_string(skipped_)}};
 }
 
 std::shared_ptr<session::FrameWriter> make_frame_writer(const std::string& kind, int width, int height,

@@ -19,9 +19,9 @@ int main(int argc, char** argv) {
                  "validate the board file and load the model, then exit");
     app.add_flag("--virtual-time", args.virtual_time,
                  "sim only: run the sim camera and GPIO on a virtual clock (lossless, for tests)");
-    app.add_option("--init", args.init, "tracker start of each take: auto | mean | gsa:FILE")
-        ->default_val("auto");
-    app.add_option("--min-free-mib", args.min_free_mib, "free disk space a take needs, MiB")->default_val(64);
+    app.add_option("--init", args.init, "tracker start of each take: auto | mean | gsa:FILE (default: tracker.init)");
+    app.add_option("--min-free-mib", args.min_free_mib,
+                   "free disk space a take needs, MiB (default: sessions.min_free_mib)");
     app.add_option("--frame-queue", args.frame_queue,
                    "frames waiting for the tracker before the oldest is dropped")
         ->default_val(16)

@@ -120,12 +120,39 @@ std::optional<session::Summary> Pipeline::last_summary() const {
 
 // ---- capture thread ----
 
-void Pipeline::poll_gpio() {
-    while (auto e = gpio_.poll_event()) {
-        if (e->kind != hal::ButtonEvent::Kind::press) continue;
-        if (e->origin.rfind("script:", 0) == 0) ++script_presses_;
-        controller_.button(e->origin);
+void Pipeline::button_event(const hal::ButtonEvent& e) {
+    if (e.kind == hal::ButtonEvent::Kind::press) {
+        if (e.origin.rfind("script:", 0) == 0) ++script_presses_;
+        // In Idle a press means a take or, held long enough, a training take: decide at the release (or
+        // when the hold time is reached). Elsewhere a press acts at once (stops a running take).
+        if (opt_.long_press_ns > 0 && controller_.state() == session::SessionState::Idle) {
+            press_pending_ = true;
+            press_time_ = e.time_ns;
+            press_origin_ = e.origin;
+            return;
+        }
+        press_pending_ = false;
+        controller_.button(e.origin);
+        return;
     }
+    if (!press_pending_) return;  // the release of a press already acted on
+    press_pending_ = false;
+    if (e.time_ns - press_time_ >= opt_.long_press_ns)
+        controller_.long_press(press_origin_ + " (long press)");
+    else
+        controller_.button(press_origin_);
+}
+
+void Pipeline::check_long_press() {
+    if (press_pending_ && clock_.monotonic_ns() - press_time_ >= opt_.long_press_ns) {
+        press_pending_ = false;
+        controller_.long_press(press_origin_ + " (long press)");
+    }
+}
+
+void Pipeline::poll_gpio() {
+    while (auto e = gpio_.poll_event()) button_event(*e);
+    check_long_press();
     const hal::LedState want = led_state_for(controller_.led());
     if (want != led_shown_) {
         gpio_.set_led(want);
@@ -164,12 +191,8 @@ void Pipeline::capture_loop() {
         apply_pending(active, camera_dropped, unrecorded_base);
         if (ended) {
             // A finite source is over: keep serving the button (the sim script's clock-timed presses too).
-            if (auto e = gpio_.wait_event(std::chrono::nanoseconds(kPoll).count())) {
-                if (e->kind == hal::ButtonEvent::Kind::press) {
-                    if (e->origin.rfind("script:", 0) == 0) ++script_presses_;
-                    controller_.button(e->origin);
-                }
-            }
+            if (auto e = gpio_.wait_event(std::chrono::nanoseconds(kPoll).count())) button_event(*e);
+            check_long_press();
             continue;
         }
         hal::Frame frame;
@@ -244,7 +267,7 @@ void Pipeline::capture_loop() {
 // ---- tracking thread ----
 
 void Pipeline::tracking_loop() {
-    bool in_take = false, note_pending = false;
+    bool in_take = false, note_pending = false, training = false;
     std::uint32_t session_number = 0;
     session::LatencyStats latency;
     std::uint64_t tracked = 0, dropped = 0, frames = 0;
@@ -260,7 +283,13 @@ void Pipeline::tracking_loop() {
         }
         std::visit(Overloaded{
                        [&](SessionBegin& b) {
-                           processor_.begin_take();
+                           training = b.training;
+                           // A training take does not track: the processor (and a newly selected model)
+                           // waits for the next tracking take.
+                           if (!training) processor_.begin_take();
+                           b.au_names = processor_.au_names();
+                           b.model_path = processor_.model_path();
+                           b.model_info = processor_.model_info();
                            in_take = true;
                            note_pending = true;
                            session_number = b.number;
@@ -270,6 +299,7 @@ void Pipeline::tracking_loop() {
                            {
                                std::lock_guard lock(status_mu_);
                                status_.running = true;
+                               status_.take_kind = training ? 1 : 0;
                                status_.session_id = b.number;
                                status_.frames_tracked = status_.frames_dropped = 0;
                                status_.fps = status_.latency_p50_ms = status_.latency_p99_ms = 0;
@@ -294,6 +324,34 @@ void Pipeline::tracking_loop() {
                            r.row.mono_ns = f.mono_ns;
                            r.row.real_ns = f.real_ns;
                            r.row.stem = f.stem;
+                           if (training) {
+                               // Recorded losslessly, not tracked, nothing sent downstream.
+                               r.row.state = static_cast<std::uint8_t>(f.dropped ? session::FrameState::Dropped
+                                                                                 : session::FrameState::NotTracked);
+                               if (f.dropped) {
+                                   ++dropped;
+                               } else if (luma_in_flight_ < opt_.training_luma_in_flight) {
+                                   r.luma = f.luma.clone();
+                                   ++luma_in_flight_;
+                               } else {
+                                   ++images_skipped_;
+                               }
+                               f.drop_image();
+                               if (frames == 0) first_mono = f.mono_ns;
+                               last_mono = f.mono_ns;
+                               ++frames;
+                               {
+                                   std::lock_guard lock(status_mu_);
+                                   status_.frame_state = r.row.state;
+                                   status_.frames_dropped = dropped;
+                                   if (frames > 1 && last_mono > first_mono)
+                                       status_.fps =
+                                           static_cast<float>(static_cast<double>(frames - 1) * 1e9 /
+                                                              static_cast<double>(last_mono - first_mono));
+                               }
+                               records_.push(std::move(r));
+                               return;
+                           }
                            downstream::ParamPacket packet;
                            packet.unit_id = opt_.unit_id;
                            packet.session_id = session_number;
@@ -389,11 +447,22 @@ void Pipeline::open_take(const SessionBegin& begin) {
     if (error_) error_->begin_take();
     session::SessionInfo info = opt_.info;
     info.take = begin.take;
+    if (!begin.au_names.empty()) info.au_names = begin.au_names;
+    if (!begin.model_path.empty()) info.model = begin.model_path;
+    info.model_info = begin.model_info;
+    info.kind = begin.training ? "training" : "track";
+    training_writer_.reset();
     info.start_mono_ns = begin.start_mono_ns;
     info.start_real_ns = begin.start_real_ns;
     session::RecorderOptions ro = opt_.recorder;
     try {
-        if (opt_.frame_writer) ro.frame_writer = opt_.frame_writer();
+        if (begin.training) {
+            if (!opt_.training_writer) throw std::runtime_error("training takes are not available (no frame size)");
+            training_writer_ = opt_.training_writer();
+            ro.frame_writer = training_writer_;
+        } else if (opt_.frame_writer) {
+            ro.frame_writer = opt_.frame_writer();
+        }
         recorder_.emplace(session::SessionRecorder::open_new(opt_.sessions_root, info, ro));
     } catch (const std::exception& e) {
         recorder_.reset();
@@ -412,7 +481,8 @@ void Pipeline::open_take(const SessionBegin& begin) {
     if (!begin.expected_id.empty() && recorder_->id() != begin.expected_id)
         recorder_->event("note: packets carry session number " + std::to_string(begin.number) +
                          " of the expected id " + begin.expected_id);
-    log("session " + recorder_->id() + " started in " + recorder_->dir().string() + " (scene=\"" +
+    log(std::string(begin.training ? "training take " : "session ") + recorder_->id() + " started in " +
+        recorder_->dir().string() + " (scene=\"" +
         info.take.scene + "\" take=\"" + info.take.take + "\" actor=\"" + info.take.actor + "\", free disk " +
         std::to_string(free / (1024 * 1024)) + " MiB)");
 }
@@ -436,10 +506,15 @@ void Pipeline::close_take(const SessionEnd& end) {
         recorder_->event("camera lost " + std::to_string(end.camera_dropped) + " frames before capture");
     if (images_skipped_)
         recorder_->event(std::to_string(images_skipped_) + " frame images not recorded (recorder behind)");
+    if (training_writer_) {
+        training_writer_->set_skipped(images_skipped_);
+        recorder_->event("training take: " + std::to_string(training_writer_->frames()) +
+                         " frames in training/frames.y4m");
+    }
     if (end.unrecorded)
         recorder_->event(std::to_string(end.unrecorded) + " dropped frames got no row (queue limit)");
     std::vector<std::pair<std::string, double>> extra;
-    if (error_)
+    if (error_ && !begin_.training)
         for (auto& kv : error_->summary()) extra.push_back(kv);
     extra.emplace_back("camera_dropped", static_cast<double>(end.camera_dropped));
     extra.emplace_back("frame_queue_capacity", static_cast<double>(opt_.frame_queue_capacity));
@@ -502,13 +577,13 @@ void Pipeline::recording_loop() {
                 [&](SessionEnd& e) { close_take(e); },
                 [&](RecordRow& r) {
                     if (!r.luma.empty()) --luma_in_flight_;
-                    if (error_) error_->add(r.row.stem, r.params);
+                    if (error_ && !begin_.training) error_->add(r.row.stem, r.params);
                     if (!recorder_) return;
                     if (!r.event.empty()) recorder_->event(r.event);
                     recorder_->append(r.row);
                     if (!r.luma.empty())
-                        recorder_->append_luma(r.row.seq, r.luma.data, r.luma.cols, r.luma.rows,
-                                               static_cast<int>(r.luma.step));
+                        recorder_->append_luma(r.row.seq, r.row.mono_ns, r.row.real_ns, r.luma.data, r.luma.cols,
+                                               r.luma.rows, static_cast<int>(r.luma.step));
                     if (recorder_->failed() && !fault_reported_) {
                         fault_reported_ = true;
                         log("session " + recorder_->id() + ": recording failed: " + recorder_->error());

@@ -23,6 +23,7 @@
 #include "facecap/session/latency.hpp"
 #include "facecap/session/recorder.hpp"
 #include "frame_queue.hpp"
+#include "frame_writers.hpp"
 #include "tracking_stage.hpp"
 
 namespace facecap::daemon {
@@ -40,6 +41,12 @@ struct PipelineOptions {
     session::SessionInfo info;          // unit, board, model, camera, au_names; take and times come per take
     session::RecorderOptions recorder;  // fsync policy, min_free_bytes, clocks (frame_writer: see below)
     std::function<std::shared_ptr<session::FrameWriter>()> frame_writer;  // one per take; empty: none
+    // The writer of a training take (docs/sessions.md "Training takes"); empty: training takes refused
+    // (the take starts, then faults with a clear error).
+    std::function<std::shared_ptr<TrainingFrameWriter>()> training_writer;
+    std::size_t training_luma_in_flight = 32;  // frame copies a training take may have waiting
+    // gpio.button.long_press_ms: a press held this long in Idle starts a training take. 0: no long press.
+    std::int64_t long_press_ns = 2'000'000'000;
     std::uint16_t unit_id = 0;                                            // in every packet
     std::function<void(const std::string&)> log;                          // stderr / journal
     // More summary.json keys at close (e.g. resident memory).
@@ -82,6 +89,8 @@ class Pipeline {
     void tracking_loop();
     void recording_loop();
     void poll_gpio();
+    void button_event(const hal::ButtonEvent& e);
+    void check_long_press();
     void apply_pending(bool& active, std::uint64_t& camera_dropped, std::uint64_t& unrecorded_base);
     std::vector<TransportTally> tally() const;
     void log(const std::string& line) const;
@@ -111,6 +120,10 @@ class Pipeline {
     std::thread capture_, tracking_, recording_;
     bool started_ = false, stopped_ = false;
     hal::LedState led_shown_ = hal::LedState::off;
+    // Capture thread: a press in Idle waits for its release (a take) or for long_press_ns (a training take).
+    bool press_pending_ = false;
+    std::int64_t press_time_ = 0;
+    std::string press_origin_;
 
     mutable std::mutex status_mu_;
     downstream::StatusSnapshot status_;
@@ -119,6 +132,7 @@ class Pipeline {
     // Recording thread state.
     std::optional<session::SessionRecorder> recorder_;
     SessionBegin begin_;
+    std::shared_ptr<TrainingFrameWriter> training_writer_;
     bool fault_reported_ = false;
     std::atomic<std::uint64_t> images_skipped_{0};
 };

@@ -5,6 +5,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -43,6 +44,11 @@ struct SessionBegin {
     std::uint32_t number = 0;  // the session id's counter: packets and status registers carry it
     std::string expected_id;   // the id the recorder is expected to choose (checked and logged)
     session::TakeMetadata take;
+    bool training = false;  // a training take: frames are recorded losslessly, not tracked, nothing is sent
+    // Filled by the tracking thread once the processor began the take: the model it tracks with.
+    std::vector<std::string> au_names;
+    std::string model_path;
+    std::vector<std::pair<std::string, std::string>> model_info;
     std::int64_t start_mono_ns = 0;
     std::int64_t start_real_ns = 0;
     std::vector<TransportTally> transports;  // filled by the tracking thread, one per sender

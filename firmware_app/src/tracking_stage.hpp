@@ -36,6 +36,9 @@ class FrameProcessor {
     virtual void fill_dropped(downstream::ParamPacket& packet) = 0;
     // What happened at the last initialisation ("" if none yet), for the session's events.
     virtual std::string init_note() const { return {}; }
+    // The model in use since the last begin_take() (manifest `model`, `model_info`); "" / empty: unknown.
+    virtual std::string model_path() const { return {}; }
+    virtual std::vector<std::pair<std::string, std::string>> model_info() const { return {}; }
 };
 
 // Records per-frame error against ground truth; called on the recording thread.

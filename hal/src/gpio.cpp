@@ -81,7 +81,8 @@ std::vector<ScriptedPress> parse_gpio_script(std::string_view script) {
             throw std::invalid_argument("gpio script '" + std::string(script) + "': empty item");
         auto bad = [&](const std::string& why) {
             return std::invalid_argument("gpio script item '" + std::string(item) + "': " + why +
-                                         " (write [label@]frame:N, [label@]t:SECONDS[s|ms] or [label@]end)");
+                                         " (write [label@]frame:N, [label@]t:SECONDS[s|ms] or [label@]end, "
+                                         "optionally +HOLD with HOLD = SECONDS[s|ms])");
         };
         ScriptedPress p;
         std::string_view spec = item;
@@ -95,16 +96,8 @@ std::vector<ScriptedPress> parse_gpio_script(std::string_view script) {
         } else {
             p.label = "press";
         }
-        if (spec == "end") {
-            p.when = ScriptedPress::When::end;
-        } else if (spec.substr(0, 6) == "frame:") {
-            const std::string n(spec.substr(6));
-            if (n.empty() || n.find_first_not_of("0123456789") != std::string::npos)
-                throw bad("frame number must be a whole number");
-            p.when = ScriptedPress::When::frame;
-            p.frame = std::stoull(n);
-        } else if (spec.substr(0, 2) == "t:") {
-            std::string v(spec.substr(2));
+        // Seconds with an optional s / ms suffix; nullopt when `v` is not a non-negative number.
+        auto seconds_ns = [](std::string v) -> std::optional<Nanos> {
             double scale = 1e9;
             if (v.size() > 2 && v.substr(v.size() - 2) == "ms") {
                 scale = 1e6;
@@ -119,10 +112,29 @@ std::vector<ScriptedPress> parse_gpio_script(std::string_view script) {
             } catch (const std::exception&) {
                 used = 0;
             }
-            if (v.empty() || used != v.size() || !(seconds >= 0) || !std::isfinite(seconds))
-                throw bad("time must be a non-negative number");
+            if (v.empty() || used != v.size() || !(seconds >= 0) || !std::isfinite(seconds) || seconds > 1e6)
+                return std::nullopt;
+            return static_cast<Nanos>(std::llround(seconds * scale));
+        };
+        if (const auto plus = spec.find('+'); plus != std::string_view::npos) {
+            const auto hold = seconds_ns(std::string(trim(spec.substr(plus + 1))));
+            if (!hold) throw bad("hold time must be a non-negative number of seconds");
+            p.hold_ns = *hold;
+            spec = trim(spec.substr(0, plus));
+        }
+        if (spec == "end") {
+            p.when = ScriptedPress::When::end;
+        } else if (spec.substr(0, 6) == "frame:") {
+            const std::string n(spec.substr(6));
+            if (n.empty() || n.find_first_not_of("0123456789") != std::string::npos)
+                throw bad("frame number must be a whole number");
+            p.when = ScriptedPress::When::frame;
+            p.frame = std::stoull(n);
+        } else if (spec.substr(0, 2) == "t:") {
+            const auto t = seconds_ns(std::string(spec.substr(2)));
+            if (!t) throw bad("time must be a non-negative number");
             p.when = ScriptedPress::When::time;
-            p.time_ns = static_cast<Nanos>(std::llround(seconds * scale));
+            p.time_ns = *t;
         } else {
             throw bad("unknown step");
         }

@@ -29,7 +29,30 @@ class SimGpioImpl final : public SimGpio {
                 throw GpioError(std::string("sim gpio: ") + e.what());
             }
             socket_->add_command("press", [this](std::string_view) {
-                events_.push(ButtonEvent::Kind::press, clock_->monotonic_ns(), "socket");
+                std::lock_guard lock(mu_);
+                const Nanos now = clock_->monotonic_ns();
+                events_.push(ButtonEvent::Kind::press, now, "socket");
+                events_.push(ButtonEvent::Kind::release, now, "socket");
+                return std::string("ok");
+            });
+            // `hold SECONDS`: the button goes down now and up SECONDS later on the Clock (a long press).
+            socket_->add_command("hold", [this](std::string_view a) {
+                std::string v(a);
+                while (!v.empty() && v.back() == ' ') v.pop_back();
+                while (!v.empty() && v.front() == ' ') v.erase(v.begin());
+                double seconds = -1;
+                std::size_t used = 0;
+                try {
+                    seconds = std::stod(v, &used);
+                } catch (const std::exception&) {
+                    used = 0;
+                }
+                if (v.empty() || used != v.size() || !(seconds >= 0) || seconds > 3600)
+                    return std::string("error hold: expected SECONDS (0..3600), got '") + v + "'";
+                std::lock_guard lock(mu_);
+                const Nanos now = clock_->monotonic_ns();
+                events_.push(ButtonEvent::Kind::press, now, "socket");
+                releases_.push_back({now + static_cast<Nanos>(std::llround(seconds * 1e9)), "socket"});
                 return std::string("ok");
             });
             socket_->add_command("status", [this](std::string_view) {
@@ -91,9 +114,26 @@ class SimGpioImpl final : public SimGpio {
     }
 
   private:
-    void fire(std::size_t i) {
+    // A scripted press at `t`; its release at once or after the item's hold time.
+    void press_at(std::size_t i, Nanos t) {
         fired_[i] = true;
-        events_.push(ButtonEvent::Kind::press, clock_->monotonic_ns(), "script:" + script_[i].label);
+        const std::string origin = "script:" + script_[i].label;
+        events_.push(ButtonEvent::Kind::press, t, origin);
+        if (script_[i].hold_ns == 0)
+            events_.push(ButtonEvent::Kind::release, t, origin);
+        else
+            releases_.push_back({t + script_[i].hold_ns, origin});
+    }
+    void fire(std::size_t i) { press_at(i, clock_->monotonic_ns()); }
+
+    // Releases whose time has come (mu_ held).
+    void release_due(Nanos now) {
+        std::stable_sort(releases_.begin(), releases_.end(),
+                         [](const auto& a, const auto& b) { return a.first < b.first; });
+        while (!releases_.empty() && releases_.front().first <= now) {
+            events_.push(ButtonEvent::Kind::release, releases_.front().first, releases_.front().second);
+            releases_.erase(releases_.begin());
+        }
     }
 
     // Scripted times that have come, and settled edges, in time order.
@@ -105,16 +145,16 @@ class SimGpioImpl final : public SimGpio {
                 due.push_back(i);
         std::stable_sort(due.begin(), due.end(),
                          [&](auto a, auto b) { return script_[a].time_ns < script_[b].time_ns; });
-        for (auto i : due) {
-            fired_[i] = true;
-            events_.push(ButtonEvent::Kind::press, t0_ + script_[i].time_ns, "script:" + script_[i].label);
-        }
+        for (auto i : due) press_at(i, t0_ + script_[i].time_ns);
+        release_due(now);
         if (auto e = debouncer_.poll(now)) events_.push(e->first, e->second, "edge");
     }
 
     std::optional<Nanos> next_due() {
         std::lock_guard lock(mu_);
         std::optional<Nanos> due = debouncer_.deadline();
+        for (const auto& r : releases_)
+            if (!due || r.first < *due) due = r.first;
         for (std::size_t i = 0; i < script_.size(); ++i)
             if (!fired_[i] && script_[i].when == ScriptedPress::When::time) {
                 const Nanos t = t0_ + script_[i].time_ns;
@@ -132,6 +172,7 @@ class SimGpioImpl final : public SimGpio {
     LedState led_ = LedState::off;
     Nanos led_since_ = 0;
     internal::GpioBase events_;
+    std::vector<std::pair<Nanos, std::string>> releases_;  // scheduled releases of held presses
     std::unique_ptr<ControlSocket> socket_;
 };
 

@@ -274,7 +274,8 @@ TEST(BoardFactory, HostSimCameraAndGpioRunATake) {
             }
             ++frames;
         }
-        while (auto e = gpio->poll_event()) presses.push_back(e->origin + "@" + std::to_string(frames));
+        while (auto e = gpio->poll_event())  // scripted presses are released at once; count the presses
+            if (e->kind == hal::ButtonEvent::Kind::press) presses.push_back(e->origin + "@" + std::to_string(frames));
         if (st == hal::CaptureStatus::end_of_stream) break;
     }
     const auto n = hal::list_image_files(facecap::test::data_dir() / "talking_face/images").size();

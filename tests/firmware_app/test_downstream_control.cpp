@@ -29,6 +29,7 @@ class RecordingHandler final : public ds::ControlHandler {
         return record("metadata " + scene + "|" + take + "|" + actor, true);
     }
     bool on_select_model(int index) override { return record("select " + std::to_string(index), true); }
+    bool on_start_training() override { return record("training", accept_start); }
 
     std::vector<std::string> events() const {
         std::lock_guard lock(mu_);
@@ -235,6 +236,62 @@ TEST(DownstreamControl, StartAndStopThroughTheCommandRegister) {
     EXPECT_EQ(client.write(0, {2}), 0);
     EXPECT_EQ(client.holding(0, 1), (std::vector<std::uint16_t>{2}));
     EXPECT_EQ(handler.events(), (std::vector<std::string>{"start", "stop"}));
+}
+
+TEST(DownstreamControl, CommandThreeStartsATrainingTakeAndTakeKindIsShown) {
+    RecordingHandler handler;
+    ds::ControlServer server(local_config(), handler);
+    Client client(server.port());
+    ASSERT_TRUE(client.connected);
+    EXPECT_EQ(client.write(0, {3}), 0);
+    EXPECT_EQ(client.holding(0, 1), (std::vector<std::uint16_t>{3}));
+    EXPECT_EQ(client.write(0, {4}), EMBXILVAL);  // still no command 4
+    handler.accept_start = false;
+    EXPECT_EQ(client.write(0, {3}), EMBXSFAIL);  // refused by the daemon: exception 04
+    EXPECT_EQ(handler.events(), (std::vector<std::string>{"training", "training"}));
+    EXPECT_EQ(client.input(22, 1), (std::vector<std::uint16_t>{0}));
+    ds::StatusSnapshot s;
+    s.running = true;
+    s.take_kind = 1;
+    server.update_status(s);
+    EXPECT_EQ(client.input(22, 1), (std::vector<std::uint16_t>{1}));
+}
+
+TEST(DownstreamControl, AllowListTakesNetworks) {
+    RecordingHandler handler;
+    auto config = local_config();
+    config.allow_list = {"10.1.2.3", "127.0.0.0/30"};  // 127.0.0.0 .. 127.0.0.3
+    ds::ControlServer server(config, handler);
+    for (const char* from : {"127.0.0.1", "127.0.0.3"}) {
+        RawConnection c(server.port(), from);
+        ASSERT_TRUE(c.connected);
+        c.send(frame(7, {0x03, 0x00, 0x00, 0x00, 0x01}));  // read COMMAND
+        EXPECT_EQ(c.receive(2s).size(), 11u) << from;   // MBAP 7 + FC + count + 2 bytes
+    }
+    RawConnection outside(server.port(), "127.0.0.4");
+    ASSERT_TRUE(outside.connected);
+    outside.send(frame(8, {0x03, 0x00, 0x00, 0x00, 0x01}));
+    bool closed = false;
+    EXPECT_TRUE(outside.receive(2s, &closed).empty());
+    EXPECT_TRUE(closed);
+
+    auto everyone = local_config();
+    everyone.allow_list = {"0.0.0.0/0"};
+    ds::ControlServer open_server(everyone, handler);
+    RawConnection any(open_server.port(), "127.0.0.9");
+    any.send(frame(9, {0x03, 0x00, 0x00, 0x00, 0x01}));
+    EXPECT_EQ(any.receive(2s).size(), 11u);
+
+    for (const char* bad : {"10.0.0.0/33", "10.0.0.0/", "10.0.0.0/x", "10.0.0/8", "10.0.0.0/-1"}) {
+        auto c = local_config();
+        c.allow_list = {bad};
+        try {
+            ds::ControlServer s(c, handler);
+            ADD_FAILURE() << "accepted " << bad;
+        } catch (const std::invalid_argument& e) {
+            EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+        }
+    }
 }
 
 TEST(DownstreamControl, ModelSelectionRunsBeforeTheCommandInOneRequest) {

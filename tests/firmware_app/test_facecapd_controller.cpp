@@ -3,15 +3,19 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
 
 #include "child_process.hpp"
 #include "controller.hpp"
 #include "daemon.hpp"
 #include "facecap/hal/clock.hpp"
+#include "model_store.hpp"
+#include "test_data.hpp"
 
 using namespace facecap;
 using namespace facecap::daemon;
 using session::SessionState;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -177,23 +181,55 @@ TEST(FacecapdController, LedStatesForPatterns) {
     EXPECT_EQ(led_state_for(session::LedPattern::ErrorFlash), hal::LedState::error);
 }
 
-TEST(FacecapdConfig, UnitNamesAndAllowList) {
+TEST(FacecapdConfig, UnitNames) {
     EXPECT_EQ(session_unit_name("host-sim"), "host_sim");
     EXPECT_EQ(session_unit_name(""), "unit");
     EXPECT_EQ(session_unit_name(std::string(40, 'a')).size(), 32u);
     EXPECT_EQ(numeric_unit_id("rpi4-3"), 3);
     EXPECT_EQ(numeric_unit_id("host-sim"), 0);
     EXPECT_EQ(numeric_unit_id("cam99999999"), 65535);
+}
+
+TEST(FacecapdModels, NamesWithPathCharactersAreRefused) {
+    for (const char* ok : {"ana", "Ana_2", "franck-v1.2", "x"}) EXPECT_EQ(model_name_problem(ok), "") << ok;
+    EXPECT_EQ(model_name_problem(std::string(32, 'a')), "");
+    const std::pair<std::string, std::string> bad[] = {
+        {"", "empty"},
+        {"../x", "starts with '.'"},
+        {"a/b", "character '/'"},
+        {".hidden", "starts with '.'"},
+        {"a b", "character ' '"},
+        {"x\\y", "character '\\'"},
+        {std::string(33, 'a'), "33 bytes, at most 32"},
+    };
+    for (const auto& [name, why] : bad) {
+        const std::string p = model_name_problem(name);
+        EXPECT_NE(p.find(why), std::string::npos) << name << ": " << p;
+    }
+}
+
+TEST(FacecapdModels, ListTakesValidFcmFilesSortedAndNotesTheRest) {
+    test::TempDir tmp;
+    const fs::path dir = fs::path(tmp.path()) / "models";
     std::vector<std::string> notes;
-    EXPECT_EQ(expand_allow_list({"10.0.0.5", "192.168.1.4/31"}, notes),
-              (std::vector<std::string>{"10.0.0.5", "192.168.1.4", "192.168.1.5"}));
-    EXPECT_TRUE(notes.empty());
-    const auto wide = expand_allow_list({"127.0.0.0/8"}, notes);
-    EXPECT_EQ(wide.size(), 1024u);
-    EXPECT_EQ(wide[1], "127.0.0.1");
+    EXPECT_TRUE(list_models(dir, notes).empty());
     ASSERT_EQ(notes.size(), 1u);
-    EXPECT_NE(notes[0].find("127.0.0.0/8"), std::string::npos);
-    EXPECT_THROW(expand_allow_list({"10.0.0/8"}, notes), ConfigError);
-    EXPECT_THROW(expand_allow_list({"10.0.0.0/33"}, notes), ConfigError);
-    EXPECT_THROW(expand_allow_list({"10.0.0.0/x"}, notes), ConfigError);
+    EXPECT_NE(notes[0].find("no models folder"), std::string::npos);
+    fs::create_directories(dir / "sub.fcm");  // a folder, not a model
+    for (const char* f : {"zoe.fcm", "ana.fcm", "bad name.fcm", "notes.txt", ".x.fcm"}) {
+        std::ofstream(dir / f) << "bytes";
+    }
+    notes.clear();
+    const auto m = list_models(dir, notes);
+    ASSERT_EQ(m.size(), 2u);
+    EXPECT_EQ(m[0].name, "ana");
+    EXPECT_EQ(m[1].name, "zoe");
+    EXPECT_EQ(m[0].path, dir / "ana.fcm");
+    EXPECT_EQ(m[0].size, 5u);
+    EXPECT_GT(m[0].mtime_ns, 0);
+    EXPECT_EQ(notes.size(), 2u);  // "bad name" and ".x"
+    notes.clear();
+    EXPECT_EQ(list_models(dir, notes, 1).size(), 1u);
+    ASSERT_EQ(notes.size(), 3u);
+    EXPECT_NE(notes.back().find("more than 1 models"), std::string::npos) << notes.back();
 }

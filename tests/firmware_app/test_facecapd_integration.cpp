@@ -13,7 +13,9 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <filesystem>
 #include <mutex>
 #include <thread>
@@ -22,6 +24,7 @@
 #include "facecap/downstream/control_server.hpp"
 #include "facecap/downstream/packet.hpp"
 #include "facecap/hal/control_socket.hpp"
+#include "facecap/hal/image_io.hpp"
 #include "test_data.hpp"
 #include "test_facecapd_util.hpp"
 
@@ -166,7 +169,9 @@ class Facecapd : public ::testing::Test {
                                       "--set",
                                       "downstream.udp.enabled=false",
                                       "--set",
-                                      "control.modbus.enabled=false"};
+                                      "control.modbus.enabled=false",
+                                      "--set",
+                                      "models.dir=" + tmp_.file("models")};
         a.insert(a.end(), extra.begin(), extra.end());
         return a;
     }
@@ -499,4 +504,179 @@ TEST_F(Facecapd, DiskFullingUpMidTakeClosesTheTakeWithTheError) {
     const auto error = test::quoted_value(s, "\"error\":");
     ASSERT_TRUE(error.has_value()) << s;
     EXPECT_NE(error->find("frame writer"), std::string::npos) << s;
+}
+
+namespace {
+
+// Waits until the control socket answers and `state` contains `what`.
+bool wait_state(const fs::path& sock, const std::string& what, std::chrono::seconds timeout = 120s) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+        try {
+            if (fs::exists(sock) && hal_reply(sock, "state").find(what) != std::string::npos) return true;
+        } catch (const std::exception&) {
+        }
+        std::this_thread::sleep_for(50ms);
+    }
+    return false;
+}
+
+std::vector<std::string> csv_lines(const fs::path& f) {
+    std::vector<std::string> lines;
+    const std::string s = test::slurp(f);
+    for (std::size_t p = 0, q; (q = s.find('\n', p)) != std::string::npos; p = q + 1) lines.push_back(s.substr(p, q - p));
+    return lines;
+}
+
+std::string file_crc(const fs::path& f) {
+    const std::string bytes = test::slurp(f);
+    char buf[16];
+    std::snprintf(buf, sizeof buf, "%08x",
+                  static_cast<unsigned>(downstream::crc32_ieee(bytes.data(), bytes.size())));
+    return buf;
+}
+
+}  // namespace
+
+TEST_F(Facecapd, TrainingTakeOverTheSocketStoresTheSimCameraFramesLosslessly) {
+    const fs::path sessions = tmp_.file("sessions");
+    const fs::path sock = tmp_.file("control.sock");
+    test::ChildProcess daemon(args(sessions, subset("every5"), {"--set", "gpio.sim.script=", "--set", "camera.sim.loop=true"}),
+                              tmp_.file("stderr.log"));
+    ASSERT_TRUE(wait_state(sock, "state=idle")) << test::slurp(tmp_.file("stderr.log"));
+    EXPECT_EQ(hal_reply(sock, "train-take stop").rfind("refused no training take running", 0), 0u);
+    EXPECT_EQ(hal_reply(sock, "train-take later").rfind("error train-take: expected start or stop", 0), 0u);
+    EXPECT_EQ(hal_reply(sock, "train-take start"), "ok");
+    EXPECT_TRUE(wait_state(sock, "kind=training"));
+    EXPECT_EQ(hal_reply(sock, "train-take start").rfind("refused", 0), 0u);
+    std::this_thread::sleep_for(1500ms);  // about 37 frames at 25 fps
+    EXPECT_EQ(hal_reply(sock, "train-take stop"), "ok");
+    ASSERT_TRUE(wait_state(sock, "state=idle", 60s));
+    daemon.signal(SIGTERM);
+    const auto code = daemon.wait(60s);
+    ASSERT_TRUE(code.has_value());
+    const std::string log = test::slurp(tmp_.file("stderr.log"));
+    EXPECT_EQ(*code, 0) << log;
+
+    const auto dirs = test::session_dirs(sessions);
+    ASSERT_EQ(dirs.size(), 1u) << log;
+    const std::string m = test::slurp(dirs[0] / "manifest.yaml");
+    EXPECT_NE(m.find("kind: training"), std::string::npos) << m;
+    EXPECT_NE(m.find("status: closed"), std::string::npos) << m;
+    EXPECT_NE(m.find("model_info:"), std::string::npos) << m;
+    const auto rows = test::read_csv(dirs[0] / "frames.csv");
+    const auto index = csv_lines(dirs[0] / "training/frames.csv");
+    ASSERT_GE(rows.size(), 10u) << log;
+    ASSERT_EQ(index.size(), rows.size() + 1) << "every frame of a training take is stored";
+    EXPECT_EQ(index[0], "index,sequence,monotonic_ns,realtime_ns");
+    // Decoded luma == the sim camera's frame (the JPEG decoded the same way), for every stored frame.
+    hal::Y4mReader reader(dirs[0] / "training/frames.y4m");
+    cv::Mat luma;
+    std::size_t n = 0;
+    while (reader.read(luma)) {
+        ASSERT_LT(n, rows.size());
+        unsigned long long i = 0, seq = 0;
+        ASSERT_EQ(std::sscanf(index[n + 1].c_str(), "%llu,%llu", &i, &seq), 2);
+        EXPECT_EQ(i, n);
+        EXPECT_EQ(rows[n].at("seq"), std::to_string(seq));
+        EXPECT_EQ(rows[n].at("state"), "4");
+        const cv::Mat source = hal::read_luma(subset("every5") / (rows[n].at("stem") + ".jpg"));
+        ASSERT_EQ(source.size(), luma.size());
+        EXPECT_EQ(cv::norm(source, luma, cv::NORM_INF), 0.0) << rows[n].at("stem");
+        ++n;
+    }
+    EXPECT_EQ(n, rows.size());
+    EXPECT_EQ(number(summary_of(dirs[0]), "frames_not_tracked"), static_cast<double>(rows.size()));
+}
+
+TEST_F(Facecapd, ModelStoreListsSelectsRefusesAndTheManifestNamesTheModel) {
+    const fs::path sessions = tmp_.file("sessions");
+    const fs::path sock = tmp_.file("control.sock");
+    const fs::path models = tmp_.file("models");
+    fs::create_directories(models);
+    fs::copy_file(model_, models / "ana.fcm");
+    {
+        // A bundle cut in half: the CRC/size check refuses it.
+        const std::string bytes = test::slurp(model_);
+        std::ofstream(models / "corrupt.fcm", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+        std::ofstream(models / "bad name.fcm") << "x";
+    }
+    const int port = test::free_tcp_port();
+    test::ChildProcess daemon(
+        args(sessions, subset("every5"),
+             {"--set", "gpio.sim.script=", "--set", "camera.sim.loop=true", "--set", "control.modbus.enabled=true",
+              "--set", "control.modbus.port=" + std::to_string(port)}),
+        tmp_.file("stderr.log"));
+    ASSERT_TRUE(wait_state(sock, "state=idle")) << test::slurp(tmp_.file("stderr.log"));
+    modbus_t* ctx = modbus_new_tcp("127.0.0.1", port);
+    ASSERT_EQ(modbus_connect(ctx), 0) << modbus_strerror(errno);
+    modbus_set_response_timeout(ctx, 10, 0);
+
+    // The start-up model (outside the folder) first, then the folder's valid names, sorted.
+    const std::string start = model_.stem().string();
+    EXPECT_EQ(hal_reply(sock, "models"), "ok active=" + start + " " + start + " ana corrupt");
+    std::uint16_t reg[48] = {};
+    auto text = [&](int first) {
+        std::string s;
+        for (int i = 0; i < 16; ++i)
+            for (int shift : {8, 0})
+                if (const char c = static_cast<char>((reg[first + i] >> shift) & 0xFF)) s += c;
+        return s;
+    };
+    ASSERT_EQ(modbus_read_input_registers(ctx, 20, 3, reg), 3);
+    EXPECT_EQ(reg[0], 3);  // MODEL_COUNT
+    EXPECT_EQ(reg[1], 0);  // ACTIVE_MODEL
+    EXPECT_EQ(reg[2], 0);  // TAKE_KIND
+    ASSERT_EQ(modbus_read_input_registers(ctx, 32, 48, reg), 48);
+    EXPECT_EQ(text(0), start);
+    EXPECT_EQ(text(16), "ana");
+    EXPECT_EQ(text(32), "corrupt");
+
+    // Bad names and a corrupt bundle are refused with a reason; the previous model stays.
+    EXPECT_NE(hal_reply(sock, "select-model ../x").find("starts with '.'"), std::string::npos);
+    EXPECT_NE(hal_reply(sock, "select-model a/b").find("character '/'"), std::string::npos);
+    EXPECT_NE(hal_reply(sock, "select-model").find("empty"), std::string::npos);
+    EXPECT_NE(hal_reply(sock, "select-model " + std::string(40, 'm')).find("at most 32"), std::string::npos);
+    EXPECT_NE(hal_reply(sock, "select-model zoe").find("no model 'zoe'"), std::string::npos);
+    const std::string corrupt = hal_reply(sock, "select-model corrupt");
+    EXPECT_EQ(corrupt.rfind("error model 'corrupt' refused, the current model stays: ", 0), 0u) << corrupt;
+    EXPECT_NE(corrupt.find("corrupt.fcm"), std::string::npos) << corrupt;
+    EXPECT_EQ(modbus_write_register(ctx, downstream::control_reg::kSelectModel, 2), -1) << "corrupt over Modbus";
+    EXPECT_EQ(errno, EMBXSFAIL);
+    EXPECT_EQ(modbus_write_register(ctx, downstream::control_reg::kSelectModel, 3), -1) << "no model 3";
+    EXPECT_EQ(errno, EMBXILVAL);
+    EXPECT_EQ(hal_reply(sock, "models").rfind("ok active=" + start + " ", 0), 0u);
+
+    // Select ana over Modbus; the next take tracks with it and its manifest says so.
+    ASSERT_EQ(modbus_write_register(ctx, downstream::control_reg::kSelectModel, 1), 1) << modbus_strerror(errno);
+    for (int i = 0; i < 100; ++i) {
+        ASSERT_EQ(modbus_read_input_registers(ctx, 21, 1, reg), 1);
+        if (reg[0] == 1) break;
+        std::this_thread::sleep_for(20ms);
+    }
+    EXPECT_EQ(reg[0], 1);
+    EXPECT_EQ(hal_reply(sock, "models").rfind("ok active=ana ", 0), 0u);
+    EXPECT_EQ(hal_reply(sock, "start"), "ok");
+    ASSERT_TRUE(wait_state(sock, "frames_tracked=1"));
+    EXPECT_EQ(hal_reply(sock, "stop"), "ok");
+    ASSERT_TRUE(wait_state(sock, "state=idle", 60s));
+    // And back to the start-up model over the socket.
+    EXPECT_EQ(hal_reply(sock, "select-model " + start), "ok active=" + start + " (from the next take)");
+    modbus_close(ctx);
+    modbus_free(ctx);
+    daemon.signal(SIGTERM);
+    const auto code = daemon.wait(60s);
+    ASSERT_TRUE(code.has_value());
+    const std::string log = test::slurp(tmp_.file("stderr.log"));
+    EXPECT_EQ(*code, 0) << log;
+    EXPECT_NE(log.find("bad name.fcm: not offered"), std::string::npos) << log;
+
+    const auto dirs = test::session_dirs(sessions);
+    ASSERT_EQ(dirs.size(), 1u) << log;
+    const std::string m = test::slurp(dirs[0] / "manifest.yaml");
+    EXPECT_NE(m.find("kind: track"), std::string::npos) << m;
+    EXPECT_EQ(test::quoted_value(m, "model:"), (models / "ana.fcm").string()) << m;
+    EXPECT_NE(m.find("model_info:\n  name: \"ana\""), std::string::npos) << m;
+    EXPECT_NE(m.find("crc32: \"" + file_crc(models / "ana.fcm") + "\""), std::string::npos) << m;
+    EXPECT_GT(number(summary_of(dirs[0]), "frames_tracked"), 0);
 }

@@ -2,7 +2,11 @@
 // dropped rows when tracking falls behind, nothing dropped in replay mode, packets per frame, luma writers.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <cstdio>
+#include <functional>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -273,4 +277,166 @@ TEST(FacecapdPipeline, RecordsLumaFramesAsJpeg) {
 TEST(FacecapdFrameWriters, UnknownKindIsRefused) {
     EXPECT_EQ(make_frame_writer("none", 8, 8, 25), nullptr);
     EXPECT_THROW(make_frame_writer("png", 8, 8, 25), std::invalid_argument);
+}
+
+namespace {
+
+struct TrainingRun {
+    session::Summary summary;
+    std::vector<session::FrameRow> rows;
+    fs::path dir;
+    std::size_t packets = 0;
+    int processor_takes = 0;
+    session::SessionState end_state = session::SessionState::Idle;
+    std::string error;
+};
+
+// The pipeline on synthetic frames with the sim GPIO running `script`; a training take's writer whose free
+// space seam is `free_bytes` (guard: 64 MiB).
+TrainingRun run_training(const test::TempDir& tmp, int frames, const std::string& script,
+                         std::function<std::uint64_t(const fs::path&)> free_bytes = {}) {
+    write_frames(fs::path(tmp.path()) / "frames", frames);
+    hal::VirtualClock clock(1'000'000'000, 1'717'236'000'000'000'000LL, true);
+    hal::CameraOptions co;
+    co.device = (fs::path(tmp.path()) / "frames").string();
+    co.clock = &clock;
+    co.pacing = hal::SimPacing::clock;
+    auto camera = hal::create_camera("sim", co);
+    hal::CameraConfig cc;
+    cc.fps = 25;
+    cc.buffer_count = 4;
+    camera->configure(cc);
+    hal::GpioOptions go;
+    go.clock = &clock;
+    go.sim_script = script;
+    auto gpio = hal::make_sim_gpio(go);
+    ControllerOptions ko;
+    ko.sessions_root = fs::path(tmp.path()) / "sessions";
+    ko.unit = "test";
+    ko.clock = &clock;
+    Controller controller(ko);
+    auto packets = std::make_shared<std::vector<downstream::ParamPacket>>();
+    downstream::SenderThread sender(std::make_unique<RecordingTransport>(packets));
+    PipelineOptions po;
+    po.overflow = FrameQueue::Overflow::Block;
+    po.sessions_root = ko.sessions_root;
+    po.info.unit = "test";
+    po.info.board = "test";
+    po.recorder.mono_clock = [&clock] { return clock.monotonic_ns(); };
+    po.recorder.real_clock = [&clock] { return clock.realtime_ns(); };
+    po.long_press_ns = 1'000'000'000;
+    po.training_writer = [root = ko.sessions_root, free_bytes] {
+        TrainingFrameWriter::Options o;
+        o.width = 32;
+        o.height = 24;
+        o.fps = 25;
+        o.guard_root = root;
+        o.min_free_bytes = 64ull << 20;
+        o.free_bytes = free_bytes;
+        return std::make_shared<TrainingFrameWriter>(o);
+    };
+    FakeProcessor processor(0ms);
+    Pipeline pipeline(po, *camera, *gpio, clock, controller, processor, nullptr, {{"memory", &sender}});
+    pipeline.start();
+    const auto deadline = std::chrono::steady_clock::now() + 60s;
+    while ((pipeline.takes_closed() == 0 || controller.session_open() || !pipeline.camera_ended()) &&
+           std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(5ms);
+    pipeline.stop();
+    sender.stop();
+    TrainingRun r;
+    r.end_state = controller.state();
+    r.error = controller.last_error();
+    if (auto s = pipeline.last_summary()) r.summary = *s;
+    r.dir = ko.sessions_root / r.summary.session_id;
+    r.rows = session::read_rows_file(r.dir / "frames.csv");
+    r.packets = packets->size();
+    r.processor_takes = processor.takes;
+    return r;
+}
+
+// Every frame of training/frames.y4m equals the sim camera's source frame of its index line.
+void expect_training_frames_match(const TrainingRun& r, const fs::path& frames_dir, std::size_t expected) {
+    const auto csv = test::read_file(r.dir / "training/frames.csv");
+    std::vector<std::string> lines;
+    for (std::size_t p = 0, q; (q = csv.find('\n', p)) != std::string::npos; p = q + 1)
+        lines.push_back(csv.substr(p, q - p));
+    ASSERT_EQ(lines.size(), expected + 1);
+    EXPECT_EQ(lines[0], "index,sequence,monotonic_ns,realtime_ns");
+    hal::Y4mReader reader(r.dir / "training/frames.y4m");
+    EXPECT_EQ(reader.header().width, 32);
+    cv::Mat m;
+    std::size_t n = 0;
+    while (reader.read(m)) {
+        ASSERT_LT(n + 1, lines.size());
+        unsigned long long index = 0, seq = 0;
+        long long mono = 0, real = 0;
+        ASSERT_EQ(std::sscanf(lines[n + 1].c_str(), "%llu,%llu,%lld,%lld", &index, &seq, &mono, &real), 4);
+        EXPECT_EQ(index, n);
+        // The row of that sequence number names the source frame; the luma must be exactly its pixels.
+        const auto row = std::find_if(r.rows.begin(), r.rows.end(), [&](const auto& x) { return x.seq == seq; });
+        ASSERT_NE(row, r.rows.end()) << seq;
+        EXPECT_EQ(row->mono_ns, mono);
+        EXPECT_EQ(row->real_ns, real);
+        const cv::Mat source = hal::read_luma(frames_dir / (row->stem + ".pgm"));
+        EXPECT_EQ(cv::norm(source, m, cv::NORM_INF), 0.0) << row->stem;
+        ++n;
+    }
+    EXPECT_EQ(n, expected);
+}
+
+}  // namespace
+
+TEST(FacecapdTraining, LongPressInTheSimTimelineRecordsATrainingTake) {
+    test::TempDir tmp;
+    // Held 1.5 s from frame 0 (long press = 1 s): the training take starts once the hold time is reached,
+    // i.e. at the frame of t = 1 s (frame 25 at 25 fps); the press at frame 40 stops it.
+    const TrainingRun r = run_training(tmp, 50, "train@frame:0+1.5s, stop@frame:40");
+    ASSERT_FALSE(r.summary.session_id.empty());
+    EXPECT_EQ(r.end_state, session::SessionState::Idle) << r.error;
+    ASSERT_FALSE(r.rows.empty());
+    EXPECT_EQ(r.rows.front().stem, "frame_00025");
+    EXPECT_EQ(r.rows.back().stem, "frame_00039");
+    for (const auto& row : r.rows) EXPECT_EQ(row.state, static_cast<std::uint8_t>(session::FrameState::NotTracked));
+    EXPECT_EQ(r.summary.frames_not_tracked, 15u);
+    EXPECT_EQ(r.summary.frames_tracked, 0u);
+    EXPECT_EQ(r.packets, 0u) << "a training take sends nothing downstream";
+    EXPECT_EQ(r.processor_takes, 0) << "a training take does not track";
+    expect_training_frames_match(r, fs::path(tmp.path()) / "frames", 15);
+    const std::string m = test::read_file(r.dir / "manifest.yaml");
+    EXPECT_NE(m.find("kind: training"), std::string::npos) << m;
+    EXPECT_NE(m.find("frames_file: \"training/frames.y4m\""), std::string::npos) << m;
+    EXPECT_NE(m.find("index_file: \"training/frames.csv\""), std::string::npos) << m;
+    EXPECT_NE(m.find("  frames: 15\n"), std::string::npos) << m;
+    EXPECT_NE(m.find("frames_skipped: 0"), std::string::npos) << m;
+    EXPECT_NE(m.find("status: closed"), std::string::npos) << m;
+}
+
+TEST(FacecapdTraining, ShortPressStillStartsATrackingTake) {
+    test::TempDir tmp;
+    // Released after 0.5 s (< 1 s): a tracking take from the release (frame 13 at t = 0.52 s).
+    const TrainingRun r = run_training(tmp, 30, "go@frame:0+500ms, stop@frame:20");
+    ASSERT_FALSE(r.rows.empty());
+    EXPECT_EQ(r.rows.front().stem, "frame_00013");
+    EXPECT_EQ(r.rows.front().state, 0);
+    EXPECT_EQ(r.processor_takes, 1);
+    EXPECT_GT(r.packets, 0u);
+    EXPECT_FALSE(fs::exists(r.dir / "training"));
+    EXPECT_NE(test::read_file(r.dir / "manifest.yaml").find("kind: track"), std::string::npos);
+}
+
+TEST(FacecapdTraining, DiskGuardStopsATrainingTakeWithAClearErrorAndKeepsTheFrames) {
+    test::TempDir tmp;
+    // 100 MiB free for the first second of capture, then 40 MiB: below the 64 MiB guard.
+    std::atomic<int> calls{0};
+    const TrainingRun r = run_training(tmp, 60, "train@frame:0+1s", [&calls](const fs::path&) {
+        return (calls++ == 0 ? 100ull : 40ull) << 20;
+    });
+    EXPECT_EQ(r.end_state, session::SessionState::Error);
+    EXPECT_NE(r.error.find("free space 40 MiB below sessions.min_free_mib 64"), std::string::npos) << r.error;
+    EXPECT_NE(r.summary.error.find("training/frames.y4m: stopped"), std::string::npos) << r.summary.error;
+    const std::string m = test::read_file(r.dir / "manifest.yaml");
+    EXPECT_NE(m.find("status: closed"), std::string::npos) << m;
+    // The frames of the first second are complete and readable (25 of them).
+    expect_training_frames_match(r, fs::path(tmp.path()) / "frames", 25);
 }

@@ -318,3 +318,32 @@ TEST(SessionRecovery, MissingFilesAndLeftoversAreRepaired) {
         EXPECT_TRUE(fs::exists(root / "notes" / "readme.txt"));
     }
 }
+
+TEST(SessionRecovery, TrainingTakeFilesAreCutToTheFramesCompleteInBoth) {
+    OpenSessionTemplate t;
+    ScratchDir work("training");
+    const fs::path root = work.path() / "r";
+    const fs::path dir = root / t.id;
+    fs::create_directories(root);
+    fs::copy(t.dir, dir, fs::copy_options::recursive);
+    fs::create_directories(dir / "training");
+    // 4x2 mono frames: header, then "FRAME\n" + 8 bytes each; 3 whole frames and half of a fourth, while the
+    // index has 4 complete lines and a cut-off fifth.
+    const std::string header = "YUV4MPEG2 W4 H2 F25:1 Ip A1:1 Cmono\n";
+    std::string y4m = header;
+    for (int f = 0; f < 3; ++f) y4m += "FRAME\n" + std::string(8, static_cast<char>('a' + f));
+    y4m += "FRAME\nzz";
+    spit(dir / "training/frames.y4m", y4m);
+    spit(dir / "training/frames.csv",
+         "index,sequence,monotonic_ns,realtime_ns\n0,10,1,2\n1,11,3,4\n2,12,5,6\n3,13,7,8\n4,1");
+    auto r = recover_sessions(root);
+    ASSERT_EQ(r.size(), 1u);
+    EXPECT_EQ(slurp(dir / "training/frames.y4m"), y4m.substr(0, header.size() + 3 * 14));
+    EXPECT_EQ(slurp(dir / "training/frames.csv"),
+              "index,sequence,monotonic_ns,realtime_ns\n0,10,1,2\n1,11,3,4\n2,12,5,6\n");
+    bool noted = false;
+    for (const auto& n : r[0].notes) noted = noted || n.find("kept 3 frames complete in both") != std::string::npos;
+    EXPECT_TRUE(noted);
+    // Run twice: nothing more to do.
+    EXPECT_TRUE(recover_sessions(root).empty());
+}

@@ -103,6 +103,73 @@ TEST(GpioScript, Parse) {
     }
 }
 
+TEST(GpioScript, HoldTimes) {
+    auto s = parse_gpio_script("train@frame:10+2.5s, t:1s+300ms, end+1, frame:3");
+    ASSERT_EQ(s.size(), 4u);
+    EXPECT_EQ(s[0].label, "train");
+    EXPECT_EQ(s[0].frame, 10u);
+    EXPECT_EQ(s[0].hold_ns, 2'500'000'000);
+    EXPECT_EQ(s[1].time_ns, 1'000'000'000);
+    EXPECT_EQ(s[1].hold_ns, 300 * ms);
+    EXPECT_EQ(s[2].when, ScriptedPress::When::end);
+    EXPECT_EQ(s[2].hold_ns, 1'000'000'000);
+    EXPECT_EQ(s[3].hold_ns, 0);
+    for (const char* bad : {"frame:1+", "frame:1+x", "frame:1+-2s", "t:1+2+3"}) {
+        try {
+            parse_gpio_script(bad);
+            ADD_FAILURE() << "accepted " << bad;
+        } catch (const std::invalid_argument& e) {
+            EXPECT_NE(std::string(e.what()).find("+HOLD"), std::string::npos) << e.what();
+        }
+    }
+}
+
+TEST(SimGpio, HeldScriptedPressIsReleasedAfterItsHoldTime) {
+    VirtualClock clock(1000 * ms, 0, true);
+    GpioOptions o;
+    o.clock = &clock;
+    o.sim_script = "train@frame:2+1500ms";
+    auto gpio = create_gpio("sim", o);
+    gpio->on_frame(2);
+    auto e = gpio->poll_event();
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->kind, ButtonEvent::Kind::press);
+    EXPECT_EQ(e->time_ns, 1000 * ms);
+    clock.advance(1499 * ms);
+    EXPECT_FALSE(gpio->poll_event());
+    clock.advance(ms);
+    e = gpio->poll_event();
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->kind, ButtonEvent::Kind::release);
+    EXPECT_EQ(e->time_ns, 2500 * ms);
+    EXPECT_EQ(e->origin, "script:train");
+    EXPECT_EQ(gpio->press_count(), 1u);
+}
+
+TEST(SimGpio, ControlSocketHold) {
+    const auto dir = facecap::test::fresh_temp_dir();
+    const auto sock = dir / "ctl.sock";
+    VirtualClock clock(0, 0, true);
+    GpioOptions o;
+    o.clock = &clock;
+    o.sim_socket = sock.string();
+    auto gpio = create_gpio("sim", o);
+    EXPECT_EQ(control_socket_request(sock, "hold 2.5"), "ok");
+    auto e = gpio->poll_event();
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->kind, ButtonEvent::Kind::press);
+    EXPECT_FALSE(gpio->poll_event());
+    // wait_event sleeps on the (auto-advancing) clock to the release.
+    e = gpio->wait_event(10'000 * ms);
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->kind, ButtonEvent::Kind::release);
+    EXPECT_EQ(e->time_ns, 2500 * ms);
+    EXPECT_EQ(control_socket_request(sock, "hold soon").rfind("error hold:", 0), 0u);
+    EXPECT_EQ(control_socket_request(sock, "press"), "ok");
+    EXPECT_EQ(gpio->poll_event()->kind, ButtonEvent::Kind::press);
+    EXPECT_EQ(gpio->poll_event()->kind, ButtonEvent::Kind::release);
+}
+
 TEST(SimGpio, StartAtFirstFrameStopAfterLast) {
     VirtualClock clock;
     GpioOptions o;
@@ -117,6 +184,12 @@ TEST(SimGpio, StartAtFirstFrameStopAfterLast) {
     EXPECT_EQ(e->origin, "script:start");
     EXPECT_EQ(e->time_ns, 40 * ms);
     EXPECT_EQ(e->presses, 1u);
+    EXPECT_EQ(e->kind, ButtonEvent::Kind::press);
+    // A scripted press without +HOLD is released at once (same time).
+    e = gpio->poll_event();
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->kind, ButtonEvent::Kind::release);
+    EXPECT_EQ(e->time_ns, 40 * ms);
     for (std::uint64_t n = 1; n < 10; ++n) gpio->on_frame(n);
     EXPECT_FALSE(gpio->poll_event());
     gpio->on_end_of_stream();
@@ -124,6 +197,7 @@ TEST(SimGpio, StartAtFirstFrameStopAfterLast) {
     ASSERT_TRUE(e);
     EXPECT_EQ(e->origin, "script:stop");
     EXPECT_EQ(gpio->press_count(), 2u);
+    ASSERT_TRUE(gpio->poll_event());  // its release
     gpio->on_end_of_stream();
     EXPECT_FALSE(gpio->poll_event());
 }
@@ -141,11 +215,13 @@ TEST(SimGpio, PressesAtTimesInVirtualTime) {
     ASSERT_TRUE(e);
     EXPECT_EQ(e->origin, "script:b");
     EXPECT_EQ(e->time_ns, 1500 * ms);
+    ASSERT_EQ(gpio->poll_event()->kind, ButtonEvent::Kind::release);
     // Waiting sleeps on the Clock to the next scripted time (auto-advancing virtual clock: instantly).
     e = gpio->wait_event(10'000 * ms);
     ASSERT_TRUE(e);
     EXPECT_EQ(e->origin, "script:a");
     EXPECT_EQ(clock.monotonic_ns(), 3000 * ms);
+    ASSERT_EQ(gpio->poll_event()->kind, ButtonEvent::Kind::release);
     gpio->on_frame(7);  // frame 5 was dropped: the press still happens
     e = gpio->poll_event();
     ASSERT_TRUE(e);
@@ -198,7 +274,7 @@ TEST(SimGpio, ControlSocketPressAndStatus) {
     gpio->control_socket()->add_command(
         "start-training", [](std::string_view args) { return "training " + std::string(args); });
     EXPECT_EQ(control_socket_request(sock, "start-training  take 3"), "training take 3");
-    EXPECT_EQ(control_socket_request(sock, "help"), "commands: help press start-training status");
+    EXPECT_EQ(control_socket_request(sock, "help"), "commands: help hold press start-training status");
     gpio.reset();
     EXPECT_FALSE(std::filesystem::exists(sock));
     EXPECT_THROW(control_socket_request(sock, "status"), ControlSocketError);

@@ -76,7 +76,10 @@ struct ControlServer::Impl {
 
     const ControlServerConfig config;
     ControlHandler& handler;
-    std::vector<in_addr_t> allowed;  // network order
+    struct Net {
+        std::uint32_t network = 0, mask = 0;  // host order
+    };
+    std::vector<Net> allowed;
     int listen_fd = -1;
     int wake_read = -1, wake_write = -1;
     int bound_port = 0;
@@ -190,9 +193,11 @@ void ControlServer::Impl::accept_client() {
     const int fd =
         ::accept4(listen_fd, reinterpret_cast<sockaddr*>(&peer), &length, SOCK_NONBLOCK | SOCK_CLOEXEC);
     if (fd < 0) return;
-    const bool on_list =
-        allowed.empty() || (peer.sin_family == AF_INET &&
-                            std::find(allowed.begin(), allowed.end(), peer.sin_addr.s_addr) != allowed.end());
+    const std::uint32_t peer_ip = ntohl(peer.sin_addr.s_addr);
+    const bool on_list = allowed.empty() ||
+                         (peer.sin_family == AF_INET &&
+                          std::any_of(allowed.begin(), allowed.end(),
+                                      [&](const Net& n) { return (peer_ip & n.mask) == n.network; }));
     if (!on_list || static_cast<int>(clients.size()) >= config.max_clients) {
         count(&ControlServerStats::refused);
         ::close(fd);
@@ -333,6 +338,7 @@ void ControlServer::Impl::fill_input(std::array<std::uint16_t, status_reg::kCoun
     put_f32(&input[status_reg::kLatencyP99], status.latency_p99_ms);
     put_f32(&input[status_reg::kLastResidual], status.last_residual);
     put_u32(&input[status_reg::kFreeDiskMib], status.free_disk_bytes >> 20);
+    input[status_reg::kTakeKind] = status.take_kind;
     input[status_reg::kModelCount] = static_cast<std::uint16_t>(models.size());
     input[status_reg::kActiveModel] =
         status.active_model < 0 ? 0xFFFF : static_cast<std::uint16_t>(std::min(status.active_model, 0xFFFE));
@@ -361,7 +367,8 @@ std::uint8_t ControlServer::Impl::write_registers(int address, std::span<const s
         model_count = models.size();
     }
     if (select && staged[kSelectModel] >= model_count) return modbus_exception::kIllegalDataValue;
-    if (command && staged[kCommand] != kCommandStart && staged[kCommand] != kCommandStop)
+    if (command && staged[kCommand] != kCommandStart && staged[kCommand] != kCommandStop &&
+        staged[kCommand] != kCommandTrainingStart)
         return modbus_exception::kIllegalDataValue;
 
     if (select) {
@@ -376,7 +383,9 @@ std::uint8_t ControlServer::Impl::write_registers(int address, std::span<const s
         std::copy(staged.begin() + kScene, staged.end(), holding.begin() + kScene);
     }
     if (command) {
-        const bool accepted = staged[kCommand] == kCommandStart ? handler.on_start() : handler.on_stop();
+        const bool accepted = staged[kCommand] == kCommandStart   ? handler.on_start()
+                              : staged[kCommand] == kCommandStop ? handler.on_stop()
+                                                                 : handler.on_start_training();
         if (!accepted) return modbus_exception::kServerDeviceFailure;
         holding[kCommand] = staged[kCommand];
     }
@@ -394,11 +403,26 @@ ControlServer::ControlServer(ControlServerConfig config, ControlHandler& handler
     if (c.frame_timeout.count() <= 0 || c.idle_timeout.count() <= 0)
         throw std::invalid_argument("control server: frame_timeout and idle_timeout must be positive");
     for (const std::string& entry : c.allow_list) {
+        const std::size_t slash = entry.find('/');
+        const std::string ip = entry.substr(0, slash);
+        int prefix = 32;
+        if (slash != std::string::npos) {
+            const std::string bits = entry.substr(slash + 1);
+            const bool digits = !bits.empty() && bits.size() <= 2 &&
+                                std::all_of(bits.begin(), bits.end(), [](char ch) { return ch >= '0' && ch <= '9'; });
+            prefix = digits ? std::stoi(bits) : -1;
+            if (prefix < 0 || prefix > 32)
+                throw std::invalid_argument("control server: allow_list entry '" + entry +
+                                            "': the prefix length must be 0..32");
+        }
         in_addr address{};
-        if (inet_pton(AF_INET, entry.c_str(), &address) != 1)
+        if (inet_pton(AF_INET, ip.c_str(), &address) != 1)
             throw std::invalid_argument("control server: allow_list entry '" + entry +
-                                        "' is not an IPv4 address");
-        impl_->allowed.push_back(address.s_addr);
+                                        "' is not an IPv4 address or ADDRESS/PREFIX network");
+        Impl::Net n;
+        n.mask = prefix == 0 ? 0u : ~std::uint32_t{0} << (32 - prefix);
+        n.network = ntohl(address.s_addr) & n.mask;
+        impl_->allowed.push_back(n);
     }
     impl_->holding[control_reg::kSelectModel] = 0xFFFF;
     impl_->listen_or_throw();

@@ -108,4 +108,17 @@ std::string errno_message(const std::filesystem::path& file, std::string_view wh
     return msg;
 }
 
+int truncate_file(const Io& io, const std::filesystem::path& file, std::uint64_t size) {
+    if (::truncate(file.c_str(), static_cast<off_t>(size)) != 0) return errno;
+    Fd fd(::open(file.c_str(), O_WRONLY | O_CLOEXEC));
+    if (fd.valid()) fsync_fd(io, fd.get());
+    return 0;
+}
+
+std::int64_t clock_ns(clockid_t id) {
+    timespec ts{};
+    clock_gettime(id, &ts);
+    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
 }  // namespace facecap::session::internal

@@ -6,6 +6,7 @@
 #include <sys/statvfs.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -25,12 +26,6 @@ using internal::YamlNode;
 
 namespace {
 
-std::int64_t clock_ns(clockid_t id) {
-    timespec ts{};
-    clock_gettime(id, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
 bool valid_au_name(const std::string& n) {
     if (n.empty() || n.size() > 32) return false;
     for (char c : n) {
@@ -46,7 +41,7 @@ bool valid_extra_key(const std::string& k) {
         "session_id",     "status",      "frames_captured",   "frames_tracked",
         "frames_dropped", "fps",         "latency_ms_p50",    "latency_ms_p99",
         "transports",     "frames_lost", "frames_recovering", "latency_samples",
-        "error"};
+        "error",          "frames_not_tracked"};
     if (k.empty() || k.size() > 64 || reserved.count(k)) return false;
     for (char c : k)
         if (!((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_')) return false;
@@ -96,6 +91,7 @@ std::string summary_json(const Summary& s) {
     uint_field("frames_captured", s.frames_captured);
     uint_field("frames_tracked", s.frames_tracked);
     uint_field("frames_dropped", s.frames_dropped);
+    if (s.frames_not_tracked) uint_field("frames_not_tracked", s.frames_not_tracked);
     real_field("fps", s.fps);
     real_field("latency_ms_p50", s.latency_ms_p50);
     real_field("latency_ms_p99", s.latency_ms_p99);
@@ -148,8 +144,8 @@ struct SessionRecorder::Impl {
     bool reserve_present = false;
     Summary final_summary;
 
-    std::int64_t now_mono() const { return opt.mono_clock ? opt.mono_clock() : clock_ns(CLOCK_MONOTONIC); }
-    std::int64_t now_real() const { return opt.real_clock ? opt.real_clock() : clock_ns(CLOCK_REALTIME); }
+    std::int64_t now_mono() const { return opt.mono_clock ? opt.mono_clock() : internal::clock_ns(CLOCK_MONOTONIC); }
+    std::int64_t now_real() const { return opt.real_clock ? opt.real_clock() : internal::clock_ns(CLOCK_REALTIME); }
 
     void release_reserve() {
         if (!reserve_present) return;
@@ -206,7 +202,8 @@ struct SessionRecorder::Impl {
         }
         if (unsynced_images > 0 && opt.frame_writer) {
             if (!opt.frame_writer->sync()) {
-                fail("frame writer: sync failed");
+                const std::string why = opt.frame_writer->error();
+                fail(why.empty() ? "frame writer: sync failed" : why);
                 return false;
             }
             unsynced_images = 0;
@@ -258,13 +255,30 @@ struct SessionRecorder::Impl {
             do_sync(row.mono_ns);
     }
 
+    // The FrameWriter's own manifest map (FrameWriter::manifest_section).
+    void put_writer_section() {
+        if (!opt.frame_writer) return;
+        const std::string name = opt.frame_writer->manifest_section();
+        if (name.empty()) return;
+        YamlNode sec = YamlNode::new_map();
+        for (const auto& [k, v] : opt.frame_writer->manifest_values()) {
+            const bool digits = !v.empty() && v.size() < 19 &&
+                                std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; });
+            sec.set(k, digits ? YamlNode::uinteger(std::stoull(v)) : YamlNode::str(v));
+        }
+        manifest.set(name, std::move(sec));
+    }
+
     Summary close(const std::vector<std::pair<std::string, double>>& extra) {
         Summary s;
         s.session_id = id;
         s.status = "closed";
         do_sync(tally.rows ? tally.last_mono : now_mono());
-        if (opt.frame_writer && !opt.frame_writer->finish() && !failed)
-            fail("frame writer: finishing the file failed");
+        if (opt.frame_writer && !opt.frame_writer->finish() && !failed) {
+            const std::string why = opt.frame_writer->error();
+            fail(why.empty() ? "frame writer: finishing the file failed" : why);
+        }
+        put_writer_section();
         for (const auto& [k, v] : extra) {
             if (valid_extra_key(k)) {
                 s.extra.emplace_back(k, v);
@@ -407,7 +421,13 @@ SessionRecorder SessionRecorder::open_new(const fs::path& sessions_root, Session
         m.set("status", YamlNode::plain("open"));
         m.set("unit", YamlNode::str(r.info.unit));
         m.set("board", YamlNode::str(r.info.board));
+        m.set("kind", YamlNode::plain(r.info.kind == "training" ? "training" : "track"));
         m.set("model", YamlNode::str(r.info.model));
+        if (!r.info.model_info.empty()) {
+            YamlNode mi = YamlNode::new_map();
+            for (const auto& [k, v] : r.info.model_info) mi.set(k, YamlNode::str(v));
+            m.set("model_info", std::move(mi));
+        }
         YamlNode camera = YamlNode::new_map();
         for (const auto& [k, v] : r.info.camera) camera.set(k, YamlNode::str(v));
         m.set("camera", std::move(camera));
@@ -429,6 +449,7 @@ SessionRecorder SessionRecorder::open_new(const fs::path& sessions_root, Session
         policy.set("every_frames", YamlNode::uinteger(r.opt.sync_every_frames));
         policy.set("every_ns", YamlNode::integer(r.opt.sync_every_ns));
         m.set("fsync", std::move(policy));
+        r.put_writer_section();
         std::string problem;
         if (internal::atomic_write(io, r.dir / internal::kManifestFile, internal::emit_yaml(m), &problem) !=
             0)
@@ -485,16 +506,26 @@ void SessionRecorder::append(const FrameRow& row) noexcept {
 
 void SessionRecorder::append_luma(std::uint64_t seq, const std::uint8_t* luma, int width, int height,
                                   int stride) noexcept {
+    append_luma(seq, 0, 0, luma, width, height, stride);
+}
+
+void SessionRecorder::append_luma(std::uint64_t seq, std::int64_t mono_ns, std::int64_t real_ns,
+                                  const std::uint8_t* luma, int width, int height, int stride) noexcept {
     Impl& r = *impl_;
     if (!r.opt.frame_writer || r.failed || r.closed) return;
     bool ok = false;
     try {
-        ok = r.opt.frame_writer->write(seq, luma, width, height, stride);
+        ok = r.opt.frame_writer->write_timed(seq, mono_ns, real_ns, luma, width, height, stride);
     } catch (...) {
         ok = false;
     }
     if (!ok) {
-        r.fail("frame writer: writing frame " + std::to_string(seq) + " failed");
+        std::string why;
+        try {
+            why = r.opt.frame_writer->error();
+        } catch (...) {
+        }
+        r.fail(why.empty() ? "frame writer: writing frame " + std::to_string(seq) + " failed" : why);
         return;
     }
     ++r.images;

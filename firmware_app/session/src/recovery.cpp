@@ -7,6 +7,9 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <ctime>
 
 #include "facecap/session/internal/files.hpp"
@@ -22,12 +25,6 @@ namespace fs = std::filesystem;
 using internal::YamlNode;
 
 namespace {
-
-std::int64_t clock_ns(clockid_t id) {
-    timespec ts{};
-    clock_gettime(id, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 // Copies the header and the valid rows of a damaged rows file into a fresh one and swaps it in; the
 // original stays beside it as frames.csv.damaged.
@@ -63,9 +60,59 @@ bool append_events(const internal::Io& io, const fs::path& file, const std::vect
         char last = 0;
         if (::pread(fd.get(), &last, 1, st.st_size - 1) == 1 && last != '\n') text += '\n';
     }
-    const std::int64_t real = clock_ns(CLOCK_REALTIME), mono = clock_ns(CLOCK_MONOTONIC);
+    const std::int64_t real = internal::clock_ns(CLOCK_REALTIME), mono = internal::clock_ns(CLOCK_MONOTONIC);
     for (const auto& l : lines) text += internal::event_line(real, mono, l);
     return internal::write_all(io, fd.get(), text) == 0 && internal::fsync_fd(io, fd.get()) == 0;
+}
+
+// A training take's files (docs/sessions.md "Training takes"): training/frames.y4m (mono) and its index
+// training/frames.csv are cut to the frames complete in both, so readers never see a half frame.
+void recover_training(const internal::Io& io, const fs::path& dir, std::vector<std::string>& notes) {
+    const fs::path y4m = dir / "training" / "frames.y4m", csv = dir / "training" / "frames.csv";
+    std::error_code ec;
+    if (!fs::exists(y4m, ec) || !fs::exists(csv, ec)) return;
+    std::string index;
+    if (!internal::read_file(csv, index, std::size_t{1} << 30)) return;
+    const std::size_t header_end = index.find('\n');
+    if (header_end == std::string::npos) return;
+    std::vector<std::size_t> line_ends;  // offset after each complete index line
+    for (std::size_t p = header_end + 1, q; (q = index.find('\n', p)) != std::string::npos; p = q + 1)
+        line_ends.push_back(q + 1);
+    std::string head;
+    {
+        std::FILE* f = std::fopen(y4m.c_str(), "rb");
+        if (!f) return;
+        char buf[256];
+        const std::size_t n = std::fread(buf, 1, sizeof buf, f);
+        std::fclose(f);
+        head.assign(buf, n);
+    }
+    const std::size_t nl = head.find('\n');
+    if (nl == std::string::npos || head.rfind("YUV4MPEG2 ", 0) != 0 || head.substr(0, nl).find(" Cmono") == std::string::npos) {
+        notes.push_back("training/frames.y4m: not a mono Y4M stream, left as it is");
+        return;
+    }
+    long w = 0, h = 0;
+    for (std::size_t p = 0; p < nl; ++p) {
+        if (head[p] != ' ' || p + 1 >= nl) continue;
+        if (head[p + 1] == 'W') w = std::strtol(head.c_str() + p + 2, nullptr, 10);
+        if (head[p + 1] == 'H') h = std::strtol(head.c_str() + p + 2, nullptr, 10);
+    }
+    if (w <= 0 || h <= 0) return;
+    const std::uint64_t frame_bytes = 6 + static_cast<std::uint64_t>(w) * static_cast<std::uint64_t>(h);
+    const std::uint64_t size = fs::file_size(y4m, ec);
+    if (ec) return;
+    const std::uint64_t frames = size > nl + 1 ? (size - nl - 1) / frame_bytes : 0;
+    const std::uint64_t keep = std::min<std::uint64_t>(frames, line_ends.size());
+    const std::uint64_t y4m_keep = nl + 1 + keep * frame_bytes;
+    const std::uint64_t csv_keep = keep == 0 ? header_end + 1 : line_ends[keep - 1];
+    if (y4m_keep != size || csv_keep != index.size()) {
+        const int e1 = y4m_keep != size ? internal::truncate_file(io, y4m, y4m_keep) : 0;
+        const int e2 = csv_keep != index.size() ? internal::truncate_file(io, csv, csv_keep) : 0;
+        notes.push_back("training take: kept " + std::to_string(keep) + " frames complete in both training/frames.y4m (" +
+                        std::to_string(frames) + " whole) and training/frames.csv (" + std::to_string(line_ends.size()) +
+                        " lines)" + (e1 || e2 ? ", truncate failed: " + std::string(std::strerror(e1 ? e1 : e2)) : ""));
+    }
 }
 
 bool recover_dir(const fs::path& dir, RecoveredSession& out) {
@@ -136,14 +183,12 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
     if (scan.file_found && (!scan.header_ok || scan.damage_before_end)) {
         if (!rewrite_rows(io, rows_path, au_names, notes)) out.ok = false;
     } else if (scan.file_found && scan.tail_bytes > 0) {
-        if (::truncate(rows_path.c_str(), static_cast<off_t>(scan.valid_end)) == 0) {
-            internal::Fd fd(::open(rows_path.c_str(), O_WRONLY | O_CLOEXEC));
-            if (fd.valid()) internal::fsync_fd(io, fd.get());
+        if (const int err = internal::truncate_file(io, rows_path, scan.valid_end); err == 0) {
             notes.push_back("cut frames.csv back to its last complete row (byte " +
                             std::to_string(scan.valid_end) + ")");
         } else {
             out.ok = false;
-            notes.push_back(internal::errno_message(rows_path, "truncate failed", errno));
+            notes.push_back(internal::errno_message(rows_path, "truncate failed", err));
         }
     } else if (!scan.file_found) {
         std::string problem;
@@ -155,6 +200,8 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
         }
     }
 
+    recover_training(io, dir, notes);
+
     // Summary from what survived.
     Summary& s = out.summary;
     s.session_id = out.session_id;
@@ -162,7 +209,7 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
     tally.fill(s);
     s.transports = internal::read_transports(dir / internal::kTransportsFile, notes);
 
-    const std::int64_t now_real = clock_ns(CLOCK_REALTIME);
+    const std::int64_t now_real = internal::clock_ns(CLOCK_REALTIME);
     std::vector<std::string> events = notes;
     events.push_back("session recovered: kept " + std::to_string(out.rows_kept) + " rows, dropped " +
                      std::to_string(out.lines_dropped) + " damaged lines and " +

@@ -155,7 +155,7 @@ bool parse_row(std::string_view line, std::size_t au_count, std::vector<std::str
     unsigned state = 0, view = 0, iterations = 0;
     if (!parse_int(f[0], row.seq)) return false;
     row.stem = f[1];
-    if (!parse_int(f[2], state) || state > 3) return false;
+    if (!parse_int(f[2], state) || state > 4) return false;
     if (!parse_int(f[3], view) || view > 255) return false;
     row.state = static_cast<std::uint8_t>(state);
     row.view = static_cast<std::uint8_t>(view);
@@ -201,7 +201,8 @@ std::string rows_header(const std::vector<std::string>& au_names) {
 }
 
 void append_row(std::string& out, const FrameRow& row, std::size_t au_count) {
-    const bool dropped = row.state == static_cast<std::uint8_t>(FrameState::Dropped);
+    const bool dropped = row.state == static_cast<std::uint8_t>(FrameState::Dropped) ||
+                         row.state == static_cast<std::uint8_t>(FrameState::NotTracked);
     constexpr double nan = std::numeric_limits<double>::quiet_NaN();
     put_int(out, row.seq);
     out += ',';

@@ -106,6 +106,9 @@ void RowTally::add(const FrameRow& row) {
         case FrameState::Dropped:
             ++dropped;
             break;
+        case FrameState::NotTracked:
+            ++not_tracked;
+            break;
     }
     if (row.done_ns != 0) latency.add_ns(row.done_ns - row.mono_ns);
 }
@@ -116,6 +119,7 @@ void RowTally::fill(Summary& s) const {
     s.frames_lost = lost;
     s.frames_recovering = recovering;
     s.frames_dropped = dropped;
+    s.frames_not_tracked = not_tracked;
     s.fps = 0;
     if (rows >= 2 && last_mono > first_mono)
         s.fps = static_cast<double>(rows - 1) / (static_cast<double>(last_mono - first_mono) / 1e9);
@@ -131,6 +135,7 @@ void put_summary_in_manifest(YamlNode& manifest, const Summary& s) {
     counters.set("frames_lost", YamlNode::uinteger(s.frames_lost));
     counters.set("frames_recovering", YamlNode::uinteger(s.frames_recovering));
     counters.set("frames_dropped", YamlNode::uinteger(s.frames_dropped));
+    if (s.frames_not_tracked) counters.set("frames_not_tracked", YamlNode::uinteger(s.frames_not_tracked));
     counters.set("fps", YamlNode::real(s.fps));
     counters.set("latency_samples", YamlNode::uinteger(s.latency_samples));
     counters.set("latency_ms_p50", YamlNode::real(s.latency_ms_p50));

@@ -99,9 +99,11 @@ struct ScriptedPress {
     std::uint64_t frame = 0;  // When::frame: press as frame `frame` is announced by on_frame()
     Nanos time_ns = 0;        // When::time: press at this offset from the Gpio's creation, on its Clock
     std::string label;        // "start", "stop", ... (reported as origin "script:<label>")
+    Nanos hold_ns = 0;        // the button is released this long after the press, on the Gpio's Clock
 };
-// "item, item, ...", item = [label@](frame:N | t:SECONDS[s|ms] | end). Throws std::invalid_argument
-// naming the bad item and the accepted forms.
+// "item, item, ...", item = [label@](frame:N | t:SECONDS[s|ms] | end)[+HOLD], HOLD = SECONDS[s|ms]
+// (how long the button stays down; default 0: released at once). Throws std::invalid_argument naming
+// the bad item and the accepted forms.
 std::vector<ScriptedPress> parse_gpio_script(std::string_view script);
 
 using GpioFactory = std::function<std::unique_ptr<Gpio>(const GpioOptions&)>;

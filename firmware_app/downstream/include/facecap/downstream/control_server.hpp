@@ -24,6 +24,7 @@ inline constexpr int kTextRegisters = 16;
 inline constexpr int kCount = 64;  // holding registers 0..63 exist (2..15 read as 0 and are not writable)
 inline constexpr std::uint16_t kCommandStart = 1;
 inline constexpr std::uint16_t kCommandStop = 2;
+inline constexpr std::uint16_t kCommandTrainingStart = 3;  // start a training take (luma for enrolment)
 }  // namespace control_reg
 
 // Input registers (FC04). 32-bit values: two registers, high word first; floats are IEEE-754 float32.
@@ -42,6 +43,7 @@ inline constexpr int kLastResidual = 16;  // f32
 inline constexpr int kFreeDiskMib = 18;   // u32, MiB (saturating)
 inline constexpr int kModelCount = 20;    // u16
 inline constexpr int kActiveModel = 21;   // u16, 0xFFFF none
+inline constexpr int kTakeKind = 22;      // u16, 0 tracking take, 1 training take (current or last take)
 inline constexpr int kModelNames =
     32;  // model i's name at kModelNames + 16 * i, 32 bytes like the text fields
 inline constexpr int kModelNameRegisters = 16;
@@ -71,6 +73,7 @@ struct StatusSnapshot {
     float last_residual = 0;
     std::uint64_t free_disk_bytes = 0;
     int active_model = -1;  // index into the set_models() list, -1 none
+    std::uint16_t take_kind = 0;  // 0 tracking take, 1 training take
 };
 
 // Receives accepted control writes. Called ON THE SERVER THREAD, one call at a time, while the client waits
@@ -84,13 +87,15 @@ class ControlHandler {
     virtual bool on_stop() = 0;
     virtual bool on_metadata(const std::string& scene, const std::string& take, const std::string& actor) = 0;
     virtual bool on_select_model(int index) = 0;
+    // COMMAND 3. Default: refused (exception 04).
+    virtual bool on_start_training() { return false; }
 };
 
 struct ControlServerConfig {
     std::string bind_address = "127.0.0.1";  // IPv4; "0.0.0.0" for every interface
     int port = 502;                          // 0: any free port (see ControlServer::port())
-    // IPv4 addresses allowed to connect. Empty: every client. A client not on the list is disconnected at
-    // accept, before any of its bytes is read.
+    // IPv4 addresses or networks ("192.168.1.7", "192.168.1.0/24") allowed to connect. Empty: every
+    // client. A client not on the list is disconnected at accept, before any of its bytes is read.
     std::vector<std::string> allow_list;
     std::uint16_t unit_id = 0;                      // the facecap unit id shown in status register 1
     int max_clients = 4;                            // further connections are closed at accept

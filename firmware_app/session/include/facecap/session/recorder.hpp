@@ -31,6 +31,17 @@ class FrameWriter {
     virtual bool sync() = 0;
     // Completes the file; called by close(). False on failure.
     virtual bool finish() = 0;
+    // The frame with its capture times (CLOCK_MONOTONIC / CLOCK_REALTIME); default: write().
+    virtual bool write_timed(std::uint64_t seq, std::int64_t /*mono_ns*/, std::int64_t /*real_ns*/,
+                             const std::uint8_t* luma, int width, int height, int stride) {
+        return write(seq, luma, width, height, stride);
+    }
+    // Why the last write, sync or finish failed ("" = no detail); the recorder's error() quotes it.
+    virtual std::string error() const { return {}; }
+    // A map the writer describes its files with in manifest.yaml (written at open, rewritten at close);
+    // name "" = none. Values made only of digits are written as numbers, the others as strings.
+    virtual std::string manifest_section() const { return {}; }
+    virtual std::vector<std::pair<std::string, std::string>> manifest_values() const { return {}; }
 };
 
 struct RecorderOptions {
@@ -80,6 +91,9 @@ class SessionRecorder {
     void append(const FrameRow& row) noexcept;
     // Luma frame for the FrameWriter (no-op without one). Never throws.
     void append_luma(std::uint64_t seq, const std::uint8_t* luma, int width, int height, int stride) noexcept;
+    // The same with the frame's capture times (FrameWriter::write_timed).
+    void append_luma(std::uint64_t seq, std::int64_t mono_ns, std::int64_t real_ns, const std::uint8_t* luma,
+                     int width, int height, int stride) noexcept;
     // One line in events.log (newlines in text are escaped). Never throws.
     void event(std::string_view text) noexcept;
     // Latest counters of one transport; persisted at the next sync, reported in the summary.

@@ -11,7 +11,8 @@
 namespace facecap::session {
 
 // Tracking state of one frame, as recorded in the rows file.
-enum class FrameState : std::uint8_t { Tracking = 0, Lost = 1, Recovering = 2, Dropped = 3 };
+// NotTracked: a frame of a training take (recorded for enrolment, never tracked; no parameters).
+enum class FrameState : std::uint8_t { Tracking = 0, Lost = 1, Recovering = 2, Dropped = 3, NotTracked = 4 };
 
 // One frame as the recorder stores it (the app converts tracker/hal results into this).
 struct FrameRow {
@@ -43,6 +44,9 @@ struct SessionInfo {
     std::string unit = "unit";                  // unit name, part of the session id: [A-Za-z0-9_]{1,32}
     std::string board;                          // board name (e.g. "rpi4")
     std::string model;                          // model bundle path or id
+    std::string kind = "track";                 // "track" (a normal take) or "training" (luma for enrolment)
+    // The model's description for the manifest's `model_info` map (name, path, crc32, date, ...); empty: none.
+    std::vector<std::pair<std::string, std::string>> model_info;
     std::map<std::string, std::string> camera;  // camera settings (size, fps, exposure, ...)
     TakeMetadata take;
     std::vector<std::string> au_names;  // one rows-file column per name: [A-Za-z0-9_.-]{1,32}
@@ -65,6 +69,7 @@ struct Summary {
     std::uint64_t frames_lost = 0;        // rows with state lost
     std::uint64_t frames_recovering = 0;  // rows with state recovering
     std::uint64_t frames_dropped = 0;     // rows with state dropped
+    std::uint64_t frames_not_tracked = 0;  // rows with state not tracked (training takes)
     double fps = 0;                       // (rows - 1) / (last - first capture time), 0 below 2 rows
     double latency_ms_p50 = 0;
     double latency_ms_p99 = 0;

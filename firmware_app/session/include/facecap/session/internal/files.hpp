@@ -2,8 +2,10 @@
 #pragma once
 
 #include <sys/types.h>
+#include <time.h>
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -53,6 +55,13 @@ int atomic_write(const Io& io, const std::filesystem::path& file, std::string_vi
 
 // Reads a whole file (at most max_bytes). False if it cannot be opened or read.
 bool read_file(const std::filesystem::path& file, std::string& out, std::size_t max_bytes = 16u << 20);
+
+// Cuts `file` to `size` bytes and fsyncs it. Returns 0 or the errno of the truncate (a failed fsync after a
+// successful truncate is not reported: the cut is in the kernel either way).
+int truncate_file(const Io& io, const std::filesystem::path& file, std::uint64_t size);
+
+// The clock `id` (CLOCK_MONOTONIC, CLOCK_REALTIME) in ns.
+std::int64_t clock_ns(clockid_t id);
 
 // "<file>: <what>: <strerror(err)>".
 std::string errno_message(const std::filesystem::path& file, std::string_view what, int err);

@@ -1,0 +1,85 @@
+// The unit's model store: <models.dir>/<actor>.fcm bundles, listed for Modbus and the control socket, and
+// the tracking model that a selection swaps at the start of the next tracking take (docs/daemon.md).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "facecap/tracker/bundle.hpp"
+#include "tracking_stage.hpp"
+
+namespace facecap::daemon {
+
+inline constexpr std::size_t kMaxModelName = 32;  // the Modbus MODEL_NAME field holds 32 bytes
+
+// "" when `name` is a valid model name: 1..32 bytes of [A-Za-z0-9_.-], not starting with '.', so it
+// cannot name a path outside the models folder ("../x", "a/b", "", over 32 bytes). Else why not.
+std::string model_name_problem(std::string_view name);
+
+struct ModelEntry {
+    std::string name;             // file stem: the actor
+    std::filesystem::path path;   // <dir>/<name>.fcm
+    std::uint64_t size = 0;
+    std::int64_t mtime_ns = 0;    // file modification time (the deploy time), ns since 1970 UTC
+};
+
+// The *.fcm files of `dir` with valid names, sorted by name, at most `limit`; files left out (bad name,
+// over the limit) are described in `notes`. A missing folder gives an empty list and a note.
+std::vector<ModelEntry> list_models(const std::filesystem::path& dir, std::vector<std::string>& notes,
+                                    std::size_t limit = 16);
+
+// What the manifest says about a model: name, path, size, crc32 (8 hex digits of the file's CRC-32/IEEE),
+// mtime (UTC ISO 8601), bundle_name, created (the bundle's own fields).
+std::vector<std::pair<std::string, std::string>> describe_model(const std::string& name,
+                                                                const std::filesystem::path& path,
+                                                                const tracker::ModelBundle& bundle);
+
+// A FrameProcessor holding the tracking model. select() loads and validates a bundle on the caller's
+// thread (any thread); the tracking thread swaps to it at the next begin_take(), so a running take keeps
+// its model. A bundle that does not load or cannot build a tracker is refused and the current model stays.
+class ModelSlot final : public FrameProcessor {
+  public:
+    // Loads the start-up model (throws what load_bundle / TrackingStage throw).
+    ModelSlot(std::string name, const std::filesystem::path& path, TrackingOptions options);
+
+    // "" on success (the model is used from the next tracking take); else the clear reason, nothing changed.
+    std::string select(const std::string& name, const std::filesystem::path& path);
+    std::string active_name() const;   // the model the next take uses (the pending one once selected)
+    std::string current_name() const;  // the model of the running/last take
+    const tracker::ModelBundle& startup_bundle() const { return *startup_->bundle; }
+    std::vector<double> output_lag_frames() const;
+
+    std::vector<std::string> au_names() const override;
+    void begin_take() override;
+    void track(const cv::Mat& luma, session::FrameRow& row, std::vector<double>& params,
+               downstream::ParamPacket& packet) override;
+    void fill_dropped(downstream::ParamPacket& packet) override;
+    std::string init_note() const override;
+    std::string model_path() const override;
+    std::vector<std::pair<std::string, std::string>> model_info() const override;
+
+  private:
+    struct Loaded {
+        std::string name;
+        std::filesystem::path path;
+        std::unique_ptr<tracker::ModelBundle> bundle;
+        std::unique_ptr<TrackingStage> stage;
+        std::vector<std::pair<std::string, std::string>> info;
+    };
+    static std::shared_ptr<Loaded> load(const std::string& name, const std::filesystem::path& path,
+                                        const TrackingOptions& options);
+
+    TrackingOptions options_;
+    mutable std::mutex mu_;
+    std::shared_ptr<Loaded> current_;  // written by begin_take (tracking thread), read under mu_ elsewhere
+    std::shared_ptr<Loaded> pending_;
+    std::shared_ptr<Loaded> startup_;  // kept alive for the error measure
+};
+
+}  // namespace facecap::daemon
