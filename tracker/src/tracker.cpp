@@ -105,7 +105,7 @@ void Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view, Track
     double e = evaluate(frame, view, p, dp, &oof);
     res.evaluations = 1;
     for (int it = 0; it < config_.max_iterations; ++it) {
-        bool accepted = false;
+        bool accepted = false, small_step = false;
         double step = 1.0;
         for (int k = 0; k <= config_.max_halvings; ++k, step *= 0.5) {
             cand = p + step * dp;
@@ -115,6 +115,7 @@ void Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view, Track
             if (e2 <= e) {
                 p.swap(cand);
                 dp.swap(dp2);
+                small_step = e - e2 < config_.min_improvement * e;
                 e = e2;
                 oof = oof2;
                 accepted = true;
@@ -123,7 +124,7 @@ void Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view, Track
         }
         if (!accepted) break;
         ++res.iterations;
-        if (dp.isZero(0)) break;
+        if (small_step || dp.isZero(0)) break;
     }
     params_from_vector(p, res.params);
     res.residual = e;
