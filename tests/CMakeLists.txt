@@ -54,6 +54,7 @@ add_subdirectory(hal)
 add_subdirectory(board)
 add_subdirectory(firmware_app)
 add_subdirectory(tools)
+add_subdirectory(studio)
 
 # The arm64 test binaries must really be ARM code (checked on the ELF header by `file`).
 if(CMAKE_CROSSCOMPILING)

@@ -10,6 +10,7 @@ NATIVE=(
   libmodbus-dev libgpiod-dev libcamera-dev libturbojpeg0-dev libsystemd-dev zlib1g-dev
   g++-aarch64-linux-gnu qemu-user-static
   mbpoll python3-pymodbus python3-serial python3-serial-asyncio socat valgrind dpkg-dev file
+  libcpp-httplib-dev nlohmann-json3-dev chromium
 )
 ARM64=(
   libopencv-core-dev:arm64 libopencv-imgproc-dev:arm64
@@ -35,11 +36,21 @@ done
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "[install-deps] all packages present"
-  exit 0
+else
+  echo "[install-deps] installing: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -q
+  $SUDO apt-get install -y -q --no-install-recommends "${NATIVE[@]}" "${ARM64[@]}"
+  echo "[install-deps] done"
 fi
 
-echo "[install-deps] installing: ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-$SUDO apt-get update -q
-$SUDO apt-get install -y -q --no-install-recommends "${NATIVE[@]}" "${ARM64[@]}"
-echo "[install-deps] done"
+# The studio browser test drives Debian's chromium with playwright-core from npm (tests/studio, locked by
+# package-lock.json). Node.js itself: the machine's, else Debian's nodejs + npm.
+if ! command -v npm > /dev/null; then
+  $SUDO apt-get install -y -q --no-install-recommends nodejs npm
+fi
+studio_dir="$(cd "$(dirname "$0")/.." && pwd)/tests/studio"
+if ! cmp -s "$studio_dir/package-lock.json" "$studio_dir/node_modules/.facecap-lock" 2> /dev/null; then
+  echo "[install-deps] npm ci in tests/studio"
+  (cd "$studio_dir" && npm ci --no-audit --no-fund && cp package-lock.json node_modules/.facecap-lock)
+fi
