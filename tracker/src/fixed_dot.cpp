@@ -567,42 +567,46 @@ int sample_clamped(const FrameGeometry& g, const std::int32_t* xs, const std::in
     return outside;
 }
 
+// Samples one block of listed coordinates; returns the pixels outside the frame.
+int sample_block(const FrameGeometry& g, std::int32_t* xs, std::int32_t* ys, int n, bool clamp,
+                 std::int16_t* out) {
+    if (clamp) return sample_clamped(g, xs, ys, n, out);
+    for (int k = n; k < (n + 3) / 4 * 4; ++k) xs[k] = xs[n - 1], ys[k] = ys[n - 1];
+    sample_inside_sse2(g, xs, ys, n, out);
+    return 0;
+}
+
 // Pass 1 (scalar adds) lists the coordinates of up to kSpanBlock pixels, pass 2 samples them: SSE2 when every
 // span of the block lies inside the clamp box, else the clamped scalar sample. The LUT's spans cover the
 // pixels in order, so the output is written sequentially.
 int warp_spans_sse2(const FrameGeometry& g, const TriangleSetup* setups, const BaryLut& lut, std::int16_t* out) {
     alignas(16) std::int32_t xs[kSpanBlock + 4], ys[kSpanBlock + 4];
-    int outside = 0, n = 0, done = 0;
+    int outside = 0, n = 0;
     bool clamp = false;
-    const auto flush = [&] {
-        if (clamp) {
-            outside += sample_clamped(g, xs, ys, n, out + done);
-        } else {
-            for (int k = n; k < (n + 3) / 4 * 4; ++k) xs[k] = xs[n - 1], ys[k] = ys[n - 1];
-            sample_inside_sse2(g, xs, ys, n, out + done);
-        }
-        done += n;
-        n = 0;
-    };
     for (const LutSpan& span : lut.spans()) {
         const TriangleSetup& s = setups[span.triangle];
         std::int32_t x, y;
         span_start(s, span, x, y);
-        const bool inside = span_inside(g, s, x, y, span.length);
+        const int len = span.length;
+        const bool inside = span_inside(g, s, x, y, len);
         clamp = clamp || !inside;
-        const std::int32_t sx = s.step_x, sy = s.step_y;
-        for (int i = 0; i < span.length; ++i) {
-            xs[n] = x;
-            ys[n] = y;
-            x += sx;
-            y += sy;
+        // Additions modulo 2^32, as warp_fixed's.
+        std::uint32_t ux = static_cast<std::uint32_t>(x), uy = static_cast<std::uint32_t>(y);
+        const std::uint32_t usx = static_cast<std::uint32_t>(s.step_x), usy = static_cast<std::uint32_t>(s.step_y);
+        for (int i = 0; i < len; ++i) {
+            xs[n] = static_cast<std::int32_t>(ux);
+            ys[n] = static_cast<std::int32_t>(uy);
+            ux += usx;
+            uy += usy;
             if (++n == kSpanBlock) {
-                flush();
+                outside += sample_block(g, xs, ys, n, clamp, out);
+                out += n;
+                n = 0;
                 clamp = !inside;  // the rest of this span goes into the next block
             }
         }
     }
-    if (n > 0) flush();
+    if (n > 0) outside += sample_block(g, xs, ys, n, clamp, out);
     return outside;
 }
 #endif
