@@ -71,3 +71,21 @@ facecap_add_test(test_tracker_sequence
   SOURCES test_tracker_sequence.cpp
   LIBS facecap_tracker_fixture
   LABELS "data;slow")
+
+# Enrolment without landmarks (issue 10): frame picking and the first fit with the generic IMM bundle (the
+# generic_model build artefact); the whole Talking Face enrolment measured apart (slow).
+facecap_add_test(test_tracker_enrol
+  SOURCES test_enrol.cpp
+  LIBS facecap_tracker_fixture
+  LABELS "data")
+facecap_add_test(test_tracker_enrol_slow
+  SOURCES test_enrol.cpp
+  LIBS facecap_tracker_fixture
+  LABELS "data;slow")
+target_compile_definitions(test_tracker_enrol_slow PRIVATE FACECAP_ENROL_SLOW=1)
+if(FACECAP_GENERIC_MODEL)
+  foreach(_t test_tracker_enrol test_tracker_enrol_slow)
+    target_compile_definitions(${_t} PRIVATE FACECAP_GENERIC_MODEL="${FACECAP_GENERIC_MODEL}")
+    add_dependencies(${_t} generic_model)
+  endforeach()
+endif()
