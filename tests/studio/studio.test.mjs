@@ -151,6 +151,8 @@ try {
   const base0 = err[stem(0)], baseFresh = err[stem(fresh)];
   check(base0 > 0 && base0 < 0.03, `baseline error of ${stem(0)} (adapt fit) ${base0.toFixed(4)}`);
   check(baseFresh > 0.1, `baseline error of ${stem(fresh)} (mean model at the centre) ${baseFresh.toFixed(4)}`);
+  await key('r');  // not a training frame as placed
+  check((await page.textContent('#status')) === 'rejected', `${stem(fresh)} rejected with the r key`);
 
   // Train: a model name with path characters is refused in the page, then a good name trains.
   await page.fill('#model-name', '../evil');
@@ -164,7 +166,7 @@ try {
     { timeout: 600000 });
   check((await page.textContent('#train-state')).includes('done'), `training: ${await page.textContent('#train-state')}`);
   const rows = await page.locator('#residuals tr').count();
-  check(rows === 1 + pre.length + 1, `a residual row per training frame (${rows - 1})`);
+  check(rows === 1 + pre.length, `a residual row per training frame (${rows - 1})`);
   check(fs.existsSync(`${fit}/tf_actor.fcm`), 'the model bundle was written into the fit folder');
   await page.screenshot({ path: `${shots}/studio-train.png`, fullPage: true });
 
@@ -225,6 +227,7 @@ try {
     await page.mouse.up();
     await idle();
   }
+  await key('a');
   await page.screenshot({ path: `${shots}/studio-placed.png` });
   await key('s');
   const ptsF = readPts(`${fit}/${stem(fresh)}.pts`);

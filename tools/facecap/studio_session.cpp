@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "facecap/hal/image_io.hpp"
+#include "facecap/tracker/enrol.hpp"
 #include "facecap/tracker/error.hpp"
 #include "facecap/tracker/gsa.hpp"
 #include "facecap/tracker/landmarks.hpp"
@@ -30,7 +31,7 @@ namespace ft = facecap::tracker;
 namespace {
 
 constexpr double kMaxRelative = 60.0;     // an automatic fit above this relative residual is "not fitted"
-constexpr double kMaxOutOfFrame = 0.1;    // or with more of its samples outside the frame
+constexpr double kMaxOutOfFrame = 0.1;    // or with more of its samples outside the frame (FirstFitOptions)
 constexpr int kFitRounds = 3;             // refits with the free points re-anchored on the model
 
 double number(const json& j, const char* key, const std::string& where) {
@@ -82,7 +83,6 @@ Studio::Studio(const StudioOptions& options)
                           options.list.empty() ? std::nullopt : std::optional<fs::path>(options.list))) {
     if (!opt_.model.empty()) {
         bundle_ = std::make_unique<ft::ModelBundle>(ft::load_bundle(opt_.model));
-        tracker_ = ft::make_tracker(*bundle_, ft::TrackerKind::Float);
         model_ = bundle_->model;
     } else {
         model_ = ft::CandideModel::load(opt_.wfm);
@@ -181,31 +181,30 @@ void Studio::initial_fit(Frame& f) {
         f.params.alpha.assign(static_cast<std::size_t>(aus_.size()), 0.0);
         f.source = "mean";
     };
-    if (!tracker_) {
+    if (!bundle_) {
         centred();
         f.message = "no --model given: the mean model is placed at the frame centre; drag the points onto the face";
         return;
     }
     try {
-        const ft::TrackResult r = tracker_->acquire(f.image);
-        const int samples = bundle_->views.at(static_cast<std::size_t>(r.view)).lut.pixel_count();
-        const double outside = samples > 0 ? static_cast<double>(r.out_of_frame) / samples : 1.0;
-        if (std::isfinite(r.relative) && r.relative <= kMaxRelative && outside <= kMaxOutOfFrame) {
+        // The enrolment's automatic first fit (tracker/enrol.hpp): Tracker::acquire plus a wider multi-start
+        // search, refined; "not fitted" above a relative residual of 60 or 10 % of the face outside the frame.
+        ft::FirstFitOptions fo;
+        fo.max_relative = kMaxRelative;
+        fo.max_out_of_frame = kMaxOutOfFrame;
+        const ft::FrameFit r = ft::first_fit(*bundle_, f.image, fo);
+        if (r.fitted) {
             f.params = convert_alpha(model_, r.params, bundle_->selection, aus_);
-            f.source = "acquire";
+            f.source = "first_fit";
             char buf[128];
             std::snprintf(buf, sizeof buf, "automatic first fit, quality %.1f (relative residual, 1 = as in training)",
                           r.relative);
             f.message = buf;
             return;
         }
-        char buf[256];
-        std::snprintf(buf, sizeof buf,
-                      "the automatic first fit failed (relative residual %.1f > %.0f or %.0f %% of the face outside the "
-                      "frame): the mean model is placed at the frame centre; drag the points onto the face",
-                      r.relative, kMaxRelative, 100 * outside);
         centred();
-        f.message = buf;
+        f.message = "the automatic first fit failed (" + r.reason +
+                    "): the mean model is placed at the frame centre; drag the points onto the face";
     } catch (const std::exception& e) {
         centred();
         f.message = std::string("the automatic first fit failed (") + e.what() + "): the mean model is placed at the centre";

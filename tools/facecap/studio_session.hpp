@@ -112,7 +112,6 @@ private:
     StudioOptions opt_;
     tracker::CandideModel model_;
     std::unique_ptr<tracker::ModelBundle> bundle_;
-    std::unique_ptr<tracker::Tracker> tracker_;
     tracker::AuSelection aus_;
     PersonFile persons_;
     tracker::PersonShape default_shape_;
