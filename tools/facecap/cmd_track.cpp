@@ -21,6 +21,8 @@ namespace {
 struct Options {
     std::string sequence, model, out, frames, list, init = "landmarks", smooth = "none", kind = "fixed", markup;
     bool gsa = false;
+    std::vector<double> camera;  // fx, fy, cx, cy: pinhole tracking mode (docs/tracker.md)
+    double head_mm = 90;
 };
 
 struct Row {
@@ -62,7 +64,10 @@ int run(const Options& o) {
     const Sequence seq = Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames),
                                         o.list.empty() ? std::nullopt : std::optional<fs::path>(o.list));
     const ft::TrackerKind kind = o.kind == "float" ? ft::TrackerKind::Float : ft::TrackerKind::Fixed;
-    auto tracker = ft::make_tracker(b, kind);
+    ft::TrackerConfig config;
+    if (!o.camera.empty()) config.camera = ft::PinholeCamera{o.camera[0], o.camera[1], o.camera[2], o.camera[3]};
+    config.head_mm_per_unit = o.head_mm;
+    auto tracker = ft::make_tracker(b, kind, config);
     fs::create_directories(o.out);
     if (o.gsa) fs::create_directories(fs::path(o.out) / "gsa");
 
@@ -110,6 +115,7 @@ int run(const Options& o) {
     }
 
     ft::ShapedModel shaped(b.model, b.base(), b.selection);
+    if (config.camera) shaped.set_camera(*config.camera);  // vertices as the tracker projects them
     VerticesCsv vcsv(fs::path(o.out) / "vertices.csv", b.model.vertex_count());
     std::FILE* pc = open_for_write(fs::path(o.out) / "params.csv");
     std::fprintf(pc, "image,state,view,rx,ry,rz,scale,tx,ty");
@@ -157,6 +163,11 @@ void register_track(CLI::App& app, std::function<int()>& action) {
     c->add_option("--smooth", o->smooth, "none | offline | live")->check(CLI::IsMember({"none", "offline", "live"}));
     c->add_option("--kind", o->kind, "fixed (product path) | float (reference)")->check(CLI::IsMember({"fixed", "float"}));
     c->add_flag("--gsa", o->gsa, "also write OUT/gsa/<stem>.gsa");
+    c->add_option("--camera", o->camera, "fx,fy,cx,cy: track with the pinhole projection of these intrinsics (px)")
+        ->delimiter(',')
+        ->expected(4);
+    c->add_option("--head-mm", o->head_mm, "with --camera: the model's size in mm per CANDIDE unit (default 90)")
+        ->check(CLI::PositiveNumber);
     c->callback([o, &action] { action = [o] { return run(*o); }; });
 }
 
