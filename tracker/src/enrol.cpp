@@ -109,7 +109,7 @@ void judge(FrameFit& f, int pixels, const FirstFitOptions& opt) {
     f.reason.clear();
     char buf[160];
     if (!std::isfinite(f.relative)) {
-        f.reason = "no fit converged";
+        f.reason = "no start gave a finite residual (a frame without contrast?)";
     } else if (f.out_of_frame > opt.max_out_of_frame * pixels) {
         std::snprintf(buf, sizeof buf, "the best fit has %d of %d samples outside the frame", f.out_of_frame, pixels);
         f.reason = buf;
