@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # `facecap pick` and `facecap enrol` end to end on real frames with no landmark file in the sequence: pick
 # writes a list that enrol reads, a corrupt frame is skipped, a frame without a face is reported and not
-# written, the fit folder trains a bundle, bad input gets a clear message.
+# written, the fit folder trains a bundle, a session training take (Y4M) is read, bad input gets a clear message.
 # Usage: test_enrol_cli.sh FACECAP_BIN GENERIC_BUNDLE WORKDIR
 set -euo pipefail
 bin="$1"; generic="$2"; work="$3"
@@ -47,6 +47,26 @@ grep -q "^franck_00061,0," "$work/fit/report.csv" || fail "report.csv row of the
 "$bin" track --sequence "$work/seq" --frames 0:20 --model "$work/b.fcm" --init auto --out "$work/trk" > /dev/null 2>&1 \
   || fail "track with the enrolled bundle failed"
 [ "$(grep -c ',tracking,' "$work/trk/params.csv")" -eq 20 ] || fail "frames 0-19 not all tracking"
+
+# A session folder with a training take (docs/sessions.md: training/frames.y4m, mono, stems frames_NNNNN):
+# 12 textured frames and 3 flat ones (frames 3, 7, 11); the flat ones are blurred and never picked.
+mkdir -p "$work/session/training"
+/usr/bin/python3 - "$work/session/training/frames.y4m" <<'PY'
+import random, sys
+w, h = 160, 120
+rnd = random.Random(7)
+with open(sys.argv[1], "wb") as f:
+    f.write(b"YUV4MPEG2 W%d H%d F25:1 Ip A1:1 Cmono\n" % (w, h))
+    for i in range(15):
+        f.write(b"FRAME\n")
+        f.write(bytes([128]) * (w * h) if i % 4 == 3 else bytes(rnd.randrange(256) for _ in range(w * h)))
+PY
+"$bin" pick --session "$work/session" --count 5 --out "$work/session_picks.txt" 2> "$work/session_pick.err" \
+  || fail "pick --session failed: $(cat "$work/session_pick.err")"
+[ "$(wc -l < "$work/session_picks.txt")" -eq 5 ] || fail "pick --session wrote $(wc -l < "$work/session_picks.txt") stems"
+! grep -vq "^frames_000[0-9][0-9]$" "$work/session_picks.txt" || fail "session stems: $(cat "$work/session_picks.txt")"
+! grep -Eq "^frames_000(03|07|11)$" "$work/session_picks.txt" || fail "a flat frame was picked: $(cat "$work/session_picks.txt")"
+grep -q "3 blurred" "$work/session_pick.err" || fail "flat frames not counted as blurred: $(cat "$work/session_pick.err")"
 
 # Bad input: a clear message naming the path, exit code 2.
 expect_error() {  # PATTERN COMMAND...
