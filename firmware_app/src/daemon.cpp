@@ -421,6 +421,9 @@ int run_daemon(const DaemonArgs& args) {
             sc.unit_id = cfg.unit_id;
             control = std::make_unique<downstream::ControlServer>(sc, modbus_handler);
             control->set_models(models.names());
+            downstream::StatusSnapshot first;
+            first.active_model = models.active_index();
+            control->update_status(first);  // before the first client can read
             log_line("Modbus control server on " + sc.bind_address + ":" + std::to_string(control->port()));
         } catch (const std::exception& e) {
             log_line(std::string("start-up error: control server: ") + e.what());
