@@ -40,7 +40,8 @@ void send_json(httplib::Response& res, const json& j, int status = 200) {
     res.set_content(j.dump(), "application/json");
 }
 
-// Runs a handler; a refused request or an unexpected error becomes {"error": ...} with a status, the server goes on.
+// Runs a handler; a refused request or an unexpected error becomes {"error": ...} with a status, the server
+// goes on.
 template <typename F>
 void guarded(httplib::Response& res, F&& f) {
     try {
@@ -91,7 +92,9 @@ int run(Options o) {
             res.set_content(reinterpret_cast<const char*>(a.data), a.size, a.type);
         });
     }
-    svr.Get("/api/session", [&](const httplib::Request&, httplib::Response& res) { guarded(res, [&] { send_json(res, st.session()); }); });
+    svr.Get("/api/session", [&](const httplib::Request&, httplib::Response& res) {
+        guarded(res, [&] { send_json(res, st.session()); });
+    });
     svr.Get(R"(/api/frame/(-?\d+))", [&](const httplib::Request& req, httplib::Response& res) {
         guarded(res, [&] {
             const json j = st.frame(index_of(req));
@@ -106,9 +109,10 @@ int run(Options o) {
         });
     });
     auto post = [&](const char* what, json (studio::Studio::*fn)(int, const json&)) {
-        svr.Post(std::string(R"(/api/frame/(-?\d+)/)") + what, [&st, fn](const httplib::Request& req, httplib::Response& res) {
-            guarded(res, [&] { send_json(res, (st.*fn)(index_of(req), body_of(req))); });
-        });
+        svr.Post(std::string(R"(/api/frame/(-?\d+)/)") + what,
+                 [&st, fn](const httplib::Request& req, httplib::Response& res) {
+                     guarded(res, [&] { send_json(res, (st.*fn)(index_of(req), body_of(req))); });
+                 });
     };
     post("fit", &studio::Studio::fit);
     post("params", &studio::Studio::set_params);
@@ -116,17 +120,24 @@ int run(Options o) {
     svr.Post(R"(/api/frame/(-?\d+)/reset)", [&](const httplib::Request& req, httplib::Response& res) {
         guarded(res, [&] { send_json(res, st.reset(index_of(req))); });
     });
-    svr.Post("/api/save", [&](const httplib::Request&, httplib::Response& res) { guarded(res, [&] { send_json(res, st.save()); }); });
+    svr.Post("/api/save", [&](const httplib::Request&, httplib::Response& res) {
+        guarded(res, [&] { send_json(res, st.save()); });
+    });
     svr.Post("/api/train", [&](const httplib::Request& req, httplib::Response& res) {
         guarded(res, [&] { send_json(res, st.start_train(body_of(req))); });
     });
-    svr.Get("/api/train", [&](const httplib::Request&, httplib::Response& res) { guarded(res, [&] { send_json(res, st.train_status()); }); });
+    svr.Get("/api/train", [&](const httplib::Request&, httplib::Response& res) {
+        guarded(res, [&] { send_json(res, st.train_status()); });
+    });
     svr.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
-        if (res.status == 404 && res.body.empty()) send_json(res, {{"error", "no such page or API: " + req.path}}, 404);
+        if (res.status == 404 && res.body.empty())
+            send_json(res, {{"error", "no such page or API: " + req.path}}, 404);
     });
 
-    const int port = o.port == 0 ? svr.bind_to_any_port("127.0.0.1") : (svr.bind_to_port("127.0.0.1", o.port) ? o.port : -1);
-    if (port < 0) throw std::runtime_error("cannot listen on 127.0.0.1:" + std::to_string(o.port) + " (port in use?)");
+    const int port = o.port == 0 ? svr.bind_to_any_port("127.0.0.1")
+                                 : (svr.bind_to_port("127.0.0.1", o.port) ? o.port : -1);
+    if (port < 0)
+        throw std::runtime_error("cannot listen on 127.0.0.1:" + std::to_string(o.port) + " (port in use?)");
     std::printf("studio: %zu frames from %s, fits in %s\nstudio: listening on http://127.0.0.1:%d/\n",
                 st.session()["frames"].size(), o.s.sequence.c_str(), o.s.out.c_str(), port);
     std::fflush(stdout);
@@ -150,12 +161,15 @@ int run(Options o) {
 
 void register_studio(CLI::App& app, std::function<int()>& action) {
     auto o = std::make_shared<Options>();
-    auto* c = app.add_subcommand("studio", "Browser tool (127.0.0.1) to correct fits of training frames, save and train");
+    auto* c = app.add_subcommand(
+        "studio", "Browser tool (127.0.0.1) to correct fits of training frames, save and train");
     c->add_option("--sequence", o->s.sequence, "DIR (images/ + points/, or flat) or a .y4m file")->required();
-    c->add_option("--out", o->s.out, "fit folder: <stem>.gsa, <stem>.pts, persons.yaml, accepted.txt")->required();
+    c->add_option("--out", o->s.out, "fit folder: <stem>.gsa, <stem>.pts, persons.yaml, accepted.txt")
+        ->required();
     c->add_option("--port", o->port, "TCP port on 127.0.0.1 (0: any free port)")->check(CLI::Range(0, 65535));
     c->add_option("--model", o->s.model, "model bundle (.fcm) for the automatic first fit");
-    auto* fr = c->add_option("--frames", o->s.frames, "START:STOP:STEP by position in the sorted stems (STOP exclusive)");
+    auto* fr = c->add_option("--frames", o->s.frames,
+                             "START:STOP:STEP by position in the sorted stems (STOP exclusive)");
     c->add_option("--list", o->s.list, "file of stems, one per line")->excludes(fr);
     c->add_option("--wfm", o->s.wfm, "CANDIDE-3 model")->default_val(default_wfm());
     c->callback([o, &action] { action = [o] { return run(*o); }; });

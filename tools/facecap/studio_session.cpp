@@ -30,9 +30,9 @@ namespace ft = facecap::tracker;
 
 namespace {
 
-constexpr double kMaxRelative = 60.0;     // an automatic fit above this relative residual is "not fitted"
-constexpr double kMaxOutOfFrame = 0.1;    // or with more of its samples outside the frame (FirstFitOptions)
-constexpr int kFitRounds = 3;             // refits with the free points re-anchored on the model
+constexpr double kMaxRelative = 60.0;   // an automatic fit above this relative residual is "not fitted"
+constexpr double kMaxOutOfFrame = 0.1;  // or with more of its samples outside the frame (FirstFitOptions)
+constexpr int kFitRounds = 3;           // refits with the free points re-anchored on the model
 
 double number(const json& j, const char* key, const std::string& where) {
     if (!j.is_object() || !j.contains(key) || !j[key].is_number())
@@ -42,10 +42,12 @@ double number(const json& j, const char* key, const std::string& where) {
     return v;
 }
 
-double round2(double v) { return std::round(v * 100.0) / 100.0; }
+double round2(double v) {
+    return std::round(v * 100.0) / 100.0;
+}
 
-ft::FaceParams convert_alpha(const ft::CandideModel& model, const ft::FaceParams& p, const ft::AuSelection& from,
-                             const ft::AuSelection& to) {
+ft::FaceParams convert_alpha(const ft::CandideModel& model, const ft::FaceParams& p,
+                             const ft::AuSelection& from, const ft::AuSelection& to) {
     ft::FaceParams out;
     out.pose = p.pose;
     out.alpha = ft::select_alpha(to, ft::expand_alpha(model, from, p.alpha));
@@ -69,7 +71,8 @@ std::string check_model_name(const std::string& name) {
     if (name.size() > 64) return "the model name is longer than 64 characters";
     for (char c : name)
         if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.')
-            return "the model name '" + name + "' may hold only letters, digits, '_', '-' and '.' (no path characters)";
+            return "the model name '" + name +
+                   "' may hold only letters, digits, '_', '-' and '.' (no path characters)";
     if (name.find("..") != std::string::npos)
         return "the model name '" + name + "' must not contain '..' (no path characters)";
     if (!std::isalnum(static_cast<unsigned char>(name[0])))
@@ -79,7 +82,8 @@ std::string check_model_name(const std::string& name) {
 
 Studio::Studio(const StudioOptions& options)
     : opt_(options),
-      seq_(Sequence::open(options.sequence, options.frames.empty() ? FrameSelection{} : parse_frames(options.frames),
+      seq_(Sequence::open(options.sequence,
+                          options.frames.empty() ? FrameSelection{} : parse_frames(options.frames),
                           options.list.empty() ? std::nullopt : std::optional<fs::path>(options.list))) {
     if (!opt_.model.empty()) {
         bundle_ = std::make_unique<ft::ModelBundle>(ft::load_bundle(opt_.model));
@@ -104,7 +108,8 @@ Studio::Studio(const StudioOptions& options)
         persons_.aus = aus_.to_string(model_);
         persons_.persons["all"] = default_shape_;
     }
-    for (const auto& c : ft::correspondences(ft::Markup::Fgnet68)) points_.push_back({c.name, c.landmark, c.vertices, c.scored});
+    for (const auto& c : ft::correspondences(ft::Markup::Fgnet68))
+        points_.push_back({c.name, c.landmark, c.vertices, c.scored});
     frames_.resize(seq_.items().size());
     // Statuses of an earlier session.
     std::ifstream st(fs::path(opt_.out) / "studio.csv");
@@ -117,7 +122,8 @@ Studio::Studio(const StudioOptions& options)
     }
     for (std::size_t i = 0; i < frames_.size(); ++i) {
         auto it = status.find(seq_.items()[i].stem);
-        if (it != status.end() && (it->second == "accepted" || it->second == "rejected")) frames_[i].status = it->second;
+        if (it != status.end() && (it->second == "accepted" || it->second == "rejected"))
+            frames_[i].status = it->second;
     }
 }
 
@@ -133,8 +139,8 @@ const ft::PersonShape& Studio::shape_of(const std::string& stem) const {
 
 Studio::Frame& Studio::checked(int index) {
     if (index < 0 || index >= static_cast<int>(frames_.size()))
-        throw StudioError(404, "no frame " + std::to_string(index) + " (the sequence has " + std::to_string(frames_.size()) +
-                                   " frames)");
+        throw StudioError(404, "no frame " + std::to_string(index) + " (the sequence has " +
+                                   std::to_string(frames_.size()) + " frames)");
     prepare(index);
     return frames_[static_cast<std::size_t>(index)];
 }
@@ -167,7 +173,8 @@ ft::Landmarks Studio::landmarks(const Frame& f, const Eigen::Matrix2Xd& v) const
     lm.markup = ft::Markup::Fgnet68;
     const auto& fill = fgnet68_fill_vertices();
     for (int i = 0; i < 68; ++i) lm.points.push_back(v.col(fill[static_cast<std::size_t>(i)]));
-    for (std::size_t i = 0; i < points_.size(); ++i) lm.points[static_cast<std::size_t>(points_[i].landmark)] = f.targets[i];
+    for (std::size_t i = 0; i < points_.size(); ++i)
+        lm.points[static_cast<std::size_t>(points_[i].landmark)] = f.targets[i];
     return lm;
 }
 
@@ -183,12 +190,14 @@ void Studio::initial_fit(Frame& f) {
     };
     if (!bundle_) {
         centred();
-        f.message = "no --model given: the mean model is placed at the frame centre; drag the points onto the face";
+        f.message =
+            "no --model given: the mean model is placed at the frame centre; drag the points onto the face";
         return;
     }
     try {
         // The enrolment's automatic first fit (tracker/enrol.hpp): Tracker::acquire plus a wider multi-start
-        // search, refined; "not fitted" above a relative residual of 60 or 10 % of the face outside the frame.
+        // search, refined; "not fitted" above a relative residual of 60 or 10 % of the face outside the
+        // frame.
         ft::FirstFitOptions fo;
         fo.max_relative = kMaxRelative;
         fo.max_out_of_frame = kMaxOutOfFrame;
@@ -197,7 +206,8 @@ void Studio::initial_fit(Frame& f) {
             f.params = convert_alpha(model_, r.params, bundle_->selection, aus_);
             f.source = "first_fit";
             char buf[128];
-            std::snprintf(buf, sizeof buf, "automatic first fit, quality %.1f (relative residual, 1 = as in training)",
+            std::snprintf(buf, sizeof buf,
+                          "automatic first fit, quality %.1f (relative residual, 1 = as in training)",
                           r.relative);
             f.message = buf;
             return;
@@ -207,7 +217,8 @@ void Studio::initial_fit(Frame& f) {
                     "): the mean model is placed at the frame centre; drag the points onto the face";
     } catch (const std::exception& e) {
         centred();
-        f.message = std::string("the automatic first fit failed (") + e.what() + "): the mean model is placed at the centre";
+        f.message = std::string("the automatic first fit failed (") + e.what() +
+                    "): the mean model is placed at the centre";
     }
 }
 
@@ -276,7 +287,13 @@ json Studio::frame_json(int index) const {
     j["source"] = f.source;
     j["message"] = f.message;
     const auto& p = f.params.pose;
-    j["params"] = {{"rx", p.rx}, {"ry", p.ry}, {"rz", p.rz}, {"scale", p.scale}, {"tx", p.tx}, {"ty", p.ty}, {"alpha", f.params.alpha}};
+    j["params"] = {{"rx", p.rx},
+                   {"ry", p.ry},
+                   {"rz", p.rz},
+                   {"scale", p.scale},
+                   {"tx", p.tx},
+                   {"ty", p.ty},
+                   {"alpha", f.params.alpha}};
     const Eigen::Matrix2Xd v = vertices(f, item.stem);
     json vs = json::array();
     for (int i = 0; i < v.cols(); ++i) vs.push_back({round2(v(0, i)), round2(v(1, i))});
@@ -284,7 +301,8 @@ json Studio::frame_json(int index) const {
     const auto mp = model_points(v);
     json ts = json::array(), ms = json::array();
     for (std::size_t i = 0; i < points_.size(); ++i) {
-        ts.push_back({{"x", f.targets[i].x()}, {"y", f.targets[i].y()}, {"pinned", static_cast<bool>(f.pinned[i])}});
+        ts.push_back(
+            {{"x", f.targets[i].x()}, {"y", f.targets[i].y()}, {"pinned", static_cast<bool>(f.pinned[i])}});
         ms.push_back({mp[i].x(), mp[i].y()});
     }
     j["targets"] = ts;
@@ -307,9 +325,15 @@ json Studio::session() {
                        {"key", model_.animation_units[static_cast<std::size_t>(k)].key},
                        {"name", model_.animation_units[static_cast<std::size_t>(k)].name}});
     json pts = json::array();
-    for (const auto& p : points_) pts.push_back({{"name", p.name}, {"landmark", p.landmark}, {"scored", p.scored}});
-    return {{"sequence", opt_.sequence}, {"out", opt_.out}, {"model", opt_.model}, {"frames", frames},
-            {"faces", faces},           {"aus", aus},       {"points", pts}};
+    for (const auto& p : points_)
+        pts.push_back({{"name", p.name}, {"landmark", p.landmark}, {"scored", p.scored}});
+    return {{"sequence", opt_.sequence},
+            {"out", opt_.out},
+            {"model", opt_.model},
+            {"frames", frames},
+            {"faces", faces},
+            {"aus", aus},
+            {"points", pts}};
 }
 
 json Studio::frame(int index) {
@@ -331,7 +355,8 @@ json Studio::fit(int index, const json& body) {
     if (!f.error.empty()) throw StudioError(422, f.error);
     if (!body.is_object() || !body.contains("targets") || !body["targets"].is_array() ||
         body["targets"].size() != points_.size())
-        throw StudioError(400, "the body needs 'targets': an array of " + std::to_string(points_.size()) + " {x, y, pinned}");
+        throw StudioError(400, "the body needs 'targets': an array of " + std::to_string(points_.size()) +
+                                   " {x, y, pinned}");
     std::vector<Eigen::Vector2d> targets;
     std::vector<bool> pinned;
     const double lim = 4.0 * std::max(f.image.cols, f.image.rows);
@@ -339,7 +364,8 @@ json Studio::fit(int index, const json& body) {
         const json& t = body["targets"][i];
         const std::string where = "targets[" + std::to_string(i) + "]";
         const double x = number(t, "x", where), y = number(t, "y", where);
-        if (std::abs(x) > lim || std::abs(y) > lim) throw StudioError(400, where + " lies far outside the frame");
+        if (std::abs(x) > lim || std::abs(y) > lim)
+            throw StudioError(400, where + " lies far outside the frame");
         targets.emplace_back(x, y);
         pinned.push_back(t.contains("pinned") && t["pinned"].is_boolean() && t["pinned"].get<bool>());
     }
@@ -356,11 +382,15 @@ json Studio::fit(int index, const json& body) {
             const auto mp = model_points(v);
             for (std::size_t i = 0; i < points_.size(); ++i)
                 if (!pinned[i]) trial.targets[i] = mp[i];  // free points hold the current fit in place
-            const ft::ImageFit r = ft::fit_image(model_, shape_of(stem), landmarks(trial, v), opt, trial.params.pose);
+            const ft::ImageFit r =
+                ft::fit_image(model_, shape_of(stem), landmarks(trial, v), opt, trial.params.pose);
             for (double a : r.alpha)
-                if (!std::isfinite(a)) throw StudioError(422, stem + ": the fit to these points did not converge");
-            if (!std::isfinite(r.pose.scale) || !std::isfinite(r.pose.tx) || !std::isfinite(r.pose.ty) || r.pose.scale <= 1e-2)
-                throw StudioError(422, stem + ": the points cannot be fitted (degenerate pose); move them apart");
+                if (!std::isfinite(a))
+                    throw StudioError(422, stem + ": the fit to these points did not converge");
+            if (!std::isfinite(r.pose.scale) || !std::isfinite(r.pose.tx) || !std::isfinite(r.pose.ty) ||
+                r.pose.scale <= 1e-2)
+                throw StudioError(422,
+                                  stem + ": the points cannot be fitted (degenerate pose); move them apart");
             trial.params = {r.pose, r.alpha};
         }
     }
@@ -386,10 +416,13 @@ json Studio::set_params(int index, const json& body) {
     fp.pose.tx = number(p, "tx", "params");
     fp.pose.ty = number(p, "ty", "params");
     if (fp.pose.scale <= 0) throw StudioError(400, "params.scale must be positive");
-    if (!p.contains("alpha") || !p["alpha"].is_array() || p["alpha"].size() != static_cast<std::size_t>(aus_.size()))
-        throw StudioError(400, "params.alpha must be an array of " + std::to_string(aus_.size()) + " numbers");
+    if (!p.contains("alpha") || !p["alpha"].is_array() ||
+        p["alpha"].size() != static_cast<std::size_t>(aus_.size()))
+        throw StudioError(400,
+                          "params.alpha must be an array of " + std::to_string(aus_.size()) + " numbers");
     for (const auto& a : p["alpha"]) {
-        if (!a.is_number() || !std::isfinite(a.get<double>())) throw StudioError(400, "params.alpha holds a non-number");
+        if (!a.is_number() || !std::isfinite(a.get<double>()))
+            throw StudioError(400, "params.alpha holds a non-number");
         fp.alpha.push_back(a.get<double>());
     }
     f.params = fp;
@@ -407,7 +440,8 @@ json Studio::set_status(int index, const json& body) {
     const std::string s = body["status"].get<std::string>();
     if (s != "accepted" && s != "rejected" && s != "none")
         throw StudioError(400, "status must be \"accepted\", \"rejected\" or \"none\", not \"" + s + "\"");
-    if (s == "accepted" && !f.error.empty()) throw StudioError(422, "a frame that cannot be read cannot be accepted: " + f.error);
+    if (s == "accepted" && !f.error.empty())
+        throw StudioError(422, "a frame that cannot be read cannot be accepted: " + f.error);
     f.status = s;
     return frame_json(index);
 }
@@ -441,7 +475,8 @@ json Studio::save_locked() {
         const std::string& stem = seq_.items()[i].stem;
         const ft::PersonShape& shape = shape_of(stem);
         const fs::path gsa_path = out / (stem + ".gsa");
-        ft::write_gsa(gsa_path, ft::to_gsa(model_, f.params.pose, shape.sigma, ft::expand_alpha(model_, aus_, f.params.alpha)));
+        ft::write_gsa(gsa_path, ft::to_gsa(model_, f.params.pose, shape.sigma,
+                                           ft::expand_alpha(model_, aus_, f.params.alpha)));
         // What the files hold is what a reader gets back: vertices from the GSA as written (float32).
         ft::Pose pose;
         std::vector<double> sigma, alpha;
@@ -464,7 +499,8 @@ json Studio::save_locked() {
         std::fclose(l);
         std::FILE* st = open_for_write(out / "studio.csv");
         for (std::size_t i = 0; i < frames_.size(); ++i)
-            if (frames_[i].status != "none") std::fprintf(st, "%s,%s\n", seq_.items()[i].stem.c_str(), frames_[i].status.c_str());
+            if (frames_[i].status != "none")
+                std::fprintf(st, "%s,%s\n", seq_.items()[i].stem.c_str(), frames_[i].status.c_str());
         std::fclose(st);
         VerticesCsv csv(out / "vertices.csv", model_.vertex_count());
         for (std::size_t k = 0; k < accepted.size(); ++k) csv.row(accepted[k], &verts[k]);
@@ -480,8 +516,9 @@ json Studio::start_train(const json& body) {
     if (const std::string why = check_model_name(name); !why.empty()) throw StudioError(400, why);
     if (job_.state == "running") throw StudioError(409, "a training is already running");
     const json s = save_locked();
-    if (s["saved"].size() < 2) throw StudioError(422, "accept at least 2 frames before training (accepted: " +
-                                                          std::to_string(s["saved"].size()) + ")");
+    if (s["saved"].size() < 2)
+        throw StudioError(422, "accept at least 2 frames before training (accepted: " +
+                                   std::to_string(s["saved"].size()) + ")");
     if (train_thread_.joinable()) train_thread_.join();
     job_ = TrainJob{};
     job_.state = "running";
@@ -489,9 +526,11 @@ json Studio::start_train(const json& body) {
     job_.model_path = (fs::path(opt_.out) / (name + ".fcm")).string();
     job_.log_path = (fs::path(opt_.out) / "train.log").string();
     for (const auto& st : s["saved"]) job_.stems.push_back(st.get<std::string>());
-    std::vector<std::string> args = {opt_.self_exe, "train", "--sequence", opt_.sequence, "--fits", opt_.out,
-                                     "--list", (fs::path(opt_.out) / "accepted.txt").string(), "--out", job_.model_path,
-                                     "--name", name, "--wfm", opt_.wfm};
+    std::vector<std::string> args = {
+        opt_.self_exe, "train",         "--sequence", opt_.sequence,
+        "--fits",      opt_.out,        "--list",     (fs::path(opt_.out) / "accepted.txt").string(),
+        "--out",       job_.model_path, "--name",     name,
+        "--wfm",       opt_.wfm};
     train_thread_ = std::thread(&Studio::train_worker, this, args, job_.log_path);
     return {{"state", "running"}, {"model", job_.model_path}, {"frames", job_.stems.size()}};
 }
@@ -533,7 +572,8 @@ void Studio::train_worker(std::vector<std::string> args, std::string log_path) {
             {
                 std::lock_guard lock(mutex_);
                 for (std::size_t i = 0; i < frames_.size(); ++i)
-                    if (std::find(job_.stems.begin(), job_.stems.end(), seq_.items()[i].stem) != job_.stems.end()) {
+                    if (std::find(job_.stems.begin(), job_.stems.end(), seq_.items()[i].stem) !=
+                        job_.stems.end()) {
                         items.emplace_back(seq_.items()[i].stem, frames_[i].params);
                         images.push_back(frames_[i].image);
                     }
@@ -547,15 +587,18 @@ void Studio::train_worker(std::vector<std::string> args, std::string log_path) {
                 double dist = 1e300;
                 for (std::size_t v = 0; v < b.views.size(); ++v) {
                     const auto& sp = b.views[v].spec;
-                    const double d = p.pose.ry < sp.yaw_min ? sp.yaw_min - p.pose.ry
-                                                            : (p.pose.ry > sp.yaw_max ? p.pose.ry - sp.yaw_max : 0.0);
+                    const double d = p.pose.ry < sp.yaw_min
+                                         ? sp.yaw_min - p.pose.ry
+                                         : (p.pose.ry > sp.yaw_max ? p.pose.ry - sp.yaw_max : 0.0);
                     if (d < dist) dist = d, best = v;
                 }
                 const double e = ft::residual_energy(b.views[best], images[k], shaped, p);
-                residuals.push_back({{"stem", items[k].first},
-                                     {"view", b.views[best].spec.yaw},
-                                     {"residual", e},
-                                     {"relative", b.views[best].train_residual > 0 ? e / b.views[best].train_residual : 0.0}});
+                residuals.push_back(
+                    {{"stem", items[k].first},
+                     {"view", b.views[best].spec.yaw},
+                     {"residual", e},
+                     {"relative",
+                      b.views[best].train_residual > 0 ? e / b.views[best].train_residual : 0.0}});
             }
         } catch (const std::exception& e) {
             state = "failed";
@@ -577,10 +620,16 @@ json Studio::train_status() {
         std::string line;
         std::vector<std::string> lines;
         while (std::getline(lf, line)) lines.push_back(line);
-        for (std::size_t i = lines.size() > 8 ? lines.size() - 8 : 0; i < lines.size(); ++i) tail += lines[i] + "\n";
+        for (std::size_t i = lines.size() > 8 ? lines.size() - 8 : 0; i < lines.size(); ++i)
+            tail += lines[i] + "\n";
     }
-    return {{"state", job_.state}, {"name", job_.name}, {"model", job_.model_path}, {"message", job_.message},
-            {"residuals", job_.residuals}, {"seconds", job_.seconds}, {"log", tail}};
+    return {{"state", job_.state},
+            {"name", job_.name},
+            {"model", job_.model_path},
+            {"message", job_.message},
+            {"residuals", job_.residuals},
+            {"seconds", job_.seconds},
+            {"log", tail}};
 }
 
 }  // namespace facecap::tools::studio

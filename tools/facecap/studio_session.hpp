@@ -29,11 +29,11 @@ using nlohmann::json;
 
 // A request the studio refuses: HTTP status and a message for the page.
 class StudioError : public std::runtime_error {
-public:
+  public:
     StudioError(int status, const std::string& message) : std::runtime_error(message), status_(status) {}
     int status() const { return status_; }
 
-private:
+  private:
     int status_;
 };
 
@@ -60,24 +60,24 @@ const std::vector<int>& fgnet68_fill_vertices();
 std::string check_model_name(const std::string& name);
 
 class Studio {
-public:
+  public:
     explicit Studio(const StudioOptions& options);
     ~Studio();
     Studio(const Studio&) = delete;
     Studio& operator=(const Studio&) = delete;
 
-    json session();                                  // frames, model topology, AUs, points
-    json frame(int index);                           // the frame's state (fits it on first use)
+    json session();                                   // frames, model topology, AUs, points
+    json frame(int index);                            // the frame's state (fits it on first use)
     std::vector<std::uint8_t> frame_jpeg(int index);  // grey JPEG of the frame; throws StudioError
-    json fit(int index, const json& body);           // {targets:[{x,y,pinned}...]}: refit to the points
-    json set_params(int index, const json& body);    // {params:{rx,ry,rz,scale,tx,ty,alpha:[...]}}
-    json set_status(int index, const json& body);    // {status:"accepted"|"rejected"|"none"}
-    json reset(int index);                           // back to the initial fit, no pinned points
-    json save();                                     // writes the accepted frames
-    json start_train(const json& body);              // {name:"actor"}: saves, runs `facecap train`
+    json fit(int index, const json& body);            // {targets:[{x,y,pinned}...]}: refit to the points
+    json set_params(int index, const json& body);     // {params:{rx,ry,rz,scale,tx,ty,alpha:[...]}}
+    json set_status(int index, const json& body);     // {status:"accepted"|"rejected"|"none"}
+    json reset(int index);                            // back to the initial fit, no pinned points
+    json save();                                      // writes the accepted frames
+    json start_train(const json& body);               // {name:"actor"}: saves, runs `facecap train`
     json train_status();
 
-private:
+  private:
     struct Frame {
         bool prepared = false;
         std::string error;  // the frame could not be read
