@@ -31,17 +31,19 @@ namespace {
 // The generic bundle built by the `generic_model` target; a missing artefact fails when data is required.
 const ft::ModelBundle* generic_bundle() {
     static std::unique_ptr<ft::ModelBundle> b;
-    if (!b && fs::exists(FACECAP_GENERIC_MODEL)) b = std::make_unique<ft::ModelBundle>(ft::load_bundle(FACECAP_GENERIC_MODEL));
+    if (!b && fs::exists(FACECAP_GENERIC_MODEL))
+        b = std::make_unique<ft::ModelBundle>(ft::load_bundle(FACECAP_GENERIC_MODEL));
     return b.get();
 }
 
-#define REQUIRE_GENERIC()                                                                                        \
-    do {                                                                                                         \
-        FACECAP_REQUIRE_DATA("imm_face_db/01-1m.asf");                                                           \
-        if (!generic_bundle()) {                                                                                 \
-            if (facecap::test::data_required()) FAIL() << "generic model missing: '" FACECAP_GENERIC_MODEL "'";  \
-            GTEST_SKIP() << "generic model not built: '" FACECAP_GENERIC_MODEL "' (target generic_model)";       \
-        }                                                                                                        \
+#define REQUIRE_GENERIC()                                                                                  \
+    do {                                                                                                   \
+        FACECAP_REQUIRE_DATA("imm_face_db/01-1m.asf");                                                     \
+        if (!generic_bundle()) {                                                                           \
+            if (facecap::test::data_required())                                                            \
+                FAIL() << "generic model missing: '" FACECAP_GENERIC_MODEL "'";                            \
+            GTEST_SKIP() << "generic model not built: '" FACECAP_GENERIC_MODEL "' (target generic_model)"; \
+        }                                                                                                  \
     } while (0)
 
 }  // namespace
@@ -103,7 +105,8 @@ TEST(Pick, RejectsBlurAndSpreadsThePicks) {
     ASSERT_EQ(r.picked.size(), 30u);
     for (std::size_t i = real; i < real + 8; ++i) {
         EXPECT_TRUE(r.blurred[i]) << "blurred copy of frame " << -source[i];
-        EXPECT_EQ(std::count(r.picked.begin(), r.picked.end(), static_cast<int>(i)), 0) << "blurred copy picked";
+        EXPECT_EQ(std::count(r.picked.begin(), r.picked.end(), static_cast<int>(i)), 0)
+            << "blurred copy picked";
     }
     int real_blurred = 0;
     for (std::size_t i = 0; i < real; ++i) real_blurred += r.blurred[i] ? 1 : 0;
@@ -132,7 +135,9 @@ TEST(Pick, RejectsBlurAndSpreadsThePicks) {
     double separation = std::numeric_limits<double>::infinity();
     for (std::size_t a = 0; a < r.picked.size(); ++a)
         for (std::size_t b = a + 1; b < r.picked.size(); ++b)
-            separation = std::min(separation, (z(static_cast<std::size_t>(r.picked[a])) - z(static_cast<std::size_t>(r.picked[b]))).norm());
+            separation = std::min(
+                separation,
+                (z(static_cast<std::size_t>(r.picked[a])) - z(static_cast<std::size_t>(r.picked[b]))).norm());
     double cover = 0;
     for (std::size_t i : ok) {
         double d = std::numeric_limits<double>::infinity();
@@ -192,8 +197,9 @@ TEST(EnrolSlow, TalkingFaceFromScratch) {
     for (int i = 0; i < 500; ++i) {
         all.push_back(talking_face_frame(i));
         desc.push_back(ft::appearance_descriptor(all.back()));
-        sharp.push_back(ft::sharpness(all.back(), cv::Rect(all.back().cols / 5, all.back().rows / 5, all.back().cols * 3 / 5,
-                                                           all.back().rows * 3 / 5)));
+        sharp.push_back(
+            ft::sharpness(all.back(), cv::Rect(all.back().cols / 5, all.back().rows / 5,
+                                               all.back().cols * 3 / 5, all.back().rows * 3 / 5)));
     }
     const ft::PickResult pick = ft::pick_frames(desc, sharp, {30, 0.5});
     ASSERT_EQ(pick.picked.size(), 30u);
@@ -245,10 +251,13 @@ TEST(EnrolSlow, TalkingFaceFromScratch) {
     std::printf("rounds (mean relative residual):");
     for (const auto& r : res.rounds) std::printf(" %.2f", r.mean_relative);
     std::printf(", kept %d\n", res.best_round);
-    std::printf("picked-frame fits: mean %.4f max %.4f; generic-shape floor (landmark fit): mean %.4f max %.4f\n", fs_sum.mean,
-                fs_sum.max, floor_sum.mean, floor_sum.max);
-    std::printf("tracked 0-499 (fixed, automatic start quality %.2f): mean %.4f median %.4f p90 %.4f max %.4f, %d tracking\n",
-                start.relative, sum.mean, sum.median, sum.p90, sum.max, tracking);
+    std::printf(
+        "picked-frame fits: mean %.4f max %.4f; generic-shape floor (landmark fit): mean %.4f max %.4f\n",
+        fs_sum.mean, fs_sum.max, floor_sum.mean, floor_sum.max);
+    std::printf(
+        "tracked 0-499 (fixed, automatic start quality %.2f): mean %.4f median %.4f p90 %.4f max %.4f, %d "
+        "tracking\n",
+        start.relative, sum.mean, sum.median, sum.p90, sum.max, tracking);
 
     // Measured 2026-12-13: fits 0.0550 / 0.0735; tracked mean 0.0564, max 0.0727, 500 tracking.
     EXPECT_LT(fs_sum.mean, 0.065);

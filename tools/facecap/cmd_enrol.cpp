@@ -1,5 +1,5 @@
-// `facecap enrol`: the automatic first fit of picked frames with a generic bundle (no landmark files), refined
-// by bootstrapping on the actor's own frames; writes a fit folder that `facecap train` reads.
+// `facecap enrol`: the automatic first fit of picked frames with a generic bundle (no landmark files),
+// refined by bootstrapping on the actor's own frames; writes a fit folder that `facecap train` reads.
 #include <chrono>
 #include <cstdio>
 #include <ctime>
@@ -35,14 +35,16 @@ std::string now_utc() {
 int run(const Options& o) {
     const auto t0 = std::chrono::steady_clock::now();
     const ft::ModelBundle generic = ft::load_bundle(o.generic);
-    const Sequence seq = Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames),
-                                        o.list.empty() ? std::nullopt : std::optional<fs::path>(o.list));
+    const Sequence seq =
+        Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames),
+                       o.list.empty() ? std::nullopt : std::optional<fs::path>(o.list));
     std::vector<ft::EnrolFrame> frames;
     for (const auto& item : seq.items()) {
         try {
             frames.push_back({item.stem, seq.load_image(item)});
         } catch (const hal::ImageError& e) {
-            std::fprintf(stderr, "enrol: %s: %s: frame not fitted (unreadable)\n", item.stem.c_str(), e.what());
+            std::fprintf(stderr, "enrol: %s: %s: frame not fitted (unreadable)\n", item.stem.c_str(),
+                         e.what());
         }
     }
     if (frames.empty()) throw std::runtime_error(o.sequence + ": no readable frame in the selection");
@@ -52,7 +54,8 @@ int run(const Options& o) {
     opt.folds = o.folds;
     opt.first.max_relative = o.max_relative;
     opt.first.kind = o.kind == "fixed" ? ft::TrackerKind::Fixed : ft::TrackerKind::Float;
-    opt.bundle.name = o.name.empty() ? (o.model.empty() ? "actor" : fs::path(o.model).stem().string()) : o.name;
+    opt.bundle.name =
+        o.name.empty() ? (o.model.empty() ? "actor" : fs::path(o.model).stem().string()) : o.name;
     opt.bundle.created = now_utc();
     opt.progress = [](const std::string& line) { std::fprintf(stderr, "enrol: %s\n", line.c_str()); };
     const ft::EnrolResult res = ft::enrol(generic, frames, opt);
@@ -70,8 +73,9 @@ int run(const Options& o) {
     for (std::size_t i = 0; i < frames.size(); ++i) {
         const ft::FrameFit& f = res.fits[i];
         const auto& p = f.params.pose;
-        std::fprintf(report, "%s,%d,%.3f,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,\"%s\"\n", frames[i].name.c_str(), f.fitted ? 1 : 0,
-                     f.relative, f.out_of_frame, p.rx, p.ry, p.rz, p.scale, p.tx, p.ty, f.reason.c_str());
+        std::fprintf(report, "%s,%d,%.3f,%d,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,\"%s\"\n", frames[i].name.c_str(),
+                     f.fitted ? 1 : 0, f.relative, f.out_of_frame, p.rx, p.ry, p.rz, p.scale, p.tx, p.ty,
+                     f.reason.c_str());
         if (!f.fitted) {
             std::fprintf(stderr, "enrol: %s: not fitted: %s\n", frames[i].name.c_str(), f.reason.c_str());
             csv.row(frames[i].name, nullptr);
@@ -96,8 +100,9 @@ int run(const Options& o) {
         std::printf("enrol: wrote the actor bundle %s\n", o.model.c_str());
     }
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("enrol: %d of %zu frames fitted (%zu listed), wrote %s/*.gsa, fitted.txt, report.csv in %.1f s\n", n_fitted,
-                frames.size(), seq.items().size(), o.out.c_str(), secs);
+    std::printf(
+        "enrol: %d of %zu frames fitted (%zu listed), wrote %s/*.gsa, fitted.txt, report.csv in %.1f s\n",
+        n_fitted, frames.size(), seq.items().size(), o.out.c_str(), secs);
     return 0;
 }
 
@@ -105,18 +110,24 @@ int run(const Options& o) {
 
 void register_enrol(CLI::App& app, std::function<int()>& action) {
     auto o = std::make_shared<Options>();
-    auto* c = app.add_subcommand("enrol", "Fit picked frames without landmark files (generic model + bootstrapping)");
+    auto* c = app.add_subcommand("enrol",
+                                 "Fit picked frames without landmark files (generic model + bootstrapping)");
     c->add_option("--sequence", o->sequence, "DIR (images/, or flat) or a .y4m file")->required();
     c->add_option("--frames", o->frames, "START:STOP:STEP by position in the sorted stems (STOP exclusive)");
     c->add_option("--list", o->list, "file of stems, one per line (e.g. written by `facecap pick`)");
-    c->add_option("--generic", o->generic, "the generic bundle (e.g. <build>/models/generic_imm.fcm)")->required();
-    c->add_option("--out", o->out, "fit folder: <stem>.gsa per fitted frame, persons.yaml, fitted.txt, report.csv")->required();
+    c->add_option("--generic", o->generic, "the generic bundle (e.g. <build>/models/generic_imm.fcm)")
+        ->required();
+    c->add_option("--out", o->out,
+                  "fit folder: <stem>.gsa per fitted frame, persons.yaml, fitted.txt, report.csv")
+        ->required();
     c->add_option("--model", o->model, "also write the actor bundle trained from the kept fits");
     c->add_option("--name", o->name, "actor name stored in the bundle (default: the --model file name)");
-    c->add_option("--rounds", o->rounds, "bootstrapping rounds (0: the generic first fit only)")->check(CLI::Range(0, 20));
+    c->add_option("--rounds", o->rounds, "bootstrapping rounds (0: the generic first fit only)")
+        ->check(CLI::Range(0, 20));
     c->add_option("--folds", o->folds, "held-out folds per round")->check(CLI::Range(2, 100));
     c->add_option("--max-relative", o->max_relative, "a fit above this relative residual is not fitted");
-    c->add_option("--kind", o->kind, "float | fixed tracker for the fits")->check(CLI::IsMember({"fixed", "float"}));
+    c->add_option("--kind", o->kind, "float | fixed tracker for the fits")
+        ->check(CLI::IsMember({"fixed", "float"}));
     c->callback([o, &action] { action = [o] { return run(*o); }; });
 }
 

@@ -25,8 +25,8 @@ void clamp_params(Eigen::VectorXd& p, const Bounds& b) {
 }
 
 // The AAA loop of Tracker::fit with the parameters clamped to `bounds`, optionally with the AUs held.
-FrameFit bounded_fit(Tracker& tracker, const cv::Mat& frame, const FaceParams& start, int view, bool pose_only,
-                     const Bounds& bounds, int max_iterations = 30) {
+FrameFit bounded_fit(Tracker& tracker, const cv::Mat& frame, const FaceParams& start, int view,
+                     bool pose_only, const Bounds& bounds, int max_iterations = 30) {
     const ViewModel& vm = tracker.bundle().views[static_cast<std::size_t>(view)];
     Eigen::VectorXd p = start.to_vector();
     clamp_params(p, bounds);
@@ -71,7 +71,8 @@ bool better(const FrameFit& a, const FrameFit& b, int pixels, double max_oof) {
 }
 
 // Refines a fit with AAA runs from small perturbations of its pose (and its AUs reset), kept when better.
-FrameFit refine(Tracker& tracker, const cv::Mat& frame, FrameFit best, const FirstFitOptions& opt, const Bounds& bounds) {
+FrameFit refine(Tracker& tracker, const cv::Mat& frame, FrameFit best, const FirstFitOptions& opt,
+                const Bounds& bounds) {
     const int pixels = tracker.bundle().views[static_cast<std::size_t>(best.view)].lut.pixel_count();
     for (int round = 0; round < opt.refine_rounds; ++round) {
         bool improved = false;
@@ -111,11 +112,12 @@ void judge(FrameFit& f, int pixels, const FirstFitOptions& opt) {
     if (!std::isfinite(f.relative)) {
         f.reason = "no start gave a finite residual (a frame without contrast?)";
     } else if (f.out_of_frame > opt.max_out_of_frame * pixels) {
-        std::snprintf(buf, sizeof buf, "the best fit has %d of %d samples outside the frame", f.out_of_frame, pixels);
+        std::snprintf(buf, sizeof buf, "the best fit has %d of %d samples outside the frame", f.out_of_frame,
+                      pixels);
         f.reason = buf;
     } else if (f.relative > opt.max_relative) {
-        std::snprintf(buf, sizeof buf, "the best fit's relative residual %.1f is above %.1f (no face found)", f.relative,
-                      opt.max_relative);
+        std::snprintf(buf, sizeof buf, "the best fit's relative residual %.1f is above %.1f (no face found)",
+                      f.relative, opt.max_relative);
         f.reason = buf;
     } else {
         f.fitted = true;
@@ -123,7 +125,8 @@ void judge(FrameFit& f, int pixels, const FirstFitOptions& opt) {
 }
 
 void check_frame(const cv::Mat& frame) {
-    if (frame.empty() || frame.type() != CV_8UC1) throw std::invalid_argument("first_fit: the frame must be a non-empty CV_8UC1 image");
+    if (frame.empty() || frame.type() != CV_8UC1)
+        throw std::invalid_argument("first_fit: the frame must be a non-empty CV_8UC1 image");
 }
 
 }  // namespace
@@ -157,8 +160,9 @@ FrameFit first_fit(const ModelBundle& bundle, const cv::Mat& frame, const FirstF
                 s.pose.ty = frame.rows * (0.5 + dy);
                 coarse.push_back(bounded_fit(*tracker, frame, s, view, true, bounds, 20));
             }
-    std::sort(coarse.begin(), coarse.end(),
-              [&](const FrameFit& a, const FrameFit& b) { return better(a, b, pixels, opt.max_out_of_frame); });
+    std::sort(coarse.begin(), coarse.end(), [&](const FrameFit& a, const FrameFit& b) {
+        return better(a, b, pixels, opt.max_out_of_frame);
+    });
 
     // Stage 2: every parameter from the best few distinct starts.
     FrameFit best;
@@ -182,7 +186,8 @@ FrameFit first_fit(const ModelBundle& bundle, const cv::Mat& frame, const FirstF
 }
 
 Gsa fit_to_gsa(const ModelBundle& bundle, const FaceParams& params) {
-    return to_gsa(bundle.model, params.pose, bundle.shape.sigma, expand_alpha(bundle.model, bundle.selection, params.alpha));
+    return to_gsa(bundle.model, params.pose, bundle.shape.sigma,
+                  expand_alpha(bundle.model, bundle.selection, params.alpha));
 }
 
 Eigen::Matrix2Xd fit_vertices(const ModelBundle& bundle, const FaceParams& params) {
@@ -191,7 +196,8 @@ Eigen::Matrix2Xd fit_vertices(const ModelBundle& bundle, const FaceParams& param
 }
 
 ModelBundle train_actor(const ModelBundle& generic, const std::vector<EnrolFrame>& frames,
-                        const std::vector<FrameFit>& fits, const PersonShape& shape, const BundleOptions& options) {
+                        const std::vector<FrameFit>& fits, const PersonShape& shape,
+                        const BundleOptions& options) {
     if (frames.size() != fits.size()) throw std::invalid_argument("train_actor: one fit per frame is needed");
     const Eigen::Matrix3Xd base = person_base(generic.model, shape);
     std::vector<TrainingSample> samples;
@@ -208,7 +214,8 @@ ModelBundle train_actor(const ModelBundle& generic, const std::vector<EnrolFrame
     return train_bundle(generic.wfm_text, generic.aus, shape, samples, options);
 }
 
-EnrolResult enrol(const ModelBundle& generic, const std::vector<EnrolFrame>& frames, const EnrolOptions& opt) {
+EnrolResult enrol(const ModelBundle& generic, const std::vector<EnrolFrame>& frames,
+                  const EnrolOptions& opt) {
     auto say = [&](const std::string& s) {
         if (opt.progress) opt.progress(s);
     };
@@ -236,7 +243,8 @@ EnrolResult enrol(const ModelBundle& generic, const std::vector<EnrolFrame>& fra
             ++r.fitted;
             rel += cur[i].relative;
             if (prev && (*prev)[i].fitted) {
-                const Eigen::Matrix2Xd a = fit_vertices(generic, cur[i].params), b = fit_vertices(generic, (*prev)[i].params);
+                const Eigen::Matrix2Xd a = fit_vertices(generic, cur[i].params),
+                                       b = fit_vertices(generic, (*prev)[i].params);
                 shift += (a - b).colwise().norm().mean();
                 ++shifted;
             }
@@ -248,12 +256,14 @@ EnrolResult enrol(const ModelBundle& generic, const std::vector<EnrolFrame>& fra
     res.rounds.push_back(summarize(fits, nullptr));
     {
         char buf[160];
-        std::snprintf(buf, sizeof buf, "round 0 (generic): %d of %zu frames fitted, mean relative residual %.2f",
+        std::snprintf(buf, sizeof buf,
+                      "round 0 (generic): %d of %zu frames fitted, mean relative residual %.2f",
                       res.rounds[0].fitted, n, res.rounds[0].mean_relative);
         say(buf);
     }
     if (res.rounds[0].fitted < 3)
-        throw std::invalid_argument("enrol: only " + std::to_string(res.rounds[0].fitted) + " of " + std::to_string(n) +
+        throw std::invalid_argument("enrol: only " + std::to_string(res.rounds[0].fitted) + " of " +
+                                    std::to_string(n) +
                                     " frames could be fitted with the generic model (at least 3 are needed)");
 
     BundleOptions bopt = opt.bundle;
@@ -300,7 +310,9 @@ EnrolResult enrol(const ModelBundle& generic, const std::vector<EnrolFrame>& fra
                 for (std::size_t i = 0; i < n; ++i)
                     if (!fits[i].fitted) {
                         next[i] = first_fit(actor, frames[i].frame, opt.first);
-                        if (next[i].fitted) say("round " + std::to_string(round) + ": " + frames[i].name + " fitted by the actor model");
+                        if (next[i].fitted)
+                            say("round " + std::to_string(round) + ": " + frames[i].name +
+                                " fitted by the actor model");
                     }
             } catch (const std::exception& e) {
                 say(std::string("round ") + std::to_string(round) + ": actor model not trained: " + e.what());
@@ -309,8 +321,10 @@ EnrolResult enrol(const ModelBundle& generic, const std::vector<EnrolFrame>& fra
         res.rounds.push_back(summarize(next, &fits));
         const EnrolRound& r = res.rounds.back();
         char buf[200];
-        std::snprintf(buf, sizeof buf, "round %d: %d of %zu frames fitted, mean held-out relative residual %.2f, mean shift %.2f px",
-                      round, r.fitted, n, r.mean_relative, r.mean_shift_px);
+        std::snprintf(
+            buf, sizeof buf,
+            "round %d: %d of %zu frames fitted, mean held-out relative residual %.2f, mean shift %.2f px",
+            round, r.fitted, n, r.mean_relative, r.mean_shift_px);
         say(buf);
         fits = next;
         if (r.fitted >= 3 && r.mean_relative < best_rel) {

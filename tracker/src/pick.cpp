@@ -10,8 +10,10 @@
 namespace facecap::tracker {
 
 double sharpness(const cv::Mat& frame, const cv::Rect& roi) {
-    if (frame.empty() || frame.type() != CV_8UC1) throw std::invalid_argument("sharpness: the frame must be a non-empty CV_8UC1 image");
-    cv::Rect r = roi.area() > 0 ? (roi & cv::Rect(0, 0, frame.cols, frame.rows)) : cv::Rect(0, 0, frame.cols, frame.rows);
+    if (frame.empty() || frame.type() != CV_8UC1)
+        throw std::invalid_argument("sharpness: the frame must be a non-empty CV_8UC1 image");
+    cv::Rect r = roi.area() > 0 ? (roi & cv::Rect(0, 0, frame.cols, frame.rows))
+                                : cv::Rect(0, 0, frame.cols, frame.rows);
     if (r.width < 3 || r.height < 3) r = cv::Rect(0, 0, frame.cols, frame.rows);
     cv::Mat lap;
     cv::Laplacian(frame(r), lap, CV_32F, 1);
@@ -34,14 +36,17 @@ Eigen::VectorXd appearance_descriptor(const cv::Mat& frame) {
     return d;
 }
 
-PickResult pick_frames(const std::vector<Eigen::VectorXd>& desc, const std::vector<double>& sharp, const PickOptions& opt) {
-    if (desc.size() != sharp.size()) throw std::invalid_argument("pick_frames: one sharpness per descriptor is needed");
+PickResult pick_frames(const std::vector<Eigen::VectorXd>& desc, const std::vector<double>& sharp,
+                       const PickOptions& opt) {
+    if (desc.size() != sharp.size())
+        throw std::invalid_argument("pick_frames: one sharpness per descriptor is needed");
     PickResult res;
     const std::size_t n = desc.size();
     res.blurred.assign(n, false);
     if (n == 0 || opt.count <= 0) return res;
     for (const auto& d : desc)
-        if (d.size() != desc.front().size()) throw std::invalid_argument("pick_frames: descriptors of different lengths");
+        if (d.size() != desc.front().size())
+            throw std::invalid_argument("pick_frames: descriptors of different lengths");
 
     std::vector<double> s = sharp;
     std::nth_element(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(n / 2), s.end());

@@ -1,5 +1,6 @@
 // Enrolling a new actor without landmark files (issue 10): the automatic first fit of a frame with a generic
-// multi-person bundle, and the bootstrapping that refines the first fits with models of the actor's own frames.
+// multi-person bundle, and the bootstrapping that refines the first fits with models of the actor's own
+// frames.
 #pragma once
 
 #include <functional>
@@ -38,7 +39,7 @@ struct FrameFit {
     double relative = 0;   // residual / the view's training residual
     int out_of_frame = 0;  // samples clamped at the frame border
     int view = 0;
-    std::string reason;    // why the frame was not fitted (empty when fitted)
+    std::string reason;  // why the frame was not fitted (empty when fitted)
 };
 
 // Fits one CV_8UC1 frame with `bundle` (normally the generic IMM bundle) without any landmark file.
@@ -56,9 +57,9 @@ struct EnrolFrame {
 };
 
 struct EnrolRound {
-    int fitted = 0;                // frames with a fit after the round
-    double mean_relative = 0;      // mean relative residual of the round's fits (held-out models from round 1 on)
-    double mean_shift_px = 0;      // mean vertex displacement from the previous round, pixels
+    int fitted = 0;            // frames with a fit after the round
+    double mean_relative = 0;  // mean relative residual of the round's fits (held-out models from round 1 on)
+    double mean_shift_px = 0;  // mean vertex displacement from the previous round, pixels
 };
 
 struct EnrolOptions {
@@ -72,19 +73,21 @@ struct EnrolOptions {
 };
 
 struct EnrolResult {
-    std::vector<FrameFit> fits;       // per input frame, of the best round (fits[i].fitted false: reported)
-    std::vector<EnrolRound> rounds;   // round 0 = the generic first fit
-    int best_round = 0;               // the round kept: lowest mean relative residual among rounds >= 1
-                                      // (round 0 when no bootstrapping round ran)
-    PersonShape shape;                // the shape used for the actor (the generic bundle's mean shape)
+    std::vector<FrameFit> fits;      // per input frame, of the best round (fits[i].fitted false: reported)
+    std::vector<EnrolRound> rounds;  // round 0 = the generic first fit
+    int best_round = 0;              // the round kept: lowest mean relative residual among rounds >= 1
+                                     // (round 0 when no bootstrapping round ran)
+    PersonShape shape;               // the shape used for the actor (the generic bundle's mean shape)
 };
 
 // Enrols an actor from `frames` with the generic bundle. Throws std::invalid_argument if fewer than
 // 3 frames can be fitted (no actor model can be trained from fewer).
-EnrolResult enrol(const ModelBundle& generic, const std::vector<EnrolFrame>& frames, const EnrolOptions& options);
+EnrolResult enrol(const ModelBundle& generic, const std::vector<EnrolFrame>& frames,
+                  const EnrolOptions& options);
 
 // Trains an actor bundle from fitted frames (those with fitted = true) with the given shape.
 ModelBundle train_actor(const ModelBundle& generic, const std::vector<EnrolFrame>& frames,
-                        const std::vector<FrameFit>& fits, const PersonShape& shape, const BundleOptions& options);
+                        const std::vector<FrameFit>& fits, const PersonShape& shape,
+                        const BundleOptions& options);
 
 }  // namespace facecap::tracker
