@@ -5,8 +5,8 @@
 #include <random>
 #include <stdexcept>
 
-#include <Eigen/Dense>
 #include <gtest/gtest.h>
+#include <Eigen/Dense>
 
 #include "facecap/tracker/candide_model.hpp"
 #include "facecap/tracker/face_model.hpp"
@@ -19,7 +19,7 @@ using facecap::test::data_dir;
 namespace {
 
 class PinholeParams : public ::testing::Test {
-protected:
+  protected:
     void SetUp() override {
         FACECAP_REQUIRE_DATA("candide3/candide3.wfm");
         model = ft::CandideModel::load(data_dir() / "candide3/candide3.wfm");
@@ -83,8 +83,9 @@ TEST_F(PinholeParams, MatchCameraSpaceFormula) {
         const ft::HeadPose3d back = ft::pinhole_head_pose(pose, c.cam, c.head.mm_per_unit);
         EXPECT_LT((back.t_mm - c.head.t_mm).norm(), 1e-9);
     }
-    std::printf("pinhole in tracker parameters vs camera-space formula: libm %.3g px, deterministic %.3g px\n",
-                worst_params, worst_det);
+    std::printf(
+        "pinhole in tracker parameters vs camera-space formula: libm %.3g px, deterministic %.3g px\n",
+        worst_params, worst_det);
     EXPECT_LT(worst_params, 1e-9);
     EXPECT_LT(worst_det, 1e-9);
 }

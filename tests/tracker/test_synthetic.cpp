@@ -227,8 +227,9 @@ const SyntheticWorld& synthetic_world() {
     bo.train.variance = env_double("FACECAP_SYNTH_VARIANCE", bo.train.variance);
     bo.train.steps.steps = static_cast<int>(env_double("FACECAP_SYNTH_STEPS", bo.train.steps.steps));
     // Pose perturbation steps of the update-matrix training at 1/8 of the library's (K = 20 steps reach
-    // 1.4 deg, 1.25 % scale, 2.5 % of scale in translation): measured best for the unseen face (docs/accuracy.md;
-    // 1 -> 17.3 deg / 0.129 IOD, 0.5 -> 14.7 / 0.109, 0.25 -> 12.2 / 0.101, 0.125 -> 12.1 / 0.096).
+    // 1.4 deg, 1.25 % scale, 2.5 % of scale in translation): measured best for the unseen face
+    // (docs/accuracy.md; 1 -> 17.3 deg / 0.129 IOD, 0.5 -> 14.7 / 0.109, 0.25 -> 12.2 / 0.101, 0.125 -> 12.1
+    // / 0.096).
     const double step_scale = env_double("FACECAP_SYNTH_STEP_SCALE", 0.125);
     bo.train.steps.rotation_deg *= step_scale;
     bo.train.steps.scale_rel *= step_scale;
@@ -286,8 +287,7 @@ ft::TrackResult track_best_of_overlap(ft::Tracker& tracker, const cv::Mat& frame
 
 SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind,
                              const std::vector<FrameTruth>& seq, const ft::FaceParams& start,
-                             const char* label, bool best_of_overlap = false,
-                             ft::TrackerConfig config = {}) {
+                             const char* label, bool best_of_overlap = false, ft::TrackerConfig config = {}) {
     // The thesis' stopping rule, so that these measurements do not move with the default of the
     // performance option min_improvement (measured with 0.002: face B's yaw sweep 20.2 deg / 0.111 IOD max,
     // docs/accuracy.md); FACECAP_SYNTH_MIN_IMPROVEMENT sets another value.
@@ -296,7 +296,8 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
     tracker->reset(start);
     ft::FaceParams current = start;
     ft::ShapedModel shaped(bundle.model, bundle.base(), bundle.selection);
-    if (config.camera) shaped.set_camera(*config.camera);  // the tracked vertices as the tracker projects them
+    if (config.camera)
+        shaped.set_camera(*config.camera);  // the tracked vertices as the tracker projects them
     const std::vector<int> scored = scored_vertices();
     SequenceStats st;
     for (std::size_t i = 0; i < seq.size(); ++i) {
@@ -367,9 +368,9 @@ class SyntheticKinds : public ::testing::TestWithParam<ft::TrackerKind> {};
 // Yaw sweep -60 -> +60 -> -60 (weak perspective). Measured (docs/accuracy.md, "Synthetic sequences"):
 // - face A, whose renders train the views: with the default view policy (Overlap) every frame within the
 //   issue's criteria (yaw error < 5 deg, vertex error < 0.05 IOD; measured 1.0 deg / 0.018). With the
-//   Hysteresis policy it fails from frame 103 (-26 deg) on: the frontal view, fitting a face turned beyond its
-//   range, settles at yaw ~ -20 inside its own range and never hands over (up to 45 deg / 0.31 IOD off), while
-//   the -45 view itself is accurate there. Asserted: all of that.
+//   Hysteresis policy it fails from frame 103 (-26 deg) on: the frontal view, fitting a face turned beyond
+//   its range, settles at yaw ~ -20 inside its own range and never hands over (up to 45 deg / 0.31 IOD off),
+//   while the -45 view itself is accurate there. Asserted: all of that.
 // - face B, never seen in training (the bundle carries its static shape from its IMM fit, its texture is in
 //   no training image): the criteria are NOT met (its side views underestimate |yaw|, most at +-60).
 //   Measured with the default policy 12.1 deg / 0.096 IOD max, 3.1 deg / 0.049 mean. Asserted: those bounds
@@ -386,7 +387,8 @@ TEST_P(SyntheticKinds, YawSweep) {
     std::printf("training: %d real IMM images, %d renders; images per view 0/+45/-45: %d %d %d\n",
                 w.real_samples, w.rendered_samples, w.view_images[0], w.view_images[1], w.view_images[2]);
     for (int n : w.view_images) EXPECT_GE(n, 15);
-    std::printf("texture modes per view 0/+45/-45: %d %d %d\n", static_cast<int>(w.bundle.views[0].texture.modes.cols()),
+    std::printf("texture modes per view 0/+45/-45: %d %d %d\n",
+                static_cast<int>(w.bundle.views[0].texture.modes.cols()),
                 static_cast<int>(w.bundle.views[1].texture.modes.cols()),
                 static_cast<int>(w.bundle.views[2].texture.modes.cols()));
     const std::vector<ft::FaceParams> ps = yaw_sweep_params(w);
@@ -399,8 +401,9 @@ TEST_P(SyntheticKinds, YawSweep) {
                          shaped_a.project(p), p.pose.ry});
     ft::TrackerConfig hysteresis;
     hysteresis.view_policy = ft::ViewPolicy::Hysteresis;
-    const SequenceStats a = track_sequence(w.bundle_a, GetParam(), seq_a, ps.front(),
-                                           "yaw sweep A (trained face), hysteresis policy", false, hysteresis);
+    const SequenceStats a =
+        track_sequence(w.bundle_a, GetParam(), seq_a, ps.front(),
+                       "yaw sweep A (trained face), hysteresis policy", false, hysteresis);
     EXPECT_EQ(a.not_tracking, 0);
     double prefix_yaw = 0, prefix_vertex = 0, prefix_mean = 0;
     for (int i = 0; i <= kStuckFrame - 1; ++i) {
@@ -443,9 +446,8 @@ TEST_P(SyntheticKinds, YawSweep) {
     for (const auto& p : ps)
         seq_b.push_back({ft::render_synthetic_frame(w.texture_b, w.texture_face, shaped_b, p, bg),
                          shaped_b.project(p), p.pose.ry});
-    const SequenceStats b =
-        track_sequence(w.bundle, GetParam(), seq_b, ps.front(), "yaw sweep B (unseen face), hysteresis policy",
-                       false, hysteresis);
+    const SequenceStats b = track_sequence(w.bundle, GetParam(), seq_b, ps.front(),
+                                           "yaw sweep B (unseen face), hysteresis policy", false, hysteresis);
     // The default view policy (Overlap): face A within the criteria on every frame; face B (unseen) not
     // (measured 12.1 deg / 0.096 IOD max, 3.1 deg / 0.049 mean: its side views underestimate |yaw|).
     const SequenceStats a_policy =
@@ -585,7 +587,7 @@ TEST_P(SyntheticKinds, HeadMountedPinhole) {
     EXPECT_GT(b.floor_mean, 0.05)
         << "perspective at 15 cm should exceed the criterion even for the best weak fit";
     EXPECT_EQ(b.tracked.not_tracking, 0);
-    EXPECT_LT(b.tracked.max_yaw_error, 20.0);  // measured 16.6 (float) / 17.6 (fixed)
+    EXPECT_LT(b.tracked.max_yaw_error, 20.0);     // measured 16.6 (float) / 17.6 (fixed)
     EXPECT_LT(b.tracked.max_vertex_error, 0.19);  // measured 0.174 / 0.172
     const HeadMountedRun a = head_mounted(w, w.texture_a, w.face_a.base, w.bundle_a, GetParam(), 0.15,
                                           "head-mounted A (trained face)");

@@ -1,11 +1,14 @@
-// View choice per frame (thesis 4.3): the hysteresis policy and the overlap policy (docs/tracker.md, "Views").
+// View choice per frame (thesis 4.3): the hysteresis policy and the overlap policy (docs/tracker.md,
+// "Views").
 #include <cmath>
 
 #include "facecap/tracker/tracker.hpp"
 
 namespace facecap::tracker {
 
-const char* to_string(ViewPolicy p) { return p == ViewPolicy::Hysteresis ? "hysteresis" : "overlap"; }
+const char* to_string(ViewPolicy p) {
+    return p == ViewPolicy::Hysteresis ? "hysteresis" : "overlap";
+}
 
 int Tracker::overlap_neighbour(double yaw, int view) const {
     const auto& views = bundle_.views;
@@ -15,7 +18,8 @@ int Tracker::overlap_neighbour(double yaw, int view) const {
         const ViewSpec& s = views[static_cast<std::size_t>(i)].spec;
         if (i == view || yaw < s.yaw_min || yaw > s.yaw_max) continue;
         // The nearest neighbouring view (by its yaw) whose range also holds the yaw.
-        if (best < 0 || std::abs(s.yaw - own.yaw) < std::abs(views[static_cast<std::size_t>(best)].spec.yaw - own.yaw))
+        if (best < 0 ||
+            std::abs(s.yaw - own.yaw) < std::abs(views[static_cast<std::size_t>(best)].spec.yaw - own.yaw))
             best = i;
     }
     return best;
@@ -23,20 +27,21 @@ int Tracker::overlap_neighbour(double yaw, int view) const {
 
 void Tracker::fit_views(const cv::Mat& frame, const FaceParams& start, int& view, TrackResult& res) {
     view = choose_view(start.pose.ry, view);
-    const int other = config_.view_policy == ViewPolicy::Overlap ? overlap_neighbour(start.pose.ry, view) : -1;
+    const int other =
+        config_.view_policy == ViewPolicy::Overlap ? overlap_neighbour(start.pose.ry, view) : -1;
     if (other >= 0) {
-        // Inside the overlap of two views: fit both; the view farther from frontal (the "outer" one) takes the
-        // frame if its own fitted yaw lies beyond the middle of the overlap, otherwise the inner one does. Each
-        // view is trusted on its own side only, so no comparison of residuals between views (which depends on
-        // how well each view's appearance model knows the person) is needed.
+        // Inside the overlap of two views: fit both; the view farther from frontal (the "outer" one) takes
+        // the frame if its own fitted yaw lies beyond the middle of the overlap, otherwise the inner one
+        // does. Each view is trusted on its own side only, so no comparison of residuals between views (which
+        // depends on how well each view's appearance model knows the person) is needed.
         const auto& views = bundle_.views;
         const ViewSpec& a = views[static_cast<std::size_t>(view)].spec;
         const ViewSpec& b = views[static_cast<std::size_t>(other)].spec;
         const bool a_outer = std::abs(a.yaw) > std::abs(b.yaw);
         const ViewSpec& outer = a_outer ? a : b;
         const ViewSpec& inner = a_outer ? b : a;
-        // The overlap is [outer.yaw_min, inner.yaw_max] on the positive side, [inner.yaw_min, outer.yaw_max] on
-        // the negative side.
+        // The overlap is [outer.yaw_min, inner.yaw_max] on the positive side, [inner.yaw_min, outer.yaw_max]
+        // on the negative side.
         const bool positive = outer.yaw > inner.yaw;
         const double middle =
             positive ? 0.5 * (outer.yaw_min + inner.yaw_max) : 0.5 * (inner.yaw_min + outer.yaw_max);
