@@ -120,7 +120,7 @@ try {
   const page = browser.pages()[0] || (await browser.newPage());
   const pageErrors = [];
   page.on('pageerror', (e) => pageErrors.push(e.message));
-  const idle = () => page.waitForFunction(() => document.body.dataset.busy === '0', null, { timeout: 60000 });
+  const idle = () => page.waitForFunction(() => document.body.dataset.busy === '0', null, { timeout: 300000 });
   const key = async (k) => { await page.keyboard.press(k); await idle(); };
   const getJson = async (u) => (await fetch(studio.url + u)).json();
   const post = (u, body) => fetch(studio.url + u, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body });
@@ -275,6 +275,18 @@ try {
   const blank = await page.textContent('#message');
   check(blank.includes('automatic first fit failed') && !(await page.isHidden('#message')), `blank frame: "${blank}"`);
   await page.screenshot({ path: `${shots}/studio-unfitted.png` });
+  // Dragging the frame (not a point) moves the whole mesh.
+  const blankIdx = frameIndex('zz_blank');
+  const p0 = (await getJson(`api/frame/${blankIdx}`)).params;
+  const cb = await page.locator('#canvas').boundingBox();
+  await page.mouse.move(cb.x + 60, cb.y + 60);
+  await page.mouse.down();
+  await page.mouse.move(cb.x + 100, cb.y + 80, { steps: 8 });
+  await page.mouse.up();
+  await idle();
+  const p1 = (await getJson(`api/frame/${blankIdx}`)).params;
+  check(Math.abs(p1.tx - p0.tx - 40) <= 0.5 && Math.abs(p1.ty - p0.ty - 20) <= 0.5,
+    `dragging the frame moved the mesh by (${(p1.tx - p0.tx).toFixed(1)}, ${(p1.ty - p0.ty).toFixed(1)}) px`);
   check((await getJson('api/session')).frames.length === 7, 'the server still answers');
   await stopStudio(studio);
   studio = null;

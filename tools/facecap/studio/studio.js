@@ -270,6 +270,29 @@ function endDrag(evt) {
   submit('fit', targetsBody());  // the final fit to where the point was let go
 }
 
+// ---- dragging the mesh: a drag on the frame (not on a point) moves the whole fit (tx, ty) ----------------
+function startMeshDrag(evt) {
+  if (evt.target.closest('#handles') || !st.frame || st.frame.error) return;
+  evt.preventDefault();
+  const p = toImage(evt);
+  st.meshDrag = { x: p.x, y: p.y, tx: st.frame.params.tx, ty: st.frame.params.ty };
+  const svg = $('canvas');
+  svg.setPointerCapture(evt.pointerId);
+  const move = (e) => {
+    const q = toImage(e);
+    const d = st.meshDrag;
+    $('slider-tx').value = d.tx + q.x - d.x;
+    $('slider-ty').value = d.ty + q.y - d.y;
+    sendParams();
+  };
+  svg.addEventListener('pointermove', move);
+  svg.addEventListener('pointerup', (e) => {
+    move(e);
+    svg.removeEventListener('pointermove', move);
+    st.meshDrag = null;
+  }, { once: true });
+}
+
 // ---- frames, status, save, train ---------------------------------------------------------------------------
 function updateList() {
   const ol = $('frames');
@@ -412,6 +435,7 @@ async function main() {
     $('reset').onclick = () => submit('reset', {});
     $('save').onclick = save;
     $('train').onclick = train;
+    $('canvas').addEventListener('pointerdown', startMeshDrag);
     document.addEventListener('keydown', onKey);
     await load(0);
     document.body.dataset.ready = '1';
