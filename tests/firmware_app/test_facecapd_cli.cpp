@@ -94,6 +94,17 @@ TEST(FacecapdCli, FlagsAreChecked) {
     auto r = facecapd({"--board", b.path, "--init", "landmarks", "--check-config"});
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.output.find("--init"), std::string::npos) << r.output;
+    // The board's own keys for the same settings are checked too (file and key named).
+    r = facecapd({"--board", b.path, "--set", "tracker.init=landmarks", "--check-config"});
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.output.find("tracker.init: 'landmarks': expected auto, mean or gsa:FILE"), std::string::npos)
+        << r.output;
+    r = facecapd({"--board", b.path, "--set", "gpio.button.long_press_ms=50", "--check-config"});
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.output.find("gpio.button.long_press_ms"), std::string::npos) << r.output;
+    r = facecapd({"--board", b.path, "--set", "sessions.min_free_mib=-1", "--check-config"});
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.output.find("sessions.min_free_mib"), std::string::npos) << r.output;
     r = facecapd({"--board", b.path, "--frame-queue", "0"});
     EXPECT_NE(r.exit_code, 0);
     EXPECT_NE(r.output.find("frame-queue"), std::string::npos) << r.output;
