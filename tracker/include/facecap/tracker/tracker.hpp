@@ -35,7 +35,7 @@ struct TrackerConfig {
     int max_halvings = 3;     // k = 1, 2, 3
     // Stopping rule (docs/tracker.md): also stop after an accepted step that lowered the error e by less
     // than this fraction of e (0: only when every halving fails or after max_iterations, as in the thesis).
-    double min_improvement = 0;
+    double min_improvement = 0.002;
     // Loss: the relative residual ||r||^2 above lost_factor x the view's training residual (mean of the
     // training images at their fitted parameters), or the face leaving the frame.
     double lost_factor = 30.0;
