@@ -130,8 +130,15 @@ int run(Options o) {
         guarded(res, [&] { send_json(res, st.train_status()); });
     });
     svr.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
-        if (res.status == 404 && res.body.empty())
+        if (!res.body.empty()) return;
+        if (res.status == 404)
             send_json(res, {{"error", "no such page or API: " + req.path}}, 404);
+        else
+            send_json(res,
+                      {{"error",
+                        "HTTP " + std::to_string(res.status) + " for " + req.method + " " + req.path +
+                            " (the request was refused by the HTTP layer; a POST needs a Content-Length)"}},
+                      res.status);
     });
 
     const int port = o.port == 0 ? svr.bind_to_any_port("127.0.0.1")
