@@ -238,8 +238,11 @@ TEST_F(Facecapd, VirtualTimeRunEndsByItselfAndMatchesFacecapTrack) {
     EXPECT_LE(number(s, "error_mean"), number(s, "error_max"));
     EXPECT_NE(s.find("\"udp\": {\"sent\": 100, \"lost\": 0}"), std::string::npos) << s;
 
-    // Every packet arrived, in order, valid, tracking, for session 1.
-    std::this_thread::sleep_for(200ms);
+    // Every packet arrived, in order, valid, tracking, for session 1. The datagrams are in the socket buffer
+    // by now; on a loaded machine the receiver thread may still be draining it, so wait for it (bounded).
+    for (auto deadline = std::chrono::steady_clock::now() + 20s;
+         udp.packets().size() < 100u && std::chrono::steady_clock::now() < deadline;)
+        std::this_thread::sleep_for(20ms);
     const auto packets = udp.packets();
     EXPECT_EQ(udp.bad(), 0);
     ASSERT_EQ(packets.size(), 100u);
