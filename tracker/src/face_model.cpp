@@ -9,7 +9,7 @@
 #include <Eigen/Geometry>
 
 #include "facecap/tracker/error.hpp"
-#include "facecap/tracker/internal/det_math.hpp"
+#include "facecap/tracker/internal/det_projection.hpp"
 
 namespace facecap::tracker {
 
@@ -176,36 +176,20 @@ Eigen::Matrix2Xd project_pinhole_params(const Eigen::Matrix3Xd& g, const Pose& p
 
 void project_deterministic_pinhole(const ShapedModel& shaped, const Eigen::VectorXd& p, const PinholeCamera& cam,
                                    Eigen::Matrix2Xd& out) {
-    double sx, cx, sy, cy, sz, cz;
-    internal::det_sincos_deg(p[0], sx, cx);
-    internal::det_sincos_deg(p[1], sy, cy);
-    internal::det_sincos_deg(p[2], sz, cz);
-    // The three rows of M Rx Ry Rz with M = diag(1, -1, -1), written out (rows 0 and 1 as
-    // project_deterministic).
-    const double r00 = cy * cz, r01 = -cy * sz, r02 = sy;
-    const double r10 = -(sx * sy * cz + cx * sz), r11 = -(-sx * sy * sz + cx * cz), r12 = -(-sx * cy);
-    const double r20 = -(sx * sz - cx * sy * cz), r21 = -(sx * cz + cx * sy * sz), r22 = -(cx * cy);
+    const internal::DetRotation r = internal::det_mirrored_rotation(p);
     const double s = p[3], tx = p[4] - cam.cx, ty = p[5] - cam.cy;
     const double s_y = s * (cam.fy / cam.fx), s_z = s / cam.fx;
-    const Eigen::Matrix3Xd& base = shaped.base();
-    const int n = static_cast<int>(base.cols());
-    const int k = static_cast<int>(p.size()) - FaceParams::kPoseDims;
+    const int n = static_cast<int>(shaped.base().cols());
     for (int i = 0; i < n; ++i) {
-        double x = base(0, i), y = base(1, i), z = base(2, i);
-        for (int a = 0; a < k; ++a) {
-            const double al = p[FaceParams::kPoseDims + a];
-            const Eigen::Matrix3Xd& col = shaped.au_column(a);
-            x += al * col(0, i);
-            y += al * col(1, i);
-            z += al * col(2, i);
-        }
-        const double w = 1.0 + s_z * (r20 * x + r21 * y + r22 * z);
+        double x, y, z;
+        internal::det_deformed_vertex(shaped, p, i, x, y, z);
+        const double w = 1.0 + s_z * (r.r20 * x + r.r21 * y + r.r22 * z);
         if (!(w > kMinPinholeDepth)) {
             out(0, i) = out(1, i) = kBehindCameraPx;
             continue;
         }
-        out(0, i) = cam.cx + (tx + s * (r00 * x + r01 * y + r02 * z)) / w;
-        out(1, i) = cam.cy + (ty + s_y * (r10 * x + r11 * y + r12 * z)) / w;
+        out(0, i) = cam.cx + (tx + s * (r.r00 * x + r.r01 * y + r.r02 * z)) / w;
+        out(1, i) = cam.cy + (ty + s_y * (r.r10 * x + r.r11 * y + r.r12 * z)) / w;
     }
 }
 

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <limits>
 
-#include "facecap/tracker/internal/det_math.hpp"
+#include "facecap/tracker/internal/det_projection.hpp"
 
 namespace facecap::tracker {
 
@@ -230,28 +230,14 @@ TrackResult Tracker::recover(const cv::Mat& frame) {
 
 void project_deterministic(const ShapedModel& shaped, const Eigen::VectorXd& p, Eigen::Matrix2Xd& out) {
     if (const PinholeCamera* cam = shaped.camera()) return project_deterministic_pinhole(shaped, p, *cam, out);
-    double sx, cx, sy, cy, sz, cz;
-    internal::det_sincos_deg(p[0], sx, cx);
-    internal::det_sincos_deg(p[1], sy, cy);
-    internal::det_sincos_deg(p[2], sz, cz);
-    // Rows 0 and 1 of M Rx Ry Rz with M = diag(1, -1, -1), written out.
-    const double r00 = cy * cz, r01 = -cy * sz, r02 = sy;
-    const double r10 = -(sx * sy * cz + cx * sz), r11 = -(-sx * sy * sz + cx * cz), r12 = -(-sx * cy);
+    const internal::DetRotation r = internal::det_mirrored_rotation(p);
     const double s = p[3], tx = p[4], ty = p[5];
-    const Eigen::Matrix3Xd& base = shaped.base();
-    const int n = static_cast<int>(base.cols());
-    const int k = static_cast<int>(p.size()) - FaceParams::kPoseDims;
+    const int n = static_cast<int>(shaped.base().cols());
     for (int i = 0; i < n; ++i) {
-        double x = base(0, i), y = base(1, i), z = base(2, i);
-        for (int a = 0; a < k; ++a) {
-            const double al = p[FaceParams::kPoseDims + a];
-            const Eigen::Matrix3Xd& col = shaped.au_column(a);
-            x += al * col(0, i);
-            y += al * col(1, i);
-            z += al * col(2, i);
-        }
-        out(0, i) = s * (r00 * x + r01 * y + r02 * z) + tx;
-        out(1, i) = s * (r10 * x + r11 * y + r12 * z) + ty;
+        double x, y, z;
+        internal::det_deformed_vertex(shaped, p, i, x, y, z);
+        out(0, i) = s * (r.r00 * x + r.r01 * y + r.r02 * z) + tx;
+        out(1, i) = s * (r.r10 * x + r.r11 * y + r.r12 * z) + ty;
     }
 }
 
