@@ -31,8 +31,8 @@ inline DetRotation det_mirrored_rotation(const Eigen::VectorXd& p) {
 }
 
 // Model vertex i deformed by the parameter vector's AUs (base + sum alpha_a A_a, summed in AU order).
-inline void det_deformed_vertex(const ShapedModel& shaped, const Eigen::VectorXd& p, int i, double& x, double& y,
-                                double& z) {
+inline void det_deformed_vertex(const ShapedModel& shaped, const Eigen::VectorXd& p, int i, double& x,
+                                double& y, double& z) {
     const Eigen::Matrix3Xd& base = shaped.base();
     x = base(0, i), y = base(1, i), z = base(2, i);
     const int k = static_cast<int>(p.size()) - FaceParams::kPoseDims;
