@@ -60,6 +60,13 @@ for (const d of [`${seq}/images`, `${seq}/points`, `${work}/adapt/images`, `${wo
   fs.mkdirSync(d, { recursive: true });
 // Frames 0, 40, 80, 120 pre-fitted by `facecap adapt` (as a first pass would leave them); frame 160 without
 // a fit; frame 200 a truncated JPEG; a blank (uniform grey) frame.
+// Screenshots for docs/ never show the data's frames (the Talking Face terms forbid redistribution): the
+// frame image is hidden while the page is captured; wireframe, points and controls stay.
+const shot = async (page, name, opts = {}) => {
+  await page.evaluate(() => { document.getElementById('frame').style.visibility = 'hidden'; });
+  await page.screenshot({ path: `${shots}/${name}`, ...opts });
+  await page.evaluate(() => { document.getElementById('frame').style.visibility = ''; });
+};
 const pre = [0, 40, 80, 120], fresh = 160, corrupt = 200;
 for (const i of [...pre, fresh, corrupt]) {
   fs.symlinkSync(`${tf}/points/${stem(i)}.pts`, `${seq}/points/${stem(i)}.pts`);
@@ -136,7 +143,7 @@ try {
   check((await page.textContent('#frame-label')).includes(stem(0)), 'the page shows the first frame');
   check(await page.locator('#handles circle').count() === names.length, `${names.length} draggable semantic points drawn`);
   check((await page.getAttribute('#mesh', 'd')).split('M').length > 200, 'the wireframe is drawn');
-  await page.screenshot({ path: `${shots}/studio-frame.png` });
+  await shot(page, 'studio-frame.png');
 
   // Accept the pre-fitted frames (a, n), save (s): the baseline fit error of frame 0.
   for (let k = 0; k < pre.length; ++k) {
@@ -168,7 +175,7 @@ try {
   const rows = await page.locator('#residuals tr').count();
   check(rows === 1 + pre.length, `a residual row per training frame (${rows - 1})`);
   check(fs.existsSync(`${fit}/tf_actor.fcm`), 'the model bundle was written into the fit folder');
-  await page.screenshot({ path: `${shots}/studio-train.png`, fullPage: true });
+  await shot(page, 'studio-train.png', { fullPage: true });
 
   // Frame 0: drag the chin 30 px down (away from the truth), raise an AU slider, save.
   for (let k = 0; k < pre.length; ++k) await key('p');
@@ -197,7 +204,7 @@ try {
   await idle();
   const sliderValue = parseFloat(await slider.inputValue());
   check((await page.getAttribute('#mesh', 'd')) !== meshBefore, `the mesh follows the ${au.key} slider (${sliderValue})`);
-  await page.screenshot({ path: `${shots}/studio-edit.png` });
+  await shot(page, 'studio-edit.png');
   await key('s');
   const pts0 = readPts(`${fit}/${stem(0)}.pts`);
   check(pts0.length === 68, '.pts holds the 68-point FGNet layout');
@@ -228,7 +235,7 @@ try {
     await idle();
   }
   await key('a');
-  await page.screenshot({ path: `${shots}/studio-placed.png` });
+  await shot(page, 'studio-placed.png');
   await key('s');
   const ptsF = readPts(`${fit}/${stem(fresh)}.pts`);
   for (const name of moves) {
@@ -246,7 +253,7 @@ try {
   check((await page.textContent('#frame-label')).includes(stem(corrupt)), 'at the corrupt frame');
   const shown = await page.textContent('#error');
   check(/franck_00200\.jpg/.test(shown) && !(await page.isHidden('#error')), `corrupt frame reported in the page: "${shown}"`);
-  await page.screenshot({ path: `${shots}/studio-corrupt.png` });
+  await shot(page, 'studio-corrupt.png');
   let r = await post(`api/frame/0/fit`, '{"targets": [1, 2');
   check(r.status === 400 && (await r.json()).error.includes('malformed JSON'), 'malformed JSON: 400 with a message');
   r = await post(`api/frame/0/params`, JSON.stringify({ params: { rx: 'x' } }));
@@ -274,7 +281,7 @@ try {
   await idle();
   const blank = await page.textContent('#message');
   check(blank.includes('automatic first fit failed') && !(await page.isHidden('#message')), `blank frame: "${blank}"`);
-  await page.screenshot({ path: `${shots}/studio-unfitted.png` });
+  await shot(page, 'studio-unfitted.png');
   // Dragging the frame (not a point) moves the whole mesh.
   const blankIdx = frameIndex('zz_blank');
   const p0 = (await getJson(`api/frame/${blankIdx}`)).params;

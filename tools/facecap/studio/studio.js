@@ -360,7 +360,7 @@ function showTrain(t) {
   tab.appendChild(head);
   for (const r of t.residuals) {
     const tr = document.createElement('tr');
-    for (const v of [r.stem, r.view.toFixed(0), r.residual.toFixed(4), r.relative.toFixed(3)]) {
+    for (const v of [r.stem, r.view.toFixed(0), r.residual.toExponential(2), r.relative.toFixed(3)]) {
       const td = document.createElement('td');
       td.textContent = v;
       tr.appendChild(td);
