@@ -58,18 +58,27 @@ std::string AuSelection::to_string(const CandideModel& model) const {
 }
 
 Eigen::VectorXd FaceParams::to_vector() const {
-    Eigen::VectorXd p(dims());
-    p << pose.rx, pose.ry, pose.rz, pose.scale, pose.tx, pose.ty,
-        Eigen::Map<const Eigen::VectorXd>(alpha.data(), static_cast<Eigen::Index>(alpha.size()));
+    Eigen::VectorXd p;
+    to_vector(p);
     return p;
 }
 
+void FaceParams::to_vector(Eigen::VectorXd& p) const {
+    p.resize(dims());
+    p << pose.rx, pose.ry, pose.rz, pose.scale, pose.tx, pose.ty,
+        Eigen::Map<const Eigen::VectorXd>(alpha.data(), static_cast<Eigen::Index>(alpha.size()));
+}
+
 FaceParams FaceParams::from_vector(const Eigen::VectorXd& p) {
-    if (p.size() < kPoseDims) throw std::invalid_argument("parameter vector shorter than the pose");
     FaceParams f;
-    f.pose = {p[0], p[1], p[2], p[3], p[4], p[5]};
-    f.alpha.assign(p.data() + kPoseDims, p.data() + p.size());
+    f.assign(p);
     return f;
+}
+
+void FaceParams::assign(const Eigen::VectorXd& p) {
+    if (p.size() < kPoseDims) throw std::invalid_argument("parameter vector shorter than the pose");
+    pose = {p[0], p[1], p[2], p[3], p[4], p[5]};
+    alpha.assign(p.data() + kPoseDims, p.data() + p.size());
 }
 
 namespace {

@@ -67,26 +67,6 @@ double Tracker::evaluate(const cv::Mat& frame, int view, const Eigen::VectorXd& 
     return e;
 }
 
-namespace {
-
-// p -> params without reallocating params.alpha when its size already matches.
-void params_from_vector(const Eigen::VectorXd& p, FaceParams& out) {
-    out.pose = {p[0], p[1], p[2], p[3], p[4], p[5]};
-    out.alpha.resize(static_cast<std::size_t>(p.size() - FaceParams::kPoseDims));
-    for (std::size_t a = 0; a < out.alpha.size(); ++a)
-        out.alpha[a] = p[FaceParams::kPoseDims + static_cast<Eigen::Index>(a)];
-}
-
-void params_to_vector(const FaceParams& f, Eigen::VectorXd& p) {
-    p.resize(f.dims());
-    p[0] = f.pose.rx, p[1] = f.pose.ry, p[2] = f.pose.rz;
-    p[3] = f.pose.scale, p[4] = f.pose.tx, p[5] = f.pose.ty;
-    for (std::size_t a = 0; a < f.alpha.size(); ++a)
-        p[FaceParams::kPoseDims + static_cast<Eigen::Index>(a)] = f.alpha[a];
-}
-
-}  // namespace
-
 TrackResult Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view) {
     TrackResult res;
     fit(frame, start, view, res);
@@ -96,7 +76,7 @@ TrackResult Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view
 void Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view, TrackResult& res) {
     Eigen::VectorXd& p = fit_p_;
     Eigen::VectorXd &dp = fit_dp_, &dp2 = fit_dp2_, &cand = fit_cand_;
-    params_to_vector(start, p);  // before res is written: start may be res.params
+    start.to_vector(p);  // before res is written: start may be res.params
     dp.resize(p.size()), dp2.resize(p.size()), cand.resize(p.size());
     res.state = TrackState::Tracking;
     res.view = view;
@@ -126,7 +106,7 @@ void Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view, Track
         ++res.iterations;
         if (small_step || dp.isZero(0)) break;
     }
-    params_from_vector(p, res.params);
+    res.params.assign(p);
     res.residual = e;
     const double cx = bundle_.views[static_cast<std::size_t>(view)].cx;
     res.relative = e / (cx * train_residual_[static_cast<std::size_t>(view)]);

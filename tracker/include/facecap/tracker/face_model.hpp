@@ -56,6 +56,9 @@ struct FaceParams {
     int dims() const { return kPoseDims + static_cast<int>(alpha.size()); }
     Eigen::VectorXd to_vector() const;
     static FaceParams from_vector(const Eigen::VectorXd& p);
+    // In place: reuse `out`'s / this object's storage when the sizes already match (no allocation per frame).
+    void to_vector(Eigen::VectorXd& out) const;
+    void assign(const Eigen::VectorXd& p);
 };
 
 // A pinhole camera (OpenCV/Bouguet intrinsics, pixels) for a head-mounted camera 10-20 cm from the face.
