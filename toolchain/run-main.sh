@@ -6,13 +6,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 root="$(pwd)"
 
-stage() {
-  local name="$1"; shift
-  local t0=$SECONDS
-  echo "==== [$(date +%H:%M:%S)] stage: $name"
-  "$@"
-  echo "==== [$(date +%H:%M:%S)] stage: $name done in $((SECONDS - t0)) s"
-}
+source toolchain/stage.sh
 
 export FACECAP_DATA="${FACECAP_DATA:-$(cd .. && pwd)/shared/data}"
 if [ ! -f "$FACECAP_DATA/talking_face/images/franck_00000.jpg" ]; then

@@ -6,13 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-stage() {
-  local name="$1"; shift
-  local t0=$SECONDS
-  echo "==== [$(date +%H:%M:%S)] stage: $name"
-  "$@"
-  echo "==== [$(date +%H:%M:%S)] stage: $name done in $((SECONDS - t0)) s"
-}
+source toolchain/stage.sh
 
 export FACECAP_DATA="${FACECAP_DATA:-$(cd .. && pwd)/shared/data}"
 # Where the shared data exists, tests that need it must run: a missing file is then a failure, not a skip.
