@@ -111,23 +111,37 @@ void write_frames(const fs::path& dir, int n) {
     }
 }
 
+// The sim board of these tests: frames 0..n-1 (write_frames) from a sim camera paced by a virtual clock at
+// 25 fps, and the sim GPIO running `script` on the same clock.
+struct SimRig {
+    SimRig(const test::TempDir& tmp, int frames, const std::string& script)
+        : clock(1'000'000'000, 1'717'236'000'000'000'000LL, true) {
+        write_frames(fs::path(tmp.path()) / "frames", frames);
+        hal::CameraOptions co;
+        co.device = (fs::path(tmp.path()) / "frames").string();
+        co.clock = &clock;
+        co.pacing = hal::SimPacing::clock;
+        camera = hal::create_camera("sim", co);
+        hal::CameraConfig cc;
+        cc.fps = 25;
+        cc.buffer_count = 4;
+        camera->configure(cc);
+        hal::GpioOptions go;
+        go.clock = &clock;
+        go.sim_script = script;
+        gpio = hal::make_sim_gpio(go);
+    }
+    hal::VirtualClock clock;
+    std::unique_ptr<hal::Camera> camera;
+    std::unique_ptr<hal::SimGpio> gpio;
+};
+
 PipelineRun run_pipeline(const test::TempDir& tmp, int frames, FrameQueue::Overflow overflow,
                          std::chrono::milliseconds delay, const std::string& record = "none") {
-    write_frames(fs::path(tmp.path()) / "frames", frames);
-    hal::VirtualClock clock(1'000'000'000, 1'717'236'000'000'000'000LL, true);
-    hal::CameraOptions co;
-    co.device = (fs::path(tmp.path()) / "frames").string();
-    co.clock = &clock;
-    co.pacing = hal::SimPacing::clock;
-    auto camera = hal::create_camera("sim", co);
-    hal::CameraConfig cc;
-    cc.fps = 25;
-    cc.buffer_count = 4;
-    camera->configure(cc);
-    hal::GpioOptions go;
-    go.clock = &clock;
-    go.sim_script = "start@frame:0, stop@end";
-    auto gpio = hal::make_sim_gpio(go);
+    SimRig rig(tmp, frames, "start@frame:0, stop@end");
+    auto& clock = rig.clock;
+    auto& camera = rig.camera;
+    auto& gpio = rig.gpio;
 
     ControllerOptions ko;
     ko.sessions_root = fs::path(tmp.path()) / "sessions";
@@ -295,21 +309,10 @@ struct TrainingRun {
 // space seam is `free_bytes` (guard: 64 MiB).
 TrainingRun run_training(const test::TempDir& tmp, int frames, const std::string& script,
                          std::function<std::uint64_t(const fs::path&)> free_bytes = {}) {
-    write_frames(fs::path(tmp.path()) / "frames", frames);
-    hal::VirtualClock clock(1'000'000'000, 1'717'236'000'000'000'000LL, true);
-    hal::CameraOptions co;
-    co.device = (fs::path(tmp.path()) / "frames").string();
-    co.clock = &clock;
-    co.pacing = hal::SimPacing::clock;
-    auto camera = hal::create_camera("sim", co);
-    hal::CameraConfig cc;
-    cc.fps = 25;
-    cc.buffer_count = 4;
-    camera->configure(cc);
-    hal::GpioOptions go;
-    go.clock = &clock;
-    go.sim_script = script;
-    auto gpio = hal::make_sim_gpio(go);
+    SimRig rig(tmp, frames, script);
+    auto& clock = rig.clock;
+    auto& camera = rig.camera;
+    auto& gpio = rig.gpio;
     ControllerOptions ko;
     ko.sessions_root = fs::path(tmp.path()) / "sessions";
     ko.unit = "test";
