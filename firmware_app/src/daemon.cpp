@@ -303,6 +303,10 @@ int run_daemon(const DaemonArgs& args) {
     // Transports, each on its own sender thread.
     std::vector<std::unique_ptr<downstream::SenderThread>> senders;
     std::vector<SenderRef> sender_refs;
+    // Lossless replay runs faster than real time: the TCP and UDP senders then wait (bounded) for room rather
+    // than drop, as the frame queue does; RTU keeps its rate rule (it sends the newest by design).
+    downstream::SenderConfig unpaced;
+    if (cfg.replay) unpaced.full_wait = std::chrono::milliseconds(1000);
     try {
         const board::BoardConfig& b = cfg.board;
         if (b.boolean("downstream.modbus.enabled")) {
@@ -313,7 +317,7 @@ int run_daemon(const DaemonArgs& args) {
             m.base_register = static_cast<int>(b.integer("downstream.modbus.base"));
             m.response_timeout = std::chrono::milliseconds(b.integer("downstream.modbus.timeout_ms"));
             senders.push_back(
-                std::make_unique<downstream::SenderThread>(std::make_unique<downstream::ModbusTcpClient>(m)));
+                std::make_unique<downstream::SenderThread>(std::make_unique<downstream::ModbusTcpClient>(m), unpaced));
             sender_refs.push_back({"modbus_tcp", senders.back().get()});
         }
         if (b.boolean("downstream.rtu.enabled")) {
@@ -334,7 +338,7 @@ int run_daemon(const DaemonArgs& args) {
             u.host = b.text("downstream.udp.host");
             u.port = static_cast<int>(b.integer("downstream.udp.port"));
             senders.push_back(
-                std::make_unique<downstream::SenderThread>(std::make_unique<downstream::UdpSender>(u)));
+                std::make_unique<downstream::SenderThread>(std::make_unique<downstream::UdpSender>(u), unpaced));
             sender_refs.push_back({"udp", senders.back().get()});
         }
     } catch (const std::exception& e) {

@@ -159,6 +159,54 @@ TEST(DownstreamSender, FullQueueDropsTheOldest) {
     expect_counts_add_up(sender.stats());
 }
 
+TEST(DownstreamSender, FullWaitMakesASlowPeerLosslessForAReplay) {
+    // Replay mode: the producer outruns the peer; every packet still arrives, in order, none lost.
+    auto script = std::make_shared<Script>();
+    script->allowed_sends = 0;
+    ds::SenderConfig config;
+    config.queue_capacity = 4;
+    config.full_wait = 30s;
+    ds::SenderThread sender(std::make_unique<ScriptedTransport>(script), config);
+    constexpr std::uint64_t kOffers = 200;
+    auto producer = std::async(std::launch::async, [&] {
+        for (std::uint64_t i = 0; i < kOffers; ++i) EXPECT_TRUE(sender.offer(make_packet(i)));
+    });
+    // Release the peer one send at a time while the producer waits on the full queue.
+    for (int n = 1; n <= static_cast<int>(kOffers); ++n) {
+        ASSERT_TRUE(script->wait_sends_entered(n, 10s)) << "send " << n;
+        script->allow(n);
+    }
+    ASSERT_EQ(producer.wait_for(30s), std::future_status::ready);
+    sender.stop();
+    std::vector<std::uint64_t> expected(kOffers);
+    for (std::uint64_t i = 0; i < kOffers; ++i) expected[i] = i;
+    EXPECT_EQ(delivered(*script), expected);
+    const auto s = sender.stats();
+    EXPECT_EQ(s.lost, 0u);
+    expect_counts_add_up(s);
+}
+
+TEST(DownstreamSender, FullWaitIsBoundedThenDropsTheOldest) {
+    auto script = std::make_shared<Script>();
+    script->allowed_sends = 0;  // stuck peer
+    ds::SenderConfig config;
+    config.queue_capacity = 4;
+    config.full_wait = 50ms;
+    ds::SenderThread sender(std::make_unique<ScriptedTransport>(script), config);
+    sender.offer(make_packet(0));
+    ASSERT_TRUE(script->wait_sends_entered(1, 5s));
+    for (std::uint64_t i = 1; i <= 4; ++i) EXPECT_TRUE(sender.offer(make_packet(i)));
+    EXPECT_EQ(sender.stats().lost, 0u);
+    const auto started = Clock::now();
+    EXPECT_TRUE(sender.offer(make_packet(5)));  // waits for room, none comes, drops packet 1
+    EXPECT_GE(Clock::now() - started, 50ms);
+    EXPECT_EQ(sender.stats().lost, 1u);
+    script->open_gate();
+    sender.stop();
+    EXPECT_EQ(delivered(*script), (std::vector<std::uint64_t>{0, 2, 3, 4, 5}));
+    expect_counts_add_up(sender.stats());
+}
+
 TEST(DownstreamSender, RateLimitSendsTheNewestAndCountsTheRestDecimated) {
     auto script = std::make_shared<Script>();
     script->allowed_sends = 0;
@@ -293,6 +341,10 @@ TEST(DownstreamSender, RejectsBadConfiguration) {
     EXPECT_THROW(ds::SenderThread(std::make_unique<ScriptedTransport>(script), zero_queue),
                  std::invalid_argument);
     EXPECT_THROW(ds::SenderThread(nullptr), std::invalid_argument);
+    ds::SenderConfig negative_wait;
+    negative_wait.full_wait = std::chrono::milliseconds(-1);
+    EXPECT_THROW(ds::SenderThread(std::make_unique<ScriptedTransport>(script), negative_wait),
+                 std::invalid_argument);
 }
 
 TEST(DownstreamSender, StatsAsJson) {

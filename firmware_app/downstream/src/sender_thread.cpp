@@ -48,6 +48,7 @@ SenderConfig checked(SenderConfig config) {
     if (config.queue_capacity == 0)
         throw std::invalid_argument("SenderConfig: queue_capacity must be at least 1");
     if (!(config.max_rate_hz >= 0)) throw std::invalid_argument("SenderConfig: max_rate_hz must be >= 0");
+    if (config.full_wait.count() < 0) throw std::invalid_argument("SenderConfig: full_wait must be >= 0");
     if (config.backoff_max < config.backoff_initial)
         throw std::invalid_argument("SenderConfig: backoff_max is below backoff_initial");
     return config;
@@ -78,13 +79,19 @@ bool SenderThread::offer(const ParamPacket& packet) {
 
 bool SenderThread::offer_encoded(std::span<const std::uint8_t> bytes) {
     {
-        std::lock_guard lock(mu_);
+        std::unique_lock lock(mu_);
         ++stats_.offered;
         if (stopping_ || bytes.size() != kPacketSize) {
             ++stats_.lost;
             return false;
         }
         const std::size_t capacity = ring_.size();
+        if (count_ == capacity && config_.full_wait.count() > 0)
+            room_cv_.wait_for(lock, config_.full_wait, [&] { return stopping_ || count_ < capacity; });
+        if (stopping_) {
+            ++stats_.lost;
+            return false;
+        }
         if (count_ == capacity) {  // full: the oldest makes room
             head_ = (head_ + 1) % capacity;
             --count_;
@@ -107,6 +114,7 @@ void SenderThread::stop() {
         }
     }
     cv_.notify_all();
+    room_cv_.notify_all();
     if (thread_.joinable()) thread_.join();
 }
 
@@ -181,6 +189,7 @@ void SenderThread::run() {
         }
         std::memcpy(buffer.data(), ring_[index].data(), kPacketSize);
         lock.unlock();
+        room_cv_.notify_all();
 
         const auto started = Clock::now();
         const bool ok = transport_->send(buffer);

@@ -25,6 +25,9 @@ struct SenderConfig {
     std::chrono::milliseconds backoff_initial{100};  // delay after the first failed connect
     std::chrono::milliseconds backoff_max{5000};     // doubling stops here
     std::chrono::milliseconds drain_timeout{1000};   // stop() keeps sending queued packets this long at most
+    // 0 (live): a full queue drops its oldest at once. > 0 (lossless replay, where frames come faster than
+    // real time): offer() first waits this long for the sender to make room, then drops the oldest.
+    std::chrono::milliseconds full_wait{0};
 };
 
 // Counters of one transport. After stop(): offered == sent + lost + decimated.
@@ -58,7 +61,8 @@ class SenderThread {
     SenderThread& operator=(const SenderThread&) = delete;
 
     // Never blocks on I/O: encodes, copies into the queue under a mutex held only for that copy, wakes the
-    // sender. Returns false (and counts the packet lost) only after stop(). No allocation.
+    // sender (with full_wait > 0 a full queue first waits at most full_wait for room). Returns false (and
+    // counts the packet lost) only after stop(). No allocation.
     bool offer(const ParamPacket& packet);
     // Same for an image already made by encode()/encode_into() (encode once, offer to every transport).
     // Images of another size are refused (false, counted lost).
@@ -80,7 +84,8 @@ class SenderThread {
     const std::string name_;
 
     mutable std::mutex mu_;
-    std::condition_variable cv_;
+    std::condition_variable cv_;       // the sender: a packet is queued, or stop
+    std::condition_variable room_cv_;  // offer() under full_wait: a slot was freed, or stop
     std::vector<Image> ring_;  // capacity queue_capacity, preallocated
     std::size_t head_ = 0, count_ = 0;
     bool stopping_ = false;
