@@ -1,6 +1,7 @@
 // AAA iteration loop, view choice, loss detection and multi-start recovery, shared by both implementations.
 #include "facecap/tracker/tracker.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -89,6 +90,9 @@ void Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view, Track
         double step = 1.0;
         for (int k = 0; k <= config_.max_halvings; ++k, step *= 0.5) {
             cand = p + step * dp;
+            if (config_.au_limit > 0)
+                for (Eigen::Index j = FaceParams::kPoseDims; j < cand.size(); ++j)
+                    cand[j] = std::clamp(cand[j], -config_.au_limit, config_.au_limit);
             int oof2 = 0;
             const double e2 = evaluate(frame, view, cand, dp2, &oof2);
             ++res.evaluations;

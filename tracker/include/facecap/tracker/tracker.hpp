@@ -48,6 +48,9 @@ struct TrackerConfig {
     std::optional<PinholeCamera> camera;
     double head_mm_per_unit = 90;  // the model's size: millimetres per CANDIDE unit (only for the 3D pose)
     ViewPolicy view_policy = ViewPolicy::Overlap;  // measured better on the synthetic yaw sweep (docs/accuracy.md)
+    // > 0: every AU is kept in [-au_limit, au_limit] during the fit (a prior for faces the appearance model
+    // explains badly, docs/accuracy.md "Synthetic sequences"); 0 = no limit (the thesis).
+    double au_limit = 0;
 };
 
 struct TrackResult {
