@@ -210,8 +210,7 @@ class BaselineTracker final : public ft::Tracker {
     void project_impl(const Eigen::VectorXd& p, Eigen::Matrix2Xd& out) override {
         out = shaped_.project(ft::FaceParams::from_vector(p));
     }
-    double evaluate_impl(const cv::Mat& frame, int view, const Eigen::VectorXd& p, Eigen::VectorXd& dp,
-                         int& out_of_frame) override {
+    double error_impl(const cv::Mat& frame, int view, const Eigen::VectorXd& p, int& out_of_frame) override {
         const ft::ViewModel& v = bundle_.views[static_cast<std::size_t>(view)];
         project_impl(p, verts_);
         // The loss rule's out-of-frame count, estimated from the vertices (a conventional tracker has no
@@ -224,20 +223,27 @@ class BaselineTracker final : public ft::Tracker {
         }
         out_of_frame = static_cast<int>(static_cast<long>(outside) * v.lut.pixel_count() / verts_.cols());
         warps_[static_cast<std::size_t>(view)].warp(frame, verts_, j_);
-        if (!ft::normalize_texture(j_)) {
-            dp.setZero(p.size());
-            return std::numeric_limits<double>::infinity();
-        }
+        last_view_ = -1;
+        if (!ft::normalize_texture(j_)) return std::numeric_limits<double>::infinity();
         const double e = baseline_error(v.texture, j_, d_, c_, r_);
-        u_.noalias() = v.update * r_;
-        dp = u_.cast<double>();
+        last_view_ = view;
         return v.cx * e;
+    }
+    // Like the product trackers, the update only for accepted steps (equal work).
+    void update_impl(Eigen::VectorXd& dp) override {
+        if (last_view_ < 0) {
+            dp.setZero();
+            return;
+        }
+        u_.noalias() = bundle_.views[static_cast<std::size_t>(last_view_)].update * r_;
+        dp = u_.cast<double>();
     }
 
   private:
     std::vector<BaselineWarp> warps_;
     Eigen::Matrix2Xd verts_;
     Eigen::VectorXf j_, d_, c_, r_, u_;
+    int last_view_ = -1;
 };
 
 }  // namespace

@@ -7,8 +7,10 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <new>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -196,8 +198,9 @@ TEST(TrackerAlloc, PackedKernelsAgree) {
     }
 }
 
-// The tracker's span warp (scalar and, on x86-64, SSE2 sampler) gives warp_fixed's samples and out-of-frame
-// count exactly, inside the frame and across its borders.
+// The tracker's span warp (scalar and, on x86-64, SSE2 sampler, with and without the SpanWarpPlan fast path)
+// gives warp_fixed's samples and out-of-frame count exactly, inside the frame, across its borders and where
+// the fast path ends.
 TEST(TrackerAlloc, SpanWarpMatchesWarpFixed) {
     REQUIRE_TF();
     const auto& b = talking_face_training().bundle;
@@ -205,23 +208,36 @@ TEST(TrackerAlloc, SpanWarpMatchesWarpFixed) {
     ft::ShapedModel shaped(b.model, b.base(), b.selection);
     const std::size_t n = static_cast<std::size_t>(lut.pixel_count());
     // One sentinel past the pixels: the span warp writes exactly pixel_count() samples.
-    std::vector<std::int16_t> ref(n), got(n + 1), got_simd(n + 1);
-    int checked = 0, crossing = 0;
+    std::vector<std::int16_t> ref(n), got(n + 1), got_simd(n + 1), got_plan(n + 1);
+    const fi::SpanWarpPlan plan = fi::SpanWarpPlan::build(lut);
+    EXPECT_TRUE(plan.usable);
+    int checked = 0, crossing = 0, covered = 0;
+    // Returns whether the plan's fast test held (all spans inside without a per-span test).
     const auto compare = [&](const cv::Mat& img, const ft::FaceParams& p, const char* what) {
         const auto q16 = ft::vertices_to_q16(shaped.project(p));
         const ft::WarpResult a = ft::warp_fixed(img, q16, lut, ref.data(), nullptr, ft::WarpKernel::Scalar);
-        got[n] = got_simd[n] = 12345;
+        got[n] = got_simd[n] = got_plan[n] = 12345;
         const ft::WarpResult c = fi::warp_fixed_spans(img, q16, lut, got.data(), false);
         const ft::WarpResult d = fi::warp_fixed_spans(img, q16, lut, got_simd.data(), true);
-        ASSERT_TRUE(a.ok() && c.ok() && d.ok());
+        const ft::WarpResult e = fi::warp_fixed_spans(img, q16, lut, got_plan.data(), true, &plan);
+        const bool covers = plan.covers(img, q16);
+        EXPECT_TRUE(a.ok() && c.ok() && d.ok() && e.ok()) << what;
         EXPECT_EQ(a.out_of_frame, c.out_of_frame) << what;
         EXPECT_EQ(a.out_of_frame, d.out_of_frame) << what;
+        EXPECT_EQ(a.out_of_frame, e.out_of_frame) << what;
         EXPECT_TRUE(std::equal(ref.begin(), ref.end(), got.begin())) << what;
         EXPECT_TRUE(std::equal(ref.begin(), ref.end(), got_simd.begin())) << what;
+        EXPECT_TRUE(std::equal(ref.begin(), ref.end(), got_plan.begin())) << what;
         EXPECT_EQ(got[n], 12345) << what;
         EXPECT_EQ(got_simd[n], 12345) << what;
+        EXPECT_EQ(got_plan[n], 12345) << what;
+        if (covers) {
+            EXPECT_EQ(a.out_of_frame, 0) << what;
+        }
         ++checked;
+        covered += covers ? 1 : 0;
         crossing += a.out_of_frame > 0 && a.out_of_frame < lut.pixel_count() ? 1 : 0;
+        return covers;
     };
     for (int frame : {0, 250}) {
         const cv::Mat img = talking_face_frame(frame);
@@ -249,6 +265,29 @@ TEST(TrackerAlloc, SpanWarpMatchesWarpFixed) {
         img.copyTo(wide(cv::Rect(0, 0, img.cols, img.rows)));
         compare(wide(cv::Rect(0, 0, img.cols, img.rows)), p0, "stride 33000");
     }
+    // Where the plan's fast path and the per-span test meet: move the face towards each border in sub-pixel
+    // steps until the fast test fails, and on until the face crosses the border.
+    int flips = 0;
+    const int grid_and_random = checked;
+    for (int frame : {0, 250}) {
+        const cv::Mat img = talking_face_frame(frame);
+        const ft::FaceParams p0 = landmark_start(b, frame);
+        constexpr std::pair<double, double> kDirections[] = {{1.0, 0.0}, {-1.0, 0.0}, {0.0, 1.0}, {0.0, -1.0}};
+        for (const auto& [ux, uy] : kDirections) {
+            bool was = true;
+            int after = -1;
+            for (int k = 0; k < 800 && after < 40; ++k) {
+                ft::FaceParams p = p0;
+                p.pose.tx += ux * 0.73 * k, p.pose.ty += uy * 0.73 * k, p.pose.rz += 0.01 * k;
+                const bool now = compare(img, p, "border scan");
+                if (was && !now) ++flips, after = 0;
+                if (after >= 0) ++after;
+                was = now;
+            }
+        }
+    }
+    EXPECT_GE(flips, 8) << "the scans never reached the end of the fast path";
+    EXPECT_GT(covered, 100) << "too few poses on the fast path";
     EXPECT_GT(crossing, 40) << "too few poses across the frame border to test the slow path";
     // Errors as warp_fixed reports them.
     for (bool simd : {false, true}) {
@@ -260,5 +299,9 @@ TEST(TrackerAlloc, SpanWarpMatchesWarpFixed) {
                       .status,
                   ft::WarpStatus::BadVertices);
     }
-    EXPECT_EQ(checked, 2 * (90 / 2 + 200 + 1));
+    EXPECT_EQ(grid_and_random, 2 * (90 / 2 + 200 + 1));
+    std::printf("span warp: %d poses, %d on the plan's fast path, %d across the border, %d fast-path ends "
+                "(plan: e = %.4f, rounding margin %d Q16)\n",
+                checked, covered, crossing, flips, static_cast<double>(plan.extrapolation_q30) / (1 << 30),
+                plan.margin_q16);
 }

@@ -1,6 +1,7 @@
 // Warp kernels: exactness on identity and linear images, fixed vs float bound, clamping, kernels, bad input.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -313,4 +314,27 @@ TEST(WarpSupport, PoseFromEyeCornersPutsTheCornersOnTheLandmarks) {
     const Eigen::Matrix2Xd v = ft::project_weak(ft::deform_full(model, {}, {}), p);
     EXPECT_LT((v.col(53) - right).norm(), 1e-6);
     EXPECT_LT((v.col(20) - left).norm(), 1e-6);
+}
+
+// vertices_to_q16 rounds like std::llround (half away from zero) on every value it can see: random values
+// over the whole clamp range, exact halves and quarters of a Q16 step, the clamp limits, and NaN.
+TEST(VerticesToQ16, RoundsLikeLlroundAndClampsNan) {
+    std::vector<double> v;
+    wt::Lcg rng(21);
+    for (int i = 0; i < 20000; ++i) v.push_back(rng.uniform(-ft::kMaxVertexPx, ft::kMaxVertexPx));
+    for (int k = -2000; k <= 2000; ++k) v.push_back(k / 131072.0);  // multiples of half a Q16 step
+    for (int k = -2000; k <= 2000; ++k) v.push_back(k / 262144.0 + 100.0);
+    v.insert(v.end(), {ft::kMaxVertexPx, -ft::kMaxVertexPx, 0.0, -0.0, 1e300, -1e300});
+    Eigen::Matrix2Xd m(2, static_cast<Eigen::Index>((v.size() + 1) / 2));
+    m.setZero();
+    std::copy(v.begin(), v.end(), m.data());
+    const auto q = ft::vertices_to_q16(m);
+    for (Eigen::Index i = 0; i < m.size(); ++i) {
+        const double c = std::clamp(m.data()[i], -ft::kMaxVertexPx, ft::kMaxVertexPx);
+        ASSERT_EQ(q[static_cast<std::size_t>(i)], static_cast<std::int32_t>(std::llround(c * 65536.0)))
+            << "value " << m.data()[i];
+    }
+    Eigen::Matrix2Xd nan(2, 1);
+    nan << std::numeric_limits<double>::quiet_NaN(), 1.0;
+    EXPECT_EQ(ft::vertices_to_q16(nan)[0], static_cast<std::int32_t>(std::llround(-ft::kMaxVertexPx * 65536.0)));
 }

@@ -31,7 +31,7 @@ FrameFit bounded_fit(Tracker& tracker, const cv::Mat& frame, const FaceParams& s
     Eigen::VectorXd p = start.to_vector();
     clamp_params(p, bounds);
     const int n = static_cast<int>(p.size());
-    Eigen::VectorXd dp(n), dp2(n), cand(n);
+    Eigen::VectorXd dp(n), cand(n);
     int oof = 0;
     double e = tracker.evaluate(frame, view, p, dp, &oof);
     if (pose_only) dp.tail(n - FaceParams::kPoseDims).setZero();
@@ -42,10 +42,10 @@ FrameFit bounded_fit(Tracker& tracker, const cv::Mat& frame, const FaceParams& s
             cand = p + step * dp;
             clamp_params(cand, bounds);
             int oof2 = 0;
-            const double e2 = tracker.evaluate(frame, view, cand, dp2, &oof2);
+            const double e2 = tracker.error(frame, view, cand, &oof2);
             if (e2 <= e) {
                 p.swap(cand);
-                dp.swap(dp2);
+                tracker.update(dp);  // only an accepted step needs its update
                 if (pose_only) dp.tail(n - FaceParams::kPoseDims).setZero();
                 e = e2;
                 oof = oof2;

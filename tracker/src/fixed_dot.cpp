@@ -18,7 +18,7 @@
 #if defined(__aarch64__)
 #include <arm_neon.h>
 #elif defined(__SSE2__)
-#include <emmintrin.h>
+#include <immintrin.h>
 #endif
 
 namespace facecap::tracker::internal {
@@ -148,8 +148,45 @@ inline std::int64_t hsum64(__m128i v) {
     return l[0] + l[1];
 }
 
+// AVX2 (chosen at run time where the CPU has it): the same packed layout, two rows of a block per 256-bit
+// load against the block's samples in both halves; same lanes, same flush bound, same exact sums.
+__attribute__((target("avx2"))) void dots_avx2(const std::int16_t* table, int groups, int blocks,
+                                               const std::int16_t* samples, std::int64_t* dots) {
+    for (int g = 0; g < groups; ++g) {
+        const __m256i* t =
+            reinterpret_cast<const __m256i*>(table + static_cast<std::size_t>(g) * blocks * kBlockElems);
+        __m256i a0 = _mm256_setzero_si256(), a1 = a0, a2 = a0, a3 = a0;  // int64 lanes, one row each
+        for (int b0 = 0; b0 < blocks; b0 += kSseFlushBlocks) {
+            const int b1 = std::min(blocks, b0 + kSseFlushBlocks);
+            __m256i s01 = _mm256_setzero_si256(), s23 = s01;  // int32: row 0 | row 1, row 2 | row 3
+            for (int b = b0; b < b1; ++b) {
+                const __m256i x = _mm256_broadcastsi128_si256(
+                    _mm_loadu_si128(reinterpret_cast<const __m128i*>(samples) + b));
+                s01 = _mm256_add_epi32(s01, _mm256_madd_epi16(_mm256_load_si256(t + 2 * b), x));
+                s23 = _mm256_add_epi32(s23, _mm256_madd_epi16(_mm256_load_si256(t + 2 * b + 1), x));
+            }
+            a0 = _mm256_add_epi64(a0, _mm256_cvtepi32_epi64(_mm256_castsi256_si128(s01)));
+            a1 = _mm256_add_epi64(a1, _mm256_cvtepi32_epi64(_mm256_extracti128_si256(s01, 1)));
+            a2 = _mm256_add_epi64(a2, _mm256_cvtepi32_epi64(_mm256_castsi256_si128(s23)));
+            a3 = _mm256_add_epi64(a3, _mm256_cvtepi32_epi64(_mm256_extracti128_si256(s23, 1)));
+        }
+        alignas(32) std::int64_t l[4][4];
+        _mm256_store_si256(reinterpret_cast<__m256i*>(l[0]), a0);
+        _mm256_store_si256(reinterpret_cast<__m256i*>(l[1]), a1);
+        _mm256_store_si256(reinterpret_cast<__m256i*>(l[2]), a2);
+        _mm256_store_si256(reinterpret_cast<__m256i*>(l[3]), a3);
+        for (int r = 0; r < kGroupRows; ++r) dots[4 * g + r] = l[r][0] + l[r][1] + l[r][2] + l[r][3];
+    }
+}
+
+bool have_avx2() {
+    static const bool yes = __builtin_cpu_supports("avx2");
+    return yes;
+}
+
 void dots_simd(const std::int16_t* table, int groups, int blocks, const std::int16_t* samples,
                std::int64_t* dots) {
+    if (have_avx2()) return dots_avx2(table, groups, blocks, samples, dots);
     for (int g = 0; g < groups; ++g) {
         const __m128i* t =
             reinterpret_cast<const __m128i*>(table + static_cast<std::size_t>(g) * blocks * kBlockElems);
@@ -579,6 +616,8 @@ int sample_block(const FrameGeometry& g, std::int32_t* xs, std::int32_t* ys, int
 // Pass 1 (scalar adds) lists the coordinates of up to kSpanBlock pixels, pass 2 samples them: SSE2 when every
 // span of the block lies inside the clamp box, else the clamped scalar sample. The LUT's spans cover the
 // pixels in order, so the output is written sequentially.
+// kAllInside: the caller proved every span inside the clamp box (SpanWarpPlan), so no span is tested.
+template <bool kAllInside>
 int warp_spans_sse2(const FrameGeometry& g, const TriangleSetup* setups, const BaryLut& lut, std::int16_t* out) {
     alignas(16) std::int32_t xs[kSpanBlock + 4], ys[kSpanBlock + 4];
     int outside = 0, n = 0;
@@ -588,7 +627,7 @@ int warp_spans_sse2(const FrameGeometry& g, const TriangleSetup* setups, const B
         std::int32_t x, y;
         span_start(s, span, x, y);
         const int len = span.length;
-        const bool inside = span_inside(g, s, x, y, len);
+        const bool inside = kAllInside || span_inside(g, s, x, y, len);
         clamp = clamp || !inside;
         // Additions modulo 2^32, as warp_fixed's.
         std::uint32_t ux = static_cast<std::uint32_t>(x), uy = static_cast<std::uint32_t>(y);
@@ -621,16 +660,66 @@ bool span_warp_simd_available() {
 #endif
 }
 
+SpanWarpPlan SpanWarpPlan::build(const BaryLut& lut) {
+    SpanWarpPlan p;
+    const auto tris = lut.triangles();
+    std::int64_t e = 0;
+    int longest = 0;
+    for (const LutSpan& span : lut.spans()) {
+        const LutTriangle& t = tris[span.triangle];
+        const std::int64_t last = span.length - 1;
+        longest = std::max(longest, int{span.length});
+        const std::int64_t w0[2] = {span.w0_q30, span.w0_q30 + last * t.gx_q30[0]};
+        const std::int64_t w1[2] = {span.w1_q30, span.w1_q30 + last * t.gx_q30[1]};
+        for (int k = 0; k < 2; ++k) {
+            const std::int64_t w2 = std::int64_t{kLutWeightOne} - w0[k] - w1[k];
+            e = std::max({e, -w0[k], -w1[k], -w2});
+        }
+        p.usable = true;
+    }
+    p.extrapolation_q30 = e;
+    p.margin_q16 = longest / 2 + 1;
+    if (e > (std::int64_t{2} << kLutWeightBits)) p.usable = false;
+    return p;
+}
+
+// The clamped vertices' bounding box, widened by 2 e W and the rounding bound, inside the clamp box on both
+// axes. e <= 2^31 and W <= 2^30 keep 2 e W below 2^63.
+bool SpanWarpPlan::covers(const cv::Mat& frame, std::span<const std::int32_t> v) const {
+    if (!usable || v.empty() || !warp_frame_ok(frame)) return false;
+    const FrameGeometry g = frame_geometry(frame);
+    std::int32_t x0 = kVertexClampQ, x1 = -kVertexClampQ, y0 = kVertexClampQ, y1 = -kVertexClampQ;
+    for (std::size_t i = 0; i + 1 < v.size(); i += 2) {
+        const std::int32_t x = clamp_vertex(v[i]), y = clamp_vertex(v[i + 1]);
+        x0 = std::min(x0, x), x1 = std::max(x1, x);
+        y0 = std::min(y0, y), y1 = std::max(y1, y);
+    }
+    const auto axis_inside = [&](std::int32_t lo, std::int32_t hi, std::int32_t clamp_q) {
+        const std::int64_t w = std::int64_t{hi} - lo;
+        const std::int64_t pad =
+            ((2 * extrapolation_q30 * w + (std::int64_t{1} << kLutWeightBits) - 1) >> kLutWeightBits) +
+            margin_q16;
+        return lo - pad >= 0 && hi + pad <= clamp_q;
+    };
+    return axis_inside(x0, x1, g.xclamp_q) && axis_inside(y0, y1, g.yclamp_q);
+}
+
 WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> v, const BaryLut& lut,
-                            std::int16_t* out, bool simd) {
+                            std::int16_t* out, bool simd, const SpanWarpPlan* plan) {
     TriangleSetups setups;
     const WarpStatus status = setups.prepare(frame, v, lut);
     if (status != WarpStatus::Ok) return {status, 0};
     const FrameGeometry g = frame_geometry(frame);
 #if defined(FACECAP_HAVE_SPAN_SSE2)
-    if (simd && g.stride <= kSse2MaxStride) return {WarpStatus::Ok, warp_spans_sse2(g, setups.data(), lut, out)};
+    if (simd && g.stride <= kSse2MaxStride) {
+        const int outside = plan && plan->covers(frame, v)
+                                ? warp_spans_sse2<true>(g, setups.data(), lut, out)
+                                : warp_spans_sse2<false>(g, setups.data(), lut, out);
+        return {WarpStatus::Ok, outside};
+    }
 #else
     (void)simd;
+    (void)plan;
 #endif
     return {WarpStatus::Ok, warp_spans_scalar(g, setups.data(), lut, out)};
 }

@@ -57,15 +57,32 @@ const Eigen::Matrix2Xd& Tracker::project(const Eigen::VectorXd& p) {
 }
 
 double Tracker::evaluate(const cv::Mat& frame, int view, const Eigen::VectorXd& p, Eigen::VectorXd& dp, int* oof) {
+    const double e = error(frame, view, p, oof);
+    update(dp);
+    return e;
+}
+
+double Tracker::error(const cv::Mat& frame, int view, const Eigen::VectorXd& p, int* oof) {
     int o = 0;
+    update_params_ = static_cast<int>(p.size());
     if (!(p[3] > 0)) {  // a non-positive scale is no face
-        dp.setZero(p.size());
+        update_none_ = true;
         if (oof) *oof = 0;
         return std::numeric_limits<double>::infinity();
     }
-    const double e = evaluate_impl(frame, view, p, dp, o);
+    update_none_ = false;
+    const double e = error_impl(frame, view, p, o);
     if (oof) *oof = o;
     return e;
+}
+
+void Tracker::update(Eigen::VectorXd& dp) {
+    if (update_none_) {
+        dp.setZero(update_params_);
+        return;
+    }
+    dp.resize(update_params_);
+    update_impl(dp);
 }
 
 TrackResult Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view) {
@@ -76,9 +93,9 @@ TrackResult Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view
 
 void Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view, TrackResult& res) {
     Eigen::VectorXd& p = fit_p_;
-    Eigen::VectorXd &dp = fit_dp_, &dp2 = fit_dp2_, &cand = fit_cand_;
+    Eigen::VectorXd &dp = fit_dp_, &cand = fit_cand_;
     start.to_vector(p);  // before res is written: start may be res.params
-    dp.resize(p.size()), dp2.resize(p.size()), cand.resize(p.size());
+    dp.resize(p.size()), cand.resize(p.size());
     res.state = TrackState::Tracking;
     res.view = view;
     res.iterations = 0;
@@ -94,11 +111,11 @@ void Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view, Track
                 for (Eigen::Index j = FaceParams::kPoseDims; j < cand.size(); ++j)
                     cand[j] = std::clamp(cand[j], -config_.au_limit, config_.au_limit);
             int oof2 = 0;
-            const double e2 = evaluate(frame, view, cand, dp2, &oof2);
+            const double e2 = error(frame, view, cand, &oof2);
             ++res.evaluations;
             if (e2 <= e) {
                 p.swap(cand);
-                dp.swap(dp2);
+                update(dp);  // only an accepted step needs its update
                 small_step = e - e2 < config_.min_improvement * e;
                 e = e2;
                 oof = oof2;

@@ -27,6 +27,7 @@ class FixedTracker final : public Tracker {
             if (b.quantized[i].pixels != b.views[i].lut.pixel_count())
                 throw std::invalid_argument("bundle: quantised tables do not match the view's lookup table");
             packed_.push_back(internal::pack_view(b.quantized[i]));
+            plans_.push_back(internal::SpanWarpPlan::build(b.views[i].lut));
             max_padded = std::max(max_padded, static_cast<std::size_t>(packed_.back().padded_pixels()));
         }
         // Zeros past the view's pixels: the warp writes only pixel_count() samples.
@@ -40,29 +41,40 @@ class FixedTracker final : public Tracker {
         project_deterministic(shaped_, p, out);
     }
 
-    double evaluate_impl(const cv::Mat& frame, int view, const Eigen::VectorXd& p, Eigen::VectorXd& dp,
-                         int& out_of_frame) override {
+    double error_impl(const cv::Mat& frame, int view, const Eigen::VectorXd& p, int& out_of_frame) override {
         const ViewModel& v = bundle_.views[static_cast<std::size_t>(view)];
         const internal::PackedView& pv = packed_[static_cast<std::size_t>(view)];
         project_deterministic(shaped_, p, verts_);
         vertices_to_q16(verts_, q16_);
         // Scalar: the span warp (same samples as warp_fixed's scalar kernel, fewer instructions; SSE2 on x86-64).
         const WarpResult w = kernels_.warp == WarpKernel::Scalar
-                                 ? internal::warp_fixed_spans(frame, q16_, v.lut, samples_.data(), kernels_.span_simd)
+                                 ? internal::warp_fixed_spans(frame, q16_, v.lut, samples_.data(), kernels_.span_simd,
+                                                              &plans_[static_cast<std::size_t>(view)])
                                  : warp_fixed(frame, q16_, v.lut, samples_.data(), nullptr, kernels_.warp);
         out_of_frame = w.out_of_frame;
-        dp.setZero(p.size());
+        last_view_ = -1;
         if (!w.ok()) return std::numeric_limits<double>::infinity();
-        internal::FixedEvalState st;
-        const double e = internal::packed_error(pv, v.cx, samples_.data(), st, kernels_.dot);
-        internal::packed_update(pv, samples_.data(), st, dp.data(), kernels_.dot);
-        return e;
+        last_view_ = view;
+        return internal::packed_error(pv, v.cx, samples_.data(), state_, kernels_.dot);
+    }
+
+    // dp = U' (j' - x-bar) from the samples and sums error_impl left behind.
+    void update_impl(Eigen::VectorXd& dp) override {
+        if (last_view_ < 0) {
+            dp.setZero();
+            return;
+        }
+        internal::packed_update(packed_[static_cast<std::size_t>(last_view_)], samples_.data(), state_, dp.data(),
+                                kernels_.dot);
     }
 
   private:
     internal::FixedKernels kernels_;
     std::vector<internal::PackedView> packed_;
+    std::vector<internal::SpanWarpPlan> plans_;
     internal::AlignedI16 samples_;
+    internal::FixedEvalState state_;  // of the last error_impl
+    int last_view_ = -1;              // its view, -1 when its warp failed
     std::vector<std::int32_t> q16_;
     Eigen::Matrix2Xd verts_;
 };

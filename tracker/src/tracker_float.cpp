@@ -17,23 +17,32 @@ protected:
         out = shaped_.project(FaceParams::from_vector(p));
     }
 
-    double evaluate_impl(const cv::Mat& frame, int view, const Eigen::VectorXd& p, Eigen::VectorXd& dp,
-                         int& out_of_frame) override {
+    double error_impl(const cv::Mat& frame, int view, const Eigen::VectorXd& p, int& out_of_frame) override {
         const ViewModel& v = bundle_.views[static_cast<std::size_t>(view)];
         // j(i, p): the frame warped into the normalised face at s(p), DC-removed, unit norm.
         const Eigen::Matrix2Xd verts = shaped_.project(FaceParams::from_vector(p));
         Eigen::VectorXf j(v.lut.pixel_count());
         const WarpResult w = warp_float_bilinear(frame, verts, v.lut, j.data());
         out_of_frame = w.out_of_frame;
-        if (!w.ok() || !normalize_texture(j)) {
-            dp.setZero(p.size());
-            return std::numeric_limits<double>::infinity();
-        }
-        // r = j - x(i, p) with x = x-bar + X X^T (j - x-bar); e = c_x ||r||^2; dp = U r.
-        const Eigen::VectorXf r = v.texture.residual(j);
-        dp = (v.update * r).cast<double>();
-        return v.cx * static_cast<double>(r.squaredNorm());
+        last_view_ = -1;
+        if (!w.ok() || !normalize_texture(j)) return std::numeric_limits<double>::infinity();
+        // r = j - x(i, p) with x = x-bar + X X^T (j - x-bar); e = c_x ||r||^2.
+        r_ = v.texture.residual(j);
+        last_view_ = view;
+        return v.cx * static_cast<double>(r_.squaredNorm());
     }
+
+    void update_impl(Eigen::VectorXd& dp) override {  // dp = U r
+        if (last_view_ < 0) {
+            dp.setZero();
+            return;
+        }
+        dp = (bundle_.views[static_cast<std::size_t>(last_view_)].update * r_).cast<double>();
+    }
+
+private:
+    Eigen::VectorXf r_;  // the last residual
+    int last_view_ = -1;
 };
 
 }  // namespace

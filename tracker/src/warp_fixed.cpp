@@ -128,7 +128,12 @@ void vertices_to_q16(const Eigen::Matrix2Xd& vertices, std::span<std::int32_t> o
         double v = vertices.data()[i];
         if (std::isnan(v)) v = -kMaxVertexPx;
         v = std::clamp(v, -kMaxVertexPx, kMaxVertexPx);
-        out[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(std::llround(v * 65536.0));
+        // llround without the libm call: |t| <= 2^29, so the truncation and the fraction are exact.
+        const double t = v * 65536.0;
+        std::int64_t r = static_cast<std::int64_t>(t);
+        const double f = t - static_cast<double>(r);
+        r += f >= 0.5 ? 1 : f <= -0.5 ? -1 : 0;
+        out[static_cast<std::size_t>(i)] = static_cast<std::int32_t>(r);
     }
 }
 

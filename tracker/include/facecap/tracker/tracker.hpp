@@ -82,6 +82,11 @@ public:
     TrackResult fit(const cv::Mat& frame, const FaceParams& start, int view);
     // Residual energy e = c_x ||r||^2 of the parameters, and the update dp = U r it gives.
     double evaluate(const cv::Mat& frame, int view, const Eigen::VectorXd& p, Eigen::VectorXd& dp, int* out_of_frame = nullptr);
+    // The same in two halves: the energy alone, then (only if wanted) the update dp = U r of the residual
+    // that error() just formed. The AAA loop asks for dp only at accepted steps: a rejected step's update is
+    // never used. update() after anything but error() of the same tracker is undefined.
+    double error(const cv::Mat& frame, int view, const Eigen::VectorXd& p, int* out_of_frame = nullptr);
+    void update(Eigen::VectorXd& dp);
 
     const ModelBundle& bundle() const { return bundle_; }
     const TrackerConfig& config() const { return config_; }
@@ -93,8 +98,10 @@ public:
 
 protected:
     Tracker(const ModelBundle& bundle, TrackerConfig config);
-    virtual double evaluate_impl(const cv::Mat& frame, int view, const Eigen::VectorXd& p, Eigen::VectorXd& dp,
-                                 int& out_of_frame) = 0;
+    // e at p; keeps what update_impl needs (the residual of this evaluation).
+    virtual double error_impl(const cv::Mat& frame, int view, const Eigen::VectorXd& p, int& out_of_frame) = 0;
+    // dp = U r for the last error_impl (dp = 0 when it found no texture).
+    virtual void update_impl(Eigen::VectorXd& dp) = 0;
     virtual void project_impl(const Eigen::VectorXd& p, Eigen::Matrix2Xd& out) = 0;
 
     const ModelBundle& bundle_;
@@ -111,7 +118,9 @@ private:
     // Another view whose range also holds `yaw` (the nearest to `view`), or -1.
     int overlap_neighbour(double yaw, int view) const;
     TrackResult view_alt_;  // the second view's fit in an overlap (ViewPolicy::Overlap)
-    Eigen::VectorXd fit_p_, fit_dp_, fit_dp2_, fit_cand_;  // fit()'s work vectors, kept between calls
+    Eigen::VectorXd fit_p_, fit_dp_, fit_cand_;  // fit()'s work vectors, kept between calls
+    bool update_none_ = true;  // the last error() had no texture to update from (scale <= 0)
+    int update_params_ = 0;    // its parameter count
     FaceParams current_;
     FaceParams last_good_;
     int view_ = 0;

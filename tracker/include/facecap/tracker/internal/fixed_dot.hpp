@@ -108,8 +108,29 @@ void packed_update(const PackedView& v, const std::int16_t* samples, const Fixed
 // out-of-frame count, no validity flags), with the per-pixel clamping and frame test hoisted to whole spans
 // that lie inside the frame. simd: sample those with SSE2, four pixels at a time (x86-64; ignored where
 // span_warp_simd_available() is false). Writes exactly lut.pixel_count() samples.
+//
+// plan (optional, SpanWarpPlan::build(lut) of the same lut): lets the SSE2 path skip the per-span in-frame
+// test when all source vertices lie well inside the frame (same samples and count with or without it).
+struct SpanWarpPlan;
 WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> src_vertices_q16,
-                            const BaryLut& lut, std::int16_t* out, bool simd = false);
+                            const BaryLut& lut, std::int16_t* out, bool simd = false,
+                            const SpanWarpPlan* plan = nullptr);
+
+// A per-warp fast test for the common case of a face well inside the frame. Every LUT pixel's source
+// coordinate is T = b0 v0 + b1 v1 + b2 v2 (its triangle's vertices, exact Q2.30 weights b = w + i gx,
+// b2 = 1 - b0 - b1) up to the rounding of its span's start and steps (at most (length + 1) / 2 Q16 units).
+// With every weight >= -e, at most two of them negative, T lies within 2 e W of the bounding box [X0, X0 + W]
+// of all the clamped source vertices (per axis). So if that box, widened by 2 e W and the rounding bound,
+// lies inside the clamp box, every span does and the SSE2 path skips the per-span in-frame test (same
+// samples and count).
+struct SpanWarpPlan {
+    std::int64_t extrapolation_q30 = 0;  // e >= 0: minus the most negative weight over all span ends
+    std::int32_t margin_q16 = 0;         // rounding bound: longest span / 2 + 1 Q16 units
+    bool usable = false;                 // false: e > 2 (no exact int64 bound), or no spans
+    static SpanWarpPlan build(const BaryLut& lut);
+    // The test above for these source vertices (Q16.16, as warp_fixed_spans takes them) in this frame.
+    bool covers(const cv::Mat& frame, std::span<const std::int32_t> src_vertices_q16) const;
+};
 bool span_warp_simd_available();
 
 // The fixed-point tracker with chosen kernels (make_tracker(bundle, TrackerKind::Fixed) uses the best ones).
