@@ -65,7 +65,8 @@ bool kind_available(Kind k) {
     return k != Kind::FixedNeon || ft::warp_kernel_available(ft::WarpKernel::Neon);
 }
 
-// Fixed: the best kernels of this CPU (SSE2 dots on x86-64, NEON warp and dots on aarch64).
+// Fixed: the best kernels of this CPU (SSE2 or AVX2 span warp and dots on x86-64, NEON warp and dots on
+// aarch64).
 fi::FixedKernels kernels_of(Kind k) {
     if (k == Kind::FixedNeon) return {ft::WarpKernel::Neon, fi::DotKernel::Simd};
     if (k == Kind::Fixed) return {};
@@ -104,11 +105,14 @@ void BM_Warp(benchmark::State& state, Kind kind) {
         }
     } else {
         fi::AlignedI16 s(static_cast<std::size_t>(v.lut.pixel_count()) + 8);
-        const ft::WarpKernel k = kernels_of(kind).warp;
+        const fi::FixedKernels kernels = kernels_of(kind);
+        const ft::WarpKernel k = kernels.warp;
+        const fi::SpanWarpPlan plan = fi::SpanWarpPlan::build(v.lut);
         for (auto _ : state) {
-            // As the fixed tracker warps: the span warp for the scalar kernel.
+            // As the fixed tracker warps: the span warp (with its plan) for the scalar kernel.
             if (k == ft::WarpKernel::Scalar)
-                fi::warp_fixed_spans(t.frames[i], in.q16[i], v.lut, s.data(), kernels_of(kind).span_simd);
+                fi::warp_fixed_spans(t.frames[i], in.q16[i], v.lut, s.data(), kernels.span_simd, &plan,
+                                     kernels.span_avx2);
             else
                 ft::warp_fixed(t.frames[i], in.q16[i], v.lut, s.data(), nullptr, k);
             benchmark::DoNotOptimize(s.data());

@@ -176,15 +176,20 @@ TEST(TrackerAlloc, PackedKernelsAgree) {
                     .ok());
             const int rows = pv.error_rows + pv.update_rows;
             fi::packed_dots(pv, 0, rows, samples.data(), dots_s.data(), fi::DotKernel::Scalar);
-            fi::packed_dots(pv, 0, rows, samples.data(), dots_v.data(), fi::best_dot_kernel());
-            EXPECT_EQ(dots_s, dots_v);
-            fi::FixedEvalState ss, sv;
+            fi::FixedEvalState ss;
             const double es = fi::packed_error(pv, b.views[0].cx, samples.data(), ss, fi::DotKernel::Scalar);
-            const double ev = fi::packed_error(pv, b.views[0].cx, samples.data(), sv, fi::best_dot_kernel());
             fi::packed_update(pv, samples.data(), ss, dp_s.data(), fi::DotKernel::Scalar);
-            fi::packed_update(pv, samples.data(), sv, dp_v.data(), fi::best_dot_kernel());
-            EXPECT_EQ(es, ev);
-            EXPECT_EQ(dp_s, dp_v);
+            // Every vector kernel this CPU has (SSE2 or NEON, and AVX2) gives the scalar kernel's numbers.
+            for (fi::DotKernel k : {fi::DotKernel::Simd, fi::DotKernel::Avx2}) {
+                if (!fi::dot_kernel_available(k)) continue;
+                fi::packed_dots(pv, 0, rows, samples.data(), dots_v.data(), k);
+                EXPECT_EQ(dots_s, dots_v) << fi::to_string(k);
+                fi::FixedEvalState sv;
+                const double ev = fi::packed_error(pv, b.views[0].cx, samples.data(), sv, k);
+                fi::packed_update(pv, samples.data(), sv, dp_v.data(), k);
+                EXPECT_EQ(es, ev) << fi::to_string(k);
+                EXPECT_EQ(dp_s, dp_v) << fi::to_string(k);
+            }
             const double ref =
                 fi::fast_error_and_update(q, b.views[0].cx, samples.data(), centred.data(), dp_ref.data());
             EXPECT_NEAR(es, ref, 1e-9 * ref + 1e-15) << "frame " << frame << " dx " << dx;
@@ -208,7 +213,8 @@ TEST(TrackerAlloc, SpanWarpMatchesWarpFixed) {
     ft::ShapedModel shaped(b.model, b.base(), b.selection);
     const std::size_t n = static_cast<std::size_t>(lut.pixel_count());
     // One sentinel past the pixels: the span warp writes exactly pixel_count() samples.
-    std::vector<std::int16_t> ref(n), got(n + 1), got_simd(n + 1), got_plan(n + 1);
+    std::vector<std::int16_t> ref(n), got(n + 1), got_simd(n + 1), got_plan(n + 1), got_avx2(n + 1);
+    const bool avx2 = fi::x86_avx2_available();
     const fi::SpanWarpPlan plan = fi::SpanWarpPlan::build(lut);
     EXPECT_TRUE(plan.usable);
     int checked = 0, crossing = 0, covered = 0;
@@ -216,10 +222,17 @@ TEST(TrackerAlloc, SpanWarpMatchesWarpFixed) {
     const auto compare = [&](const cv::Mat& img, const ft::FaceParams& p, const char* what) {
         const auto q16 = ft::vertices_to_q16(shaped.project(p));
         const ft::WarpResult a = ft::warp_fixed(img, q16, lut, ref.data(), nullptr, ft::WarpKernel::Scalar);
-        got[n] = got_simd[n] = got_plan[n] = 12345;
+        got[n] = got_simd[n] = got_plan[n] = got_avx2[n] = 12345;
         const ft::WarpResult c = fi::warp_fixed_spans(img, q16, lut, got.data(), false);
         const ft::WarpResult d = fi::warp_fixed_spans(img, q16, lut, got_simd.data(), true);
         const ft::WarpResult e = fi::warp_fixed_spans(img, q16, lut, got_plan.data(), true, &plan);
+        if (avx2) {  // the AVX2 gathers, with the plan (the tracker's path on such a CPU)
+            const ft::WarpResult f = fi::warp_fixed_spans(img, q16, lut, got_avx2.data(), true, &plan, true);
+            EXPECT_TRUE(f.ok()) << what;
+            EXPECT_EQ(a.out_of_frame, f.out_of_frame) << what;
+            EXPECT_TRUE(std::equal(ref.begin(), ref.end(), got_avx2.begin())) << what;
+            EXPECT_EQ(got_avx2[n], 12345) << what;
+        }
         const bool covers = plan.covers(img, q16);
         EXPECT_TRUE(a.ok() && c.ok() && d.ok() && e.ok()) << what;
         EXPECT_EQ(a.out_of_frame, c.out_of_frame) << what;

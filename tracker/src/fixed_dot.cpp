@@ -179,14 +179,10 @@ __attribute__((target("avx2"))) void dots_avx2(const std::int16_t* table, int gr
     }
 }
 
-bool have_avx2() {
-    static const bool yes = __builtin_cpu_supports("avx2");
-    return yes;
-}
+#define FACECAP_HAVE_DOT_AVX2 1
 
 void dots_simd(const std::int16_t* table, int groups, int blocks, const std::int16_t* samples,
                std::int64_t* dots) {
-    if (have_avx2()) return dots_avx2(table, groups, blocks, samples, dots);
     for (int g = 0; g < groups; ++g) {
         const __m128i* t =
             reinterpret_cast<const __m128i*>(table + static_cast<std::size_t>(g) * blocks * kBlockElems);
@@ -326,7 +322,17 @@ int round_up(int v, int m) {
 
 }  // namespace
 
+bool x86_avx2_available() {
+#if defined(FACECAP_HAVE_DOT_AVX2)
+    static const bool yes = __builtin_cpu_supports("avx2") && std::getenv("FACECAP_NO_AVX2") == nullptr;
+    return yes;
+#else
+    return false;
+#endif
+}
+
 const char* to_string(DotKernel k) {
+    if (k == DotKernel::Avx2) return "avx2";
 #if defined(__aarch64__)
     return k == DotKernel::Simd ? "neon" : "scalar";
 #else
@@ -335,8 +341,8 @@ const char* to_string(DotKernel k) {
 }
 
 bool dot_kernel_available(DotKernel k) {
+    if (k == DotKernel::Avx2) return x86_avx2_available();
 #if defined(FACECAP_HAVE_DOT_SIMD)
-    (void)k;
     return true;
 #else
     return k == DotKernel::Scalar;
@@ -344,6 +350,7 @@ bool dot_kernel_available(DotKernel k) {
 }
 
 DotKernel best_dot_kernel() {
+    if (x86_avx2_available()) return DotKernel::Avx2;
 #if defined(FACECAP_HAVE_DOT_SIMD)
     return DotKernel::Simd;
 #else
@@ -414,8 +421,11 @@ void packed_dots(const PackedView& v, int first_row, int rows, const std::int16_
                  std::int64_t* dots, DotKernel kernel) {
     const std::int16_t* table = v.q.data() + static_cast<std::size_t>(first_row) * v.blocks * kBlockPixels;
     const int groups = rows / kGroupRows;
+#if defined(FACECAP_HAVE_DOT_AVX2)
+    if (kernel == DotKernel::Avx2) return dots_avx2(table, groups, v.blocks, samples, dots);
+#endif
 #if defined(FACECAP_HAVE_DOT_SIMD)
-    if (kernel == DotKernel::Simd) return dots_simd(table, groups, v.blocks, samples, dots);
+    if (kernel == DotKernel::Simd || kernel == DotKernel::Avx2) return dots_simd(table, groups, v.blocks, samples, dots);
 #else
     (void)kernel;
 #endif
@@ -425,7 +435,7 @@ void packed_dots(const PackedView& v, int first_row, int rows, const std::int16_
 void sample_sums(const std::int16_t* samples, int blocks, std::int64_t& sum, std::int64_t& sum_sq,
                  DotKernel kernel) {
 #if defined(FACECAP_HAVE_DOT_SIMD)
-    if (kernel == DotKernel::Simd) return sums_simd(samples, blocks, sum, sum_sq);
+    if (kernel != DotKernel::Scalar) return sums_simd(samples, blocks, sum, sum_sq);
 #else
     (void)kernel;
 #endif
@@ -594,6 +604,47 @@ void sample_inside_sse2(const FrameGeometry& g, const std::int32_t* xs, const st
     }
 }
 
+// The same sample eight at a time with AVX2 gathers (chosen at run time). Each gather reads four bytes: the
+// top pair at its offset (x0 <= cols - 2 on a row above the last, so the two bytes past it are in the
+// frame), the bottom pair two bytes early (the row below the first, so never before the frame) and taken
+// from the high half. xs and ys hold n rounded up to 8 entries.
+__attribute__((target("avx2"))) void sample_inside_avx2(const FrameGeometry& g, const std::int32_t* xs,
+                                                        const std::int32_t* ys, int n, std::int16_t* out) {
+    const __m256i frac = _mm256_set1_epi32(kOne - 1), one = _mm256_set1_epi32(kOne);
+    const __m256i stride = _mm256_set1_epi32(static_cast<std::int32_t>(g.stride));
+    const __m256i low8 = _mm256_set1_epi32(0xff), high8 = _mm256_set1_epi32(0xff00);
+    const __m256i round = _mm256_set1_epi32(1 << (kShift - 1));
+    const int* top_base = reinterpret_cast<const int*>(g.base);
+    const int* bottom_base = reinterpret_cast<const int*>(g.base + g.stride - 2);
+    for (int i = 0; i < n; i += 8) {
+        const __m256i x = _mm256_load_si256(reinterpret_cast<const __m256i*>(xs + i));
+        const __m256i y = _mm256_load_si256(reinterpret_cast<const __m256i*>(ys + i));
+        const __m256i fx = _mm256_and_si256(_mm256_srai_epi32(x, kDrop), frac);
+        const __m256i fy = _mm256_and_si256(_mm256_srai_epi32(y, kDrop), frac);
+        const __m256i wx = _mm256_or_si256(_mm256_sub_epi32(one, fx), _mm256_slli_epi32(fx, 16));
+        const __m256i off =
+            _mm256_add_epi32(_mm256_mullo_epi32(_mm256_srai_epi32(y, 16), stride), _mm256_srai_epi32(x, 16));
+        const __m256i t4 = _mm256_i32gather_epi32(top_base, off, 1);
+        const __m256i b4 = _mm256_srli_epi32(_mm256_i32gather_epi32(bottom_base, off, 1), 16);
+        // Byte pairs (p0, p1) to int16 pairs, blended by (1 - fx, fx).
+        const __m256i t16 = _mm256_or_si256(_mm256_and_si256(t4, low8), _mm256_slli_epi32(_mm256_and_si256(t4, high8), 8));
+        const __m256i b16 = _mm256_or_si256(_mm256_and_si256(b4, low8), _mm256_slli_epi32(_mm256_and_si256(b4, high8), 8));
+        const __m256i top = _mm256_madd_epi16(t16, wx), bottom = _mm256_madd_epi16(b16, wx);
+        const __m256i v = _mm256_add_epi32(_mm256_mullo_epi32(top, _mm256_sub_epi32(one, fy)),
+                                           _mm256_mullo_epi32(bottom, fy));  // <= 255 * 2^22
+        const __m256i r = _mm256_srai_epi32(_mm256_add_epi32(v, round), kShift);  // 0 .. 4080
+        const __m256i r16 = _mm256_permute4x64_epi64(_mm256_packs_epi32(r, r), 0x08);  // r0..r7 in the low half
+        const int left = n - i;
+        if (left >= 8) {
+            _mm_storeu_si128(reinterpret_cast<__m128i*>(out + i), _mm256_castsi256_si128(r16));
+        } else {
+            alignas(16) std::int16_t tail[8];
+            _mm_store_si128(reinterpret_cast<__m128i*>(tail), _mm256_castsi256_si128(r16));
+            std::memcpy(out + i, tail, static_cast<std::size_t>(left) * sizeof(std::int16_t));
+        }
+    }
+}
+
 int sample_clamped(const FrameGeometry& g, const std::int32_t* xs, const std::int32_t* ys, int n,
                    std::int16_t* out) {
     int outside = 0;
@@ -605,11 +656,15 @@ int sample_clamped(const FrameGeometry& g, const std::int32_t* xs, const std::in
 }
 
 // Samples one block of listed coordinates; returns the pixels outside the frame.
-int sample_block(const FrameGeometry& g, std::int32_t* xs, std::int32_t* ys, int n, bool clamp,
+int sample_block(const FrameGeometry& g, std::int32_t* xs, std::int32_t* ys, int n, bool clamp, bool wide,
                  std::int16_t* out) {
     if (clamp) return sample_clamped(g, xs, ys, n, out);
-    for (int k = n; k < (n + 3) / 4 * 4; ++k) xs[k] = xs[n - 1], ys[k] = ys[n - 1];
-    sample_inside_sse2(g, xs, ys, n, out);
+    const int lanes = wide ? 8 : 4;
+    for (int k = n; k < (n + lanes - 1) / lanes * lanes; ++k) xs[k] = xs[n - 1], ys[k] = ys[n - 1];
+    if (wide)
+        sample_inside_avx2(g, xs, ys, n, out);
+    else
+        sample_inside_sse2(g, xs, ys, n, out);
     return 0;
 }
 
@@ -618,8 +673,9 @@ int sample_block(const FrameGeometry& g, std::int32_t* xs, std::int32_t* ys, int
 // pixels in order, so the output is written sequentially.
 // kAllInside: the caller proved every span inside the clamp box (SpanWarpPlan), so no span is tested.
 template <bool kAllInside>
-int warp_spans_sse2(const FrameGeometry& g, const TriangleSetup* setups, const BaryLut& lut, std::int16_t* out) {
-    alignas(16) std::int32_t xs[kSpanBlock + 4], ys[kSpanBlock + 4];
+int warp_spans_sse2(const FrameGeometry& g, const TriangleSetup* setups, const BaryLut& lut, bool avx2,
+                    std::int16_t* out) {
+    alignas(32) std::int32_t xs[kSpanBlock + 8], ys[kSpanBlock + 8];
     int outside = 0, n = 0;
     bool clamp = false;
     for (const LutSpan& span : lut.spans()) {
@@ -638,14 +694,14 @@ int warp_spans_sse2(const FrameGeometry& g, const TriangleSetup* setups, const B
             ux += usx;
             uy += usy;
             if (++n == kSpanBlock) {
-                outside += sample_block(g, xs, ys, n, clamp, out);
+                outside += sample_block(g, xs, ys, n, clamp, avx2, out);
                 out += n;
                 n = 0;
                 clamp = !inside;  // the rest of this span goes into the next block
             }
         }
     }
-    if (n > 0) outside += sample_block(g, xs, ys, n, clamp, out);
+    if (n > 0) outside += sample_block(g, xs, ys, n, clamp, avx2, out);
     return outside;
 }
 #endif
@@ -705,7 +761,7 @@ bool SpanWarpPlan::covers(const cv::Mat& frame, std::span<const std::int32_t> v)
 }
 
 WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> v, const BaryLut& lut,
-                            std::int16_t* out, bool simd, const SpanWarpPlan* plan) {
+                            std::int16_t* out, bool simd, const SpanWarpPlan* plan, bool avx2) {
     TriangleSetups setups;
     const WarpStatus status = setups.prepare(frame, v, lut);
     if (status != WarpStatus::Ok) return {status, 0};
@@ -713,13 +769,14 @@ WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> 
 #if defined(FACECAP_HAVE_SPAN_SSE2)
     if (simd && g.stride <= kSse2MaxStride) {
         const int outside = plan && plan->covers(frame, v)
-                                ? warp_spans_sse2<true>(g, setups.data(), lut, out)
-                                : warp_spans_sse2<false>(g, setups.data(), lut, out);
+                                ? warp_spans_sse2<true>(g, setups.data(), lut, avx2, out)
+                                : warp_spans_sse2<false>(g, setups.data(), lut, avx2, out);
         return {WarpStatus::Ok, outside};
     }
 #else
     (void)simd;
     (void)plan;
+    (void)avx2;
 #endif
     return {WarpStatus::Ok, warp_spans_scalar(g, setups.data(), lut, out)};
 }

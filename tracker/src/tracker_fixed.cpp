@@ -20,6 +20,8 @@ class FixedTracker final : public Tracker {
             throw std::invalid_argument("fixed tracker: warp kernel not available");
         if (!internal::dot_kernel_available(k.dot))
             throw std::invalid_argument("fixed tracker: dot-product kernel not available");
+        if (k.span_avx2 && !internal::x86_avx2_available())
+            throw std::invalid_argument("fixed tracker: AVX2 span sampler not available");
         if (b.quantized.size() != b.views.size())
             throw std::invalid_argument("bundle without quantised tables");
         std::size_t max_padded = 0;
@@ -49,7 +51,7 @@ class FixedTracker final : public Tracker {
         // Scalar: the span warp (same samples as warp_fixed's scalar kernel, fewer instructions; SSE2 on x86-64).
         const WarpResult w = kernels_.warp == WarpKernel::Scalar
                                  ? internal::warp_fixed_spans(frame, q16_, v.lut, samples_.data(), kernels_.span_simd,
-                                                              &plans_[static_cast<std::size_t>(view)])
+                                                              &plans_[static_cast<std::size_t>(view)], kernels_.span_avx2)
                                  : warp_fixed(frame, q16_, v.lut, samples_.data(), nullptr, kernels_.warp);
         out_of_frame = w.out_of_frame;
         last_view_ = -1;

@@ -40,7 +40,10 @@ inline constexpr int kMaxSample = 255 * 16;
 inline constexpr int kBlockPixels = 8;  // one 128-bit vector of int16
 inline constexpr int kGroupRows = 4;    // table rows dotted in one pass over the samples
 
-enum class DotKernel { Scalar, Simd };  // Simd: SSE2 on x86-64, NEON on aarch64
+// Simd: SSE2 on x86-64, NEON on aarch64; Avx2: x86-64 CPUs with AVX2 (a run-time choice). All exact.
+enum class DotKernel { Scalar, Simd, Avx2 };
+// x86-64 with AVX2, and FACECAP_NO_AVX2 unset (that variable measures the SSE2 kernels on an AVX2 machine).
+bool x86_avx2_available();
 const char* to_string(DotKernel k);
 bool dot_kernel_available(DotKernel k);
 DotKernel best_dot_kernel();
@@ -112,9 +115,10 @@ void packed_update(const PackedView& v, const std::int16_t* samples, const Fixed
 // plan (optional, SpanWarpPlan::build(lut) of the same lut): lets the SSE2 path skip the per-span in-frame
 // test when all source vertices lie well inside the frame (same samples and count with or without it).
 struct SpanWarpPlan;
+// avx2 (with simd, where x86_avx2_available()): the sampler takes eight pixels at a time with AVX2 gathers.
 WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> src_vertices_q16,
                             const BaryLut& lut, std::int16_t* out, bool simd = false,
-                            const SpanWarpPlan* plan = nullptr);
+                            const SpanWarpPlan* plan = nullptr, bool avx2 = false);
 
 // A per-warp fast test for the common case of a face well inside the frame. Every LUT pixel's source
 // coordinate is T = b0 v0 + b1 v1 + b2 v2 (its triangle's vertices, exact Q2.30 weights b = w + i gx,
@@ -137,9 +141,10 @@ bool span_warp_simd_available();
 struct FixedKernels {
     WarpKernel warp = best_warp_kernel();
     DotKernel dot = best_dot_kernel();
-    // With WarpKernel::Scalar: the span warp's SSE2 sampler (x86-64).
+    // With WarpKernel::Scalar: the span warp's SSE2 sampler (x86-64), and its AVX2 gathers where available.
     bool span_simd = span_warp_simd_available();
-    static FixedKernels scalar() { return {WarpKernel::Scalar, DotKernel::Scalar, false}; }
+    bool span_avx2 = x86_avx2_available();
+    static FixedKernels scalar() { return {WarpKernel::Scalar, DotKernel::Scalar, false, false}; }
 };
 // Throws std::invalid_argument for a kernel this CPU lacks or a bundle without quantised tables.
 std::unique_ptr<Tracker> make_fixed_tracker(const ModelBundle& bundle, TrackerConfig config,
