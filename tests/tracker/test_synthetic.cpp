@@ -423,7 +423,8 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
         double sc = 0;
         for (int j : scored) sc += (v.col(j) - t.col(j)).norm();
         sc /= static_cast<double>(scored.size()) * iod;
-        if (param_errors && seq[i].params) {
+        if (param_errors && seq[i].params &&
+            std::abs(seq[i].yaw) >= env_double("FACECAP_SYNTH_PARAM_MIN_YAW", 0)) {
             const Eigen::VectorXd tv = seq[i].params->to_vector(), rv = r.params.to_vector();
             for (int j = 0; j < dims; ++j) {
                 const double e = j == 3 ? 100 * (rv[j] - tv[j]) / tv[j] : rv[j] - tv[j];
@@ -507,16 +508,20 @@ class SyntheticKinds : public ::testing::TestWithParam<ft::TrackerKind> {};
 
 // Yaw sweep -60 -> +60 -> -60 (weak perspective). Measured (docs/accuracy.md, "Synthetic sequences"):
 // - face A, whose renders train the views: with the default view policy (Overlap) every frame within the
-//   issue's criteria (yaw error < 5 deg, vertex error < 0.05 IOD; measured 1.0 deg / 0.018). With the
-//   Hysteresis policy it fails from frame 103 (-26 deg) on: the frontal view, fitting a face turned beyond
-//   its range, settles at yaw ~ -20 inside its own range and never hands over (up to 45 deg / 0.31 IOD off),
-//   while the -45 view itself is accurate there. Asserted: all of that.
+//   issue's criteria (yaw error < 5 deg, vertex error < 0.05 IOD; measured 0.9 / 1.0 deg, 0.015 / 0.018).
+//   With the former training (no AU limit, side views at 1/8) the Hysteresis policy failed from frame 103
+//   (-26 deg) on: the frontal view, fitting a face turned beyond its range, settled at yaw ~ -20 inside its
+//   own range and never handed over (45 deg / 0.31 IOD off), while the -45 view itself was accurate there;
+//   with the current training it stays within the criteria too (0.9 / 1.0 deg, 0.015 / 0.018 IOD). Asserted:
+//   the criteria on frames 0-102 with Hysteresis, the -45 view on frames 103-120, the whole sweep with
+//   Overlap.
 // - face B, never seen in training (the bundle carries its static shape from its IMM fit, its texture is in
 //   no training image; the trackers keep the AUs within the training range, au_limit): the vertex
 //   criterion is met on every frame (measured 0.0495 float / 0.0498 fixed, asserted < 0.05), the yaw one is
 //   NOT: its side views underestimate |yaw| (10.8 / 10.9 deg max, 3.3 mean; worst just past the overlaps).
 //   Asserted: the vertex criterion and the yaw bounds with a margin.
-// The first frame of face A's sweep where the frontal view is kept past its range (measured).
+// The first frame of face A's sweep where the frontal view was kept past its range (measured with the former
+// training).
 constexpr int kStuckFrame = 103;
 
 TEST_P(SyntheticKinds, YawSweep) {
