@@ -312,7 +312,16 @@ const SyntheticWorld& synthetic_world() {
             spec.yaw_min = side_min;
         else
             spec.yaw_max = -side_min;
-        w->bundle.views.push_back(ft::train_view(w->bundle.model, samples, spec, bo.face, side));
+        // FACECAP_SYNTH_SIDE_SOURCES: 1 = the side views from the real images only, 2 = from the renders only
+        // (an experiment; 0 = both).
+        const int sources = static_cast<int>(env_double("FACECAP_SYNTH_SIDE_SOURCES", 0));
+        std::vector<ft::TrainingSample> side_samples;
+        for (const auto& t : samples) {
+            const bool rendered = t.name.rfind("render", 0) == 0;
+            if (sources == 0 || (sources == 1 && !rendered) || (sources == 2 && rendered))
+                side_samples.push_back(t);
+        }
+        w->bundle.views.push_back(ft::train_view(w->bundle.model, side_samples, spec, bo.face, side));
         // FACECAP_SYNTH_SIDE_TRACK_MIN: the side views tracked only from this |yaw| on (trained from
         // side_min).
         if (const double t = env_double("FACECAP_SYNTH_SIDE_TRACK_MIN", 0); t > 0) {
