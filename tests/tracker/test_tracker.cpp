@@ -1,4 +1,5 @@
 // The tracker on real Talking Face frames: convergence, the fast error formula, float/fixed agreement, recovery.
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -61,6 +62,32 @@ TEST_P(TrackerKinds, ConvergesBackFromPerturbations) {
             EXPECT_LT(frame_error(t.bundle, r.params, frame), err0 + 0.01) << "parameter " << j;
         }
     }
+}
+
+// TrackerConfig::au_limit: a limit no fit reaches changes nothing (bit-identical parameters); a binding one
+// keeps every AU of the result inside [-limit, limit] and changes the fit.
+TEST_P(TrackerKinds, AuLimitBoundsTheAus) {
+    REQUIRE_TF();
+    const auto& t = talking_face_training();
+    const int frame = 260;
+    const cv::Mat img = talking_face_frame(frame);
+    Eigen::VectorXd start = landmark_start(t.bundle, frame).to_vector();
+    start.tail(start.size() - ft::FaceParams::kPoseDims).array() += 0.3;  // every AU off by 0.3
+    auto fit_with = [&](double limit) {
+        ft::TrackerConfig c;
+        c.au_limit = limit;
+        auto tracker = ft::make_tracker(t.bundle, GetParam(), c);
+        return tracker->fit(img, ft::FaceParams::from_vector(start), 0).params;
+    };
+    const ft::FaceParams free = fit_with(0);
+    double largest = 0;
+    for (double a : free.alpha) largest = std::max(largest, std::abs(a));
+    ASSERT_GT(largest, 0.02);
+    EXPECT_EQ(fit_with(largest + 1).to_vector(), free.to_vector());
+    const double limit = 0.5 * largest;
+    const ft::FaceParams bound = fit_with(limit);
+    for (double a : bound.alpha) EXPECT_LE(std::abs(a), limit);
+    EXPECT_NE(bound.to_vector(), free.to_vector());
 }
 
 INSTANTIATE_TEST_SUITE_P(Kinds, TrackerKinds, ::testing::Values(ft::TrackerKind::Float, ft::TrackerKind::Fixed),
