@@ -263,6 +263,8 @@ const SyntheticWorld& synthetic_world() {
     ft::BundleOptions bo;
     bo.face.component_sensitive = env_double("FACECAP_SYNTH_COMPONENT", 0) != 0;
     bo.face.fill_eye_openings = env_double("FACECAP_SYNTH_EYES", 0) != 0;
+    bo.face.crop_top = static_cast<int>(env_double("FACECAP_SYNTH_CROP_TOP", bo.face.crop_top));
+    bo.face.min_facing = env_double("FACECAP_SYNTH_MIN_FACING", bo.face.min_facing);
     bo.train.modes = static_cast<int>(env_double("FACECAP_SYNTH_MODES", 0));
     bo.train.variance = env_double("FACECAP_SYNTH_VARIANCE", bo.train.variance);
     bo.train.steps.steps = static_cast<int>(env_double("FACECAP_SYNTH_STEPS", bo.train.steps.steps));
