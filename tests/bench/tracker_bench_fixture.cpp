@@ -223,19 +223,12 @@ class BaselineTracker final : public ft::Tracker {
         }
         out_of_frame = static_cast<int>(static_cast<long>(outside) * v.lut.pixel_count() / verts_.cols());
         warps_[static_cast<std::size_t>(view)].warp(frame, verts_, j_);
-        last_view_ = -1;
         if (!ft::normalize_texture(j_)) return std::numeric_limits<double>::infinity();
-        const double e = baseline_error(v.texture, j_, d_, c_, r_);
-        last_view_ = view;
-        return v.cx * e;
+        return v.cx * baseline_error(v.texture, j_, d_, c_, r_);
     }
     // Like the product trackers, the update only for accepted steps (equal work).
-    void update_impl(Eigen::VectorXd& dp) override {
-        if (last_view_ < 0) {
-            dp.setZero();
-            return;
-        }
-        u_.noalias() = bundle_.views[static_cast<std::size_t>(last_view_)].update * r_;
+    void update_impl(int view, Eigen::VectorXd& dp) override {
+        u_.noalias() = bundle_.views[static_cast<std::size_t>(view)].update * r_;
         dp = u_.cast<double>();
     }
 
@@ -243,7 +236,6 @@ class BaselineTracker final : public ft::Tracker {
     std::vector<BaselineWarp> warps_;
     Eigen::Matrix2Xd verts_;
     Eigen::VectorXf j_, d_, c_, r_, u_;
-    int last_view_ = -1;
 };
 
 }  // namespace

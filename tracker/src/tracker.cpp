@@ -65,24 +65,24 @@ double Tracker::evaluate(const cv::Mat& frame, int view, const Eigen::VectorXd& 
 double Tracker::error(const cv::Mat& frame, int view, const Eigen::VectorXd& p, int* oof) {
     int o = 0;
     update_params_ = static_cast<int>(p.size());
+    update_view_ = -1;
     if (!(p[3] > 0)) {  // a non-positive scale is no face
-        update_none_ = true;
         if (oof) *oof = 0;
         return std::numeric_limits<double>::infinity();
     }
-    update_none_ = false;
     const double e = error_impl(frame, view, p, o);
+    if (std::isfinite(e)) update_view_ = view;
     if (oof) *oof = o;
     return e;
 }
 
 void Tracker::update(Eigen::VectorXd& dp) {
-    if (update_none_) {
+    if (update_view_ < 0) {
         dp.setZero(update_params_);
         return;
     }
     dp.resize(update_params_);
-    update_impl(dp);
+    update_impl(update_view_, dp);
 }
 
 TrackResult Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view) {

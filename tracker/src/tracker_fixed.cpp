@@ -54,19 +54,13 @@ class FixedTracker final : public Tracker {
                                                               &plans_[static_cast<std::size_t>(view)], kernels_.span_avx2)
                                  : warp_fixed(frame, q16_, v.lut, samples_.data(), nullptr, kernels_.warp);
         out_of_frame = w.out_of_frame;
-        last_view_ = -1;
         if (!w.ok()) return std::numeric_limits<double>::infinity();
-        last_view_ = view;
         return internal::packed_error(pv, v.cx, samples_.data(), state_, kernels_.dot);
     }
 
     // dp = U' (j' - x-bar) from the samples and sums error_impl left behind.
-    void update_impl(Eigen::VectorXd& dp) override {
-        if (last_view_ < 0) {
-            dp.setZero();
-            return;
-        }
-        internal::packed_update(packed_[static_cast<std::size_t>(last_view_)], samples_.data(), state_, dp.data(),
+    void update_impl(int view, Eigen::VectorXd& dp) override {
+        internal::packed_update(packed_[static_cast<std::size_t>(view)], samples_.data(), state_, dp.data(),
                                 kernels_.dot);
     }
 
@@ -76,7 +70,6 @@ class FixedTracker final : public Tracker {
     std::vector<internal::SpanWarpPlan> plans_;
     internal::AlignedI16 samples_;
     internal::FixedEvalState state_;  // of the last error_impl
-    int last_view_ = -1;              // its view, -1 when its warp failed
     std::vector<std::int32_t> q16_;
     Eigen::Matrix2Xd verts_;
 };

@@ -24,25 +24,18 @@ protected:
         Eigen::VectorXf j(v.lut.pixel_count());
         const WarpResult w = warp_float_bilinear(frame, verts, v.lut, j.data());
         out_of_frame = w.out_of_frame;
-        last_view_ = -1;
         if (!w.ok() || !normalize_texture(j)) return std::numeric_limits<double>::infinity();
         // r = j - x(i, p) with x = x-bar + X X^T (j - x-bar); e = c_x ||r||^2.
         r_ = v.texture.residual(j);
-        last_view_ = view;
         return v.cx * static_cast<double>(r_.squaredNorm());
     }
 
-    void update_impl(Eigen::VectorXd& dp) override {  // dp = U r
-        if (last_view_ < 0) {
-            dp.setZero();
-            return;
-        }
-        dp = (bundle_.views[static_cast<std::size_t>(last_view_)].update * r_).cast<double>();
+    void update_impl(int view, Eigen::VectorXd& dp) override {  // dp = U r
+        dp = (bundle_.views[static_cast<std::size_t>(view)].update * r_).cast<double>();
     }
 
 private:
     Eigen::VectorXf r_;  // the last residual
-    int last_view_ = -1;
 };
 
 }  // namespace

@@ -98,10 +98,10 @@ public:
 
 protected:
     Tracker(const ModelBundle& bundle, TrackerConfig config);
-    // e at p; keeps what update_impl needs (the residual of this evaluation).
+    // e at p (+inf when there is no texture to compare); keeps what update_impl needs (its residual).
     virtual double error_impl(const cv::Mat& frame, int view, const Eigen::VectorXd& p, int& out_of_frame) = 0;
-    // dp = U r for the last error_impl (dp = 0 when it found no texture).
-    virtual void update_impl(Eigen::VectorXd& dp) = 0;
+    // dp = U r of `view` for the last error_impl, which was finite (dp has the parameter count).
+    virtual void update_impl(int view, Eigen::VectorXd& dp) = 0;
     virtual void project_impl(const Eigen::VectorXd& p, Eigen::Matrix2Xd& out) = 0;
 
     const ModelBundle& bundle_;
@@ -119,8 +119,8 @@ private:
     int overlap_neighbour(double yaw, int view) const;
     TrackResult view_alt_;  // the second view's fit in an overlap (ViewPolicy::Overlap)
     Eigen::VectorXd fit_p_, fit_dp_, fit_cand_;  // fit()'s work vectors, kept between calls
-    bool update_none_ = true;  // the last error() had no texture to update from (scale <= 0)
-    int update_params_ = 0;    // its parameter count
+    int update_view_ = -1;   // the last error()'s view, -1 when it had no texture (dp = 0)
+    int update_params_ = 0;  // its parameter count
     FaceParams current_;
     FaceParams last_good_;
     int view_ = 0;
