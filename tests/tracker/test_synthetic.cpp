@@ -158,6 +158,13 @@ struct SyntheticWorld {
         bundle_a;  // the same training set, tracking with face A's shape (the rendered training face)
 };
 
+// A person's rendering texture: the IMM type-1 image (frontal, neutral) at its adapt fit.
+cv::Mat frontal_texture(const SyntheticWorld& w, const ImmPerson& p) {
+    const ft::ImageFit& f = p.fit.images[0];
+    const Eigen::Matrix2Xd v = ft::fitted_vertices(w.model, p.fit.shape, w.aus, f);
+    return person_texture(w.texture_face, w.texture_lut, p.frames[0], v);
+}
+
 const SyntheticWorld& synthetic_world() {
     static std::unique_ptr<SyntheticWorld> w;
     if (w) return *w;
@@ -169,12 +176,9 @@ const SyntheticWorld& synthetic_world() {
     w->texture_lut = ft::BaryLut::build(w->texture_face);
 
     w->face_a = fit_imm_person(w->model, w->aus, kFaceA, {1, 2, 3, 4, 5, 6});
-    w->face_b = fit_imm_person(w->model, w->aus, kFaceB, {1, 2, 3, 4, 5, 6});
-    auto texture_of = [&](const ImmPerson& p) {
-        const ft::ImageFit& f = p.fit.images[0];  // type 1: frontal, neutral
-        const Eigen::Matrix2Xd v = ft::fitted_vertices(w->model, p.fit.shape, w->aus, f);
-        return person_texture(w->texture_face, w->texture_lut, p.frames[0], v);
-    };
+    w->face_b = fit_imm_person(w->model, w->aus, static_cast<int>(env_double("FACECAP_SYNTH_FACE_B", kFaceB)),
+                               {1, 2, 3, 4, 5, 6});
+    auto texture_of = [&](const ImmPerson& p) { return frontal_texture(*w, p); };
     w->texture_a = texture_of(w->face_a);
     w->texture_b = texture_of(w->face_b);
     for (const auto& f : w->face_b.fit.images) w->scale_b += f.pose.scale / w->face_b.fit.images.size();
@@ -211,11 +215,16 @@ const SyntheticWorld& synthetic_world() {
     }
     // FACECAP_SYNTH_EXTRA_TURNED_ONLY=0: the extra people give their frontal images (types 1/2) too.
     const bool extra_turned_only = env_double("FACECAP_SYNTH_EXTRA_TURNED_ONLY", 1) != 0;
+    // Renders of every training person (FACECAP_SYNTH_RENDER_PEOPLE: "all", "extra" = the extra people
+    // only, "none" = face A's renders only, the former training): measured over the 13 unseen faces
+    // (docs/accuracy.md), the render-style appearance of many identities is what the side views need.
+    const char* render_env = std::getenv("FACECAP_SYNTH_RENDER_PEOPLE");
+    const std::string render_people_mode = render_env && *render_env ? render_env : "all";
     for (std::size_t q = 0; q < people.size(); ++q) {
         const int person = people[q];
         ImmPerson p = fit_imm_person(w->model, w->aus, person, {1, 2, 3, 4});
         const bool extra = q >= std::size(kTrainPeople);
-        if (std::getenv("FACECAP_SYNTH_RENDER_ALL") || (extra && std::getenv("FACECAP_SYNTH_RENDER_EXTRA")))
+        if (render_people_mode == "all" || (extra && render_people_mode == "extra"))
             render_people.emplace_back(texture_of(p), p.base);
         print_fit(std::to_string(person), p);
         for (std::size_t k = 0; k < p.types.size(); ++k) {
@@ -229,8 +238,8 @@ const SyntheticWorld& synthetic_world() {
             ++w->real_samples;
         }
     }
-    // Renders of face A at known parameters across both side ranges and the frontal range (and, with
-    // FACECAP_SYNTH_RENDER_ALL set, of every training person: an experiment, see docs/accuracy.md).
+    // Renders at known parameters across both side ranges and the frontal range: face A every 5 degrees,
+    // every other training person every 10 (FACECAP_SYNTH_PEOPLE_RENDER_STEP).
     const ft::FaceParams a0{w->face_a.fit.images[0].pose, w->face_a.fit.images[0].alpha};
     int k = 0;
     auto add_renders = [&](const cv::Mat& texture, const Eigen::Matrix3Xd& base, double yaw_step,
@@ -257,7 +266,8 @@ const SyntheticWorld& synthetic_world() {
     };
     add_renders(w->texture_a, w->face_a.base, env_double("FACECAP_SYNTH_RENDER_STEP", 5), "render_a");
     for (std::size_t q = 0; q < render_people.size(); ++q)
-        add_renders(render_people[q].first, render_people[q].second, 10, "render_" + std::to_string(q));
+        add_renders(render_people[q].first, render_people[q].second,
+                    env_double("FACECAP_SYNTH_PEOPLE_RENDER_STEP", 10), "render_" + std::to_string(q));
     for (const auto& s : samples)
         for (double a : s.params.alpha) w->au_limit = std::max(w->au_limit, std::abs(a));
     ft::BundleOptions bo;
@@ -397,6 +407,7 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
     // pulls the upper lip raiser to +2.4, far outside anything in training); FACECAP_SYNTH_AU_LIMIT sets
     // another limit (0 = none).
     config.au_limit = env_double("FACECAP_SYNTH_AU_LIMIT", synthetic_world().au_limit);
+    config.lost_factor = env_double("FACECAP_SYNTH_LOST_FACTOR", config.lost_factor);
     auto tracker = ft::make_tracker(bundle, kind, config);
     tracker->reset(start);
     ft::FaceParams current = start;
@@ -414,6 +425,7 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
     int param_frames = 0;
     const double predict = env_double("FACECAP_SYNTH_PREDICT", 0);
     std::vector<Eigen::VectorXd> history;
+    std::unique_ptr<ft::Tracker> probe;  // FACECAP_SYNTH_TRACE's error probe
     for (std::size_t i = 0; i < seq.size(); ++i) {
         // FACECAP_SYNTH_PREDICT = k: start each frame from a constant-velocity prediction of the pose
         // (previous + k x the last change; an experiment, docs/accuracy.md).
@@ -464,9 +476,33 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
                 EXPECT_LE(std::abs(a), config.au_limit) << label << " frame " << i;
             }
         }
-        if (std::getenv("FACECAP_SYNTH_TRACE"))
-            std::printf("  %s frame %3zu yaw %6.1f tracked %6.1f view %d rel %.2f err %.4f\n", label, i,
-                        seq[i].yaw, r.params.pose.ry, r.view, r.relative, all);
+        if (std::getenv("FACECAP_SYNTH_TRACE")) {
+            // The view's error at the tracked and at the true parameters (a second tracker, so the traced
+            // one's state is untouched): whether the fit stopped short of the error's minimum or the
+            // minimum itself is off the truth.
+            if (!probe) probe = ft::make_tracker(bundle, kind, config);
+            double at_truth = -1, at_fit = -1;
+            if (seq[i].params) {
+                at_truth = probe->error(seq[i].frame, r.view, seq[i].params->to_vector());
+                at_fit = probe->error(seq[i].frame, r.view, r.params.to_vector());
+            }
+            std::printf("  %s frame %3zu yaw %6.1f tracked %6.1f view %d rel %.2f err %.4f  E fit %.4g truth %.4g",
+                        label, i, seq[i].yaw, r.params.pose.ry, r.view, r.relative, all, at_fit, at_truth);
+            // FACECAP_SYNTH_SCAN: per view, the yaw offset from the truth (others true) of the error's minimum.
+            if (seq[i].params && std::getenv("FACECAP_SYNTH_SCAN")) {
+                for (int vw = 0; vw < static_cast<int>(bundle.views.size()); ++vw) {
+                    double best = 1e30, arg = 0;
+                    for (int d = -14; d <= 14; ++d) {
+                        Eigen::VectorXd q = seq[i].params->to_vector();
+                        q[1] += d;
+                        const double e = probe->error(seq[i].frame, vw, q);
+                        if (e < best) best = e, arg = d;
+                    }
+                    std::printf("  v%d %+3.0f %.3g", vw, arg, best);
+                }
+            }
+            std::printf("\n");
+        }
         if (const char* dir = std::getenv("FACECAP_SYNTH_DUMP"); dir && i % 10 == 0)
             facecap::hal::write_pgm(fs::path(dir) / (std::string(label) + "_" + std::to_string(i) + ".pgm"),
                                     seq[i].frame);
@@ -494,16 +530,16 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
 
 // Face B's known motion along the yaw sweep: -60 -> +60 -> -60 in 2 degree steps with small pitch, roll,
 // translation and AU motion.
-std::vector<ft::FaceParams> yaw_sweep_params(const SyntheticWorld& w) {
+std::vector<ft::FaceParams> yaw_sweep_params(const ImmPerson& person, double scale) {
     std::vector<ft::FaceParams> ps;
-    const ft::FaceParams b0{w.face_b.fit.images[0].pose, w.face_b.fit.images[0].alpha};
+    const ft::FaceParams b0{person.fit.images[0].pose, person.fit.images[0].alpha};
     for (int i = 0; i <= 120; ++i) {
         const double t = i;
         ft::FaceParams p = b0;
         p.pose.ry = i <= 60 ? -60 + 2 * t : 60 - 2 * (t - 60);
         p.pose.rx = 3 * std::sin(0.11 * t);
         p.pose.rz = 2 * std::sin(0.07 * t);
-        p.pose.scale = w.scale_b * (1 + 0.03 * std::sin(0.05 * t));
+        p.pose.scale = scale * (1 + 0.03 * std::sin(0.05 * t));
         p.pose.tx = 320 + 15 * std::sin(0.06 * t);
         p.pose.ty = 240 + 8 * std::sin(0.09 * t);
         for (std::size_t j = 0; j < p.alpha.size(); ++j)
@@ -519,18 +555,18 @@ class SyntheticKinds : public ::testing::TestWithParam<ft::TrackerKind> {};
 
 // Yaw sweep -60 -> +60 -> -60 (weak perspective). Measured (docs/accuracy.md, "Synthetic sequences"):
 // - face A, whose renders train the views: with the default view policy (Overlap) every frame within the
-//   issue's criteria (yaw error < 5 deg, vertex error < 0.05 IOD; measured 0.9 / 1.0 deg, 0.015 / 0.018).
+//   issue's criteria (yaw error < 5 deg, vertex error < 0.05 IOD; measured 0.88 deg, 0.0095 IOD).
 //   With the former training (no AU limit, side views at 1/8) the Hysteresis policy failed from frame 103
 //   (-26 deg) on: the frontal view, fitting a face turned beyond its range, settled at yaw ~ -20 inside its
 //   own range and never handed over (45 deg / 0.31 IOD off), while the -45 view itself was accurate there;
-//   with the current training it stays within the criteria too (0.9 / 1.0 deg, 0.015 / 0.018 IOD). Asserted:
-//   the criteria on frames 0-102 with Hysteresis, the -45 view on frames 103-120, the whole sweep with
-//   Overlap.
+//   with the current training it stays within the criteria too (0.97 deg, 0.0095 IOD). Asserted: the
+//   criteria on the whole sweep with either policy, and the -45 view alone on frames 103-120.
 // - face B, never seen in training (the bundle carries its static shape from its IMM fit, its texture is in
 //   no training image; the trackers keep the AUs within the training range, au_limit): the vertex
-//   criterion is met on every frame (measured 0.0495 float / 0.0498 fixed, asserted < 0.05), the yaw one is
-//   NOT: its side views underestimate |yaw| (10.8 / 10.9 deg max, 3.3 mean; worst just past the overlaps).
-//   Asserted: the vertex criterion and the yaw bounds with a margin.
+//   criterion is met on every frame (measured 0.0487 float / 0.0481 fixed, asserted < 0.05), the yaw one is
+//   NOT: the side views underestimate |yaw| near their inner edge (9.05 / 9.01 deg max, 2.2 mean). Asserted:
+//   the vertex criterion and the yaw bounds with a margin. YawSweepUnseenFaces does the same for every
+//   unseen IMM person.
 // The first frame of face A's sweep where the frontal view was kept past its range (measured with the former
 // training).
 constexpr int kStuckFrame = 103;
@@ -549,7 +585,7 @@ TEST_P(SyntheticKinds, YawSweep) {
                 static_cast<int>(w.bundle.views[0].texture.modes.cols()),
                 static_cast<int>(w.bundle.views[1].texture.modes.cols()),
                 static_cast<int>(w.bundle.views[2].texture.modes.cols()));
-    const std::vector<ft::FaceParams> ps = yaw_sweep_params(w);
+    const std::vector<ft::FaceParams> ps = yaw_sweep_params(w.face_b, w.scale_b);
     const cv::Mat bg = make_background(7);
 
     const ft::ShapedModel shaped_a(w.model, w.face_a.base, w.aus);
@@ -563,6 +599,8 @@ TEST_P(SyntheticKinds, YawSweep) {
         track_sequence(w.bundle_a, GetParam(), seq_a, ps.front(),
                        "yaw sweep A (trained face), hysteresis policy", false, hysteresis);
     EXPECT_EQ(a.not_tracking, 0);
+    EXPECT_LT(a.max_yaw_error, 5.0);  // the whole sweep: measured 0.97 deg, 0.0095 IOD (both kinds)
+    EXPECT_LT(a.max_vertex_error, 0.05);
     double prefix_yaw = 0, prefix_vertex = 0, prefix_mean = 0;
     for (int i = 0; i <= kStuckFrame - 1; ++i) {
         const auto k = static_cast<std::size_t>(i);
@@ -607,7 +645,7 @@ TEST_P(SyntheticKinds, YawSweep) {
     const SequenceStats b = track_sequence(w.bundle, GetParam(), seq_b, ps.front(),
                                            "yaw sweep B (unseen face), hysteresis policy", false, hysteresis);
     // The default view policy (Overlap): face A within the criteria on every frame; face B (unseen) within
-    // the vertex criterion (0.0495 / 0.0498 max), not the yaw one (10.8 / 10.9 deg max, 3.3 mean).
+    // the vertex criterion, not the yaw one.
     const SequenceStats a_policy =
         track_sequence(w.bundle_a, GetParam(), seq_a, ps.front(), "yaw sweep A, overlap policy (default)");
     const SequenceStats b_policy =
@@ -616,24 +654,76 @@ TEST_P(SyntheticKinds, YawSweep) {
     EXPECT_LT(a_policy.max_yaw_error, 5.0);
     EXPECT_LT(a_policy.max_vertex_error, 0.05);
     EXPECT_EQ(b_policy.not_tracking, 0);
-    EXPECT_LT(b_policy.max_yaw_error, 12.0);
-    EXPECT_LT(b_policy.max_vertex_error, 0.05);
-    EXPECT_LT(b_policy.mean_yaw_error, 3.6);
-    EXPECT_LT(b_policy.mean_vertex_error, 0.036);
+    EXPECT_LT(b_policy.max_yaw_error, 10.0);  // measured 9.05 / 9.01
+    EXPECT_LT(b_policy.max_vertex_error, 0.05);  // 0.0487 / 0.0481
+    EXPECT_LT(b_policy.mean_yaw_error, 2.5);  // 2.23 / 2.26
+    EXPECT_LT(b_policy.mean_vertex_error, 0.040);  // 0.0379 / 0.0378
     const SequenceStats a_overlap =
         track_sequence(w.bundle_a, GetParam(), seq_a, ps.front(), "yaw sweep A, best-of-overlap views", true);
     const SequenceStats b_overlap =
         track_sequence(w.bundle, GetParam(), seq_b, ps.front(), "yaw sweep B, best-of-overlap views", true);
     // The best-residual alternative brings face A within the criteria on every frame too; face B measured
-    // 12.4 deg / 0.049 IOD (float), no better than the default policy (only printed).
+    // 10.9 deg / 0.049 IOD, no better than the default policy (only printed).
     EXPECT_LT(a_overlap.max_yaw_error, 5.0);
     EXPECT_LT(a_overlap.max_vertex_error, 0.05);
     EXPECT_EQ(b.not_tracking, 0);
-    // Hysteresis policy, face B: measured 13.3 deg / 0.060 IOD max, 3.5 deg / 0.033 mean (both kinds).
-    EXPECT_LT(b.max_yaw_error, 14.5);
-    EXPECT_LT(b.max_vertex_error, 0.066);
-    EXPECT_LT(b.mean_yaw_error, 3.8);
-    EXPECT_LT(b.mean_vertex_error, 0.036);
+    // Hysteresis policy, face B: measured 9.00 / 8.92 deg, 0.0487 / 0.0482 IOD max, 2.40 / 2.47 deg and
+    // 0.0382 / 0.0384 mean.
+    EXPECT_LT(b.max_yaw_error, 10.0);
+    EXPECT_LT(b.max_vertex_error, 0.05);
+    EXPECT_LT(b.mean_yaw_error, 2.7);
+    EXPECT_LT(b.mean_vertex_error, 0.040);
+}
+
+// The IMM people in no training image (10 is left out everywhere for its reversed eye contour); 32 is face B.
+const int kUnseenPeople[] = {16, 17, 19, 20, 21, 22, 23, 24, 25, 28, 29, 30, 32};
+
+// The yaw sweep of every unseen person (its static shape in the bundle as enrolment would give it, its
+// texture in no training image): one face is no measure of how the views generalise. Measured
+// (docs/accuracy.md, table "Yaw sweep, every unseen face"); asserted: the measured counts and the median
+// with a margin, so that a change that makes the views generalise worse fails here.
+TEST_P(SyntheticKinds, YawSweepUnseenFaces) {
+    REQUIRE_SYNTH();
+    const auto& w = synthetic_world();
+    const cv::Mat bg = make_background(7);
+    const std::vector<ft::FaceParams> ps = yaw_sweep_params(w.face_b, w.scale_b);
+    std::vector<double> max_yaw;
+    int within = 0, yaw_within = 0, vertex_within = 0, tracked = 0;  // faces, every frame
+    std::printf("person  max yaw  mean yaw  max vertex  mean vertex  not tracking\n");
+    for (int person : kUnseenPeople) {
+        const ImmPerson p = fit_imm_person(w.model, w.aus, person, {1, 2, 3, 4, 5, 6});
+        const cv::Mat texture = frontal_texture(w, p);
+        ft::ModelBundle bundle = w.bundle;
+        bundle.shape = p.fit.shape;
+        const ft::ShapedModel shaped(w.model, p.base, w.aus);
+        std::vector<FrameTruth> seq;
+        for (const auto& q : ps)
+            seq.push_back({ft::render_synthetic_frame(texture, w.texture_face, shaped, q, bg), shaped.project(q),
+                           q.pose.ry, q});
+        const std::string label = "yaw sweep, unseen person " + std::to_string(person);
+        const SequenceStats st = track_sequence(bundle, GetParam(), seq, ps.front(), label.c_str());
+        std::printf("%6d  %7.2f  %8.2f  %10.4f  %11.4f  %12d\n", person, st.max_yaw_error, st.mean_yaw_error,
+                    st.max_vertex_error, st.mean_vertex_error, st.not_tracking);
+        max_yaw.push_back(st.max_yaw_error);
+        yaw_within += st.max_yaw_error < 5.0;
+        vertex_within += st.max_vertex_error < 0.05;
+        within += st.max_yaw_error < 5.0 && st.max_vertex_error < 0.05;
+        tracked += st.not_tracking == 0;
+    }
+    std::sort(max_yaw.begin(), max_yaw.end());
+    const double median = max_yaw[max_yaw.size() / 2];
+    std::printf(
+        "unseen faces: %zu; every frame within both criteria: %d; yaw < 5 deg: %d; vertex < 0.05 IOD: %d; "
+        "tracking on every frame: %d; median of the max yaw error %.2f deg\n",
+        max_yaw.size(), within, yaw_within, vertex_within, tracked, median);
+    // Measured (float / fixed): 2 / 2 faces within both criteria on every frame (19: 4.0 deg, 21: 4.9 deg),
+    // 12 / 12 within the vertex one (16 at 0.0499 / 0.0457), median of the max yaw error 6.04 / 6.06 deg;
+    // person 22 is lost at frame ~70 (its +45 view holds the face turning back, 95 / 108 deg) and the loss
+    // detector does not see it (the relative residual climbs to 27, the threshold is 30). With face A's
+    // renders only (the former training): 0 faces within both, 4 within the vertex one, median 12.8 deg.
+    EXPECT_GE(within, 1);
+    EXPECT_GE(vertex_within, 11);
+    EXPECT_LT(median, 6.5);
 }
 
 INSTANTIATE_TEST_SUITE_P(Kinds, SyntheticKinds,
@@ -746,8 +836,8 @@ TEST_P(SyntheticKinds, HeadMountedPinhole) {
     EXPECT_GT(b.floor_mean, 0.05)
         << "perspective at 15 cm should exceed the criterion even for the best weak fit";
     EXPECT_EQ(b.tracked.not_tracking, 0);
-    EXPECT_LT(b.tracked.max_yaw_error, 14.0);     // measured 12.8 (float and fixed)
-    EXPECT_LT(b.tracked.max_vertex_error, 0.11);  // measured 0.100 / 0.100
+    EXPECT_LT(b.tracked.max_yaw_error, 10.0);     // measured 8.46 / 8.51
+    EXPECT_LT(b.tracked.max_vertex_error, 0.14);  // measured 0.127 / 0.127
     const HeadMountedRun a = head_mounted(w, w.texture_a, w.face_a.base, w.bundle_a, GetParam(), 0.15,
                                           "head-mounted A (trained face)");
     EXPECT_EQ(a.tracked.not_tracking, 0);
@@ -767,8 +857,9 @@ TEST_P(SyntheticKinds, HeadMountedPinhole) {
         EXPECT_LT(r->tracked.max_vertex_error, 0.05);
         EXPECT_EQ(r->tracked.not_tracking, 0);
     }
-    // Pinhole mode at 15 cm: both faces within the criteria on every frame (measured A 0.3 deg / 0.005 IOD,
-    // B 1.2 deg / 0.035 IOD max, 0.032 mean; without the AU limit B was 0.056 max).
+    // Pinhole mode at 15 cm: both faces within the criteria on every frame (measured A 0.9 deg / 0.013 IOD,
+    // B 1.4 deg / 0.045 IOD max, 0.027 / 0.028 mean; without the AU limit and the renders of every training
+    // person B was 0.056 max).
     EXPECT_EQ(pin_a.tracked.not_tracking, 0);
     EXPECT_LT(pin_a.tracked.max_yaw_error, 5.0);
     EXPECT_LT(pin_a.tracked.max_vertex_error, 0.05);
