@@ -145,6 +145,9 @@ std::vector<KeySpec> make_table() {
                 {"none", "causal"}),
         range(opt("tracker.lost_residual", T::number, "residual above which a frame counts as lost"), 0,
               1e12),
+        range(def("tracker.au_limit", T::number, "0",
+                  "> 0: every AU kept within +-this during each fit (0: no limit, the thesis)"),
+              0, 10),
     };
 }
 

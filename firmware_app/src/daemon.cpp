@@ -186,6 +186,7 @@ DaemonConfig resolve_config(const DaemonArgs& args) {
         if (b.text("tracker.warp") == "neon" && !tracker::warp_kernel_available(tracker::WarpKernel::Neon))
             throw ConfigError(b.file().string() + ": tracker.warp: neon is not available on this CPU");
         c.tracking.config.max_iterations = static_cast<int>(b.integer("tracker.max_iterations"));
+        c.tracking.config.au_limit = b.number("tracker.au_limit");
         c.tracking.smoothing = b.text("tracker.smoothing") == "causal";
         if (b.has("tracker.lost_residual")) c.tracking.lost_residual = b.number("tracker.lost_residual");
         c.tracking.init = args.init ? *args.init : b.text("tracker.init");

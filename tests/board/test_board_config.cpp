@@ -120,6 +120,7 @@ TEST(BoardFiles, DefaultsAndTypes) {
     EXPECT_FALSE(b.boolean("camera.sim.loop"));
     EXPECT_DOUBLE_EQ(b.number("camera.fps"), 25.0);
     EXPECT_DOUBLE_EQ(b.number("camera.width"), 720.0);  // integers read as numbers too
+    EXPECT_DOUBLE_EQ(b.number("tracker.au_limit"), 0.0);  // no AU limit unless a board sets one
     EXPECT_FALSE(b.has("gpio.led.line"));
     EXPECT_THROW(b.integer("camera.backend"), BoardError);
     EXPECT_THROW(b.text("camera.nope"), BoardError);
@@ -230,6 +231,7 @@ TEST(BoardFiles, OverridesAreValidated) {
     refused("camera.colour=red", "camera.colour: unknown key");
     refused("camera.fps", "must be key=value");
     refused("camera.backend=usb", "one of libcamera, v4l2, sim");
+    refused("tracker.au_limit=-0.5", "tracker.au_limit: '-0.5' is not allowed; expected a number in 0..10");
     // BoardConfig::set checks the same way.
     board::BoardConfig c;
     c.set("camera.pixel_format", "mjpeg");

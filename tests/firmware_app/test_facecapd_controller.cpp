@@ -233,3 +233,28 @@ TEST(FacecapdModels, ListTakesValidFcmFilesSortedAndNotesTheRest) {
     ASSERT_EQ(notes.size(), 3u);
     EXPECT_NE(notes.back().find("more than 1 models"), std::string::npos) << notes.back();
 }
+
+// The board's tracker keys reach the tracker's configuration (the shipped host-sim board, its frames folder
+// replaced so that no data is needed).
+TEST(FacecapdConfig, TrackerKeysReachTheTracker) {
+    test::TempDir tmp;
+    DaemonArgs a;
+    a.board_file = fs::path(FACECAP_SOURCE_DIR) / "board/boards/host-sim.yaml";
+    a.overrides = {"camera.sim.path=" + tmp.path()};
+    const DaemonConfig defaults = resolve_config(a);
+    EXPECT_EQ(defaults.tracking.config.au_limit, 0.0);
+    EXPECT_EQ(defaults.tracking.config.max_iterations, 20);
+    a.overrides.push_back("tracker.au_limit=0.75");
+    a.overrides.push_back("tracker.max_iterations=7");
+    const DaemonConfig set = resolve_config(a);
+    EXPECT_EQ(set.tracking.config.au_limit, 0.75);
+    EXPECT_EQ(set.tracking.config.max_iterations, 7);
+    a.overrides.back() = "tracker.au_limit=-1";
+    try {
+        resolve_config(a);
+        ADD_FAILURE() << "a negative AU limit was accepted";
+    } catch (const ConfigError& e) {
+        EXPECT_NE(std::string(e.what()).find("tracker.au_limit: '-1' is not allowed"), std::string::npos)
+            << e.what();
+    }
+}

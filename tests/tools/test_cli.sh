@@ -36,6 +36,24 @@ grep -q "franck_00005.*skipped" "$work/track.err" || fail "corrupt frame not rep
 grep -q "^franck_00005,error," "$work/trk/params.csv" || fail "corrupt frame row"
 grep -q "^franck_00006,tracking," "$work/trk/params.csv" || fail "tracking did not go on after the corrupt frame"
 [ -f "$work/trk/gsa/franck_00011.gsa" ] || fail "no gsa output"
+# --au-limit keeps every AU of every tracked frame within the limit; without it some AU goes beyond.
+"$bin" track --sequence "$work/seq" --model "$work/a.fcm" --out "$work/trk_lim" --au-limit 0.02 > /dev/null 2>&1
+/usr/bin/python3 - "$work/trk/params.csv" "$work/trk_lim/params.csv" <<'PY' || fail "--au-limit"
+import csv, sys
+def aus(path):
+    rows = list(csv.DictReader(open(path)))
+    names = [k for k in rows[0] if k.startswith("AUV")]
+    assert names, "no AU columns in " + path
+    return [abs(float(r[n])) for r in rows if r["state"] == "tracking" for n in names]
+free, limited = aus(sys.argv[1]), aus(sys.argv[2])
+assert max(free) > 0.02, max(free)
+assert len(limited) == len(free) and max(limited) <= 0.02, max(limited)
+PY
+set +e
+"$bin" track --sequence "$work/seq" --model "$work/a.fcm" --out "$work/x" --au-limit -1 2> "$work/lim.err"
+rc=$?
+set -e
+[ $rc -ne 0 ] && grep -q -- "--au-limit" "$work/lim.err" || fail "negative --au-limit: rc $rc $(cat "$work/lim.err")"
 set +e
 "$bin" eval --sequence "$work/seq" --track "$work/trk" --json "$work/eval.json" > "$work/eval.log"
 rc=$?

@@ -62,6 +62,15 @@ double env_double(const char* name, double fallback) {
     return v && *v ? std::strtod(v, nullptr) : fallback;
 }
 
+// FACECAP_SYNTH_BLUR = sigma (px): every training and tracked frame low-pass filtered first (an experiment).
+cv::Mat prefilter(const cv::Mat& frame) {
+    const double sigma = env_double("FACECAP_SYNTH_BLUR", 0);
+    if (sigma <= 0) return frame;
+    cv::Mat out;
+    cv::GaussianBlur(frame, out, cv::Size(0, 0), sigma);
+    return out;
+}
+
 struct ImmPerson {
     ft::PersonFit fit;
     Eigen::Matrix3Xd base;
@@ -234,6 +243,7 @@ const SyntheticWorld& synthetic_world() {
             s.frame = p.frames[k];
             s.base = p.base;
             s.params = {p.fit.images[k].pose, p.fit.images[k].alpha};
+            s.frame = prefilter(s.frame);
             samples.push_back(std::move(s));
             ++w->real_samples;
         }
@@ -260,6 +270,7 @@ const SyntheticWorld& synthetic_world() {
                 ft::render_synthetic_frame(texture, w->texture_face, shaped, p, make_background(100 + k));
             s.base = base;
             s.params = p;
+            s.frame = prefilter(s.frame);
             samples.push_back(std::move(s));
             ++w->rendered_samples;
         }
@@ -449,8 +460,9 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
                 history[1].tail(q.size() - ft::FaceParams::kPoseDims);
             tracker->reset(ft::FaceParams::from_vector(q));
         }
-        const ft::TrackResult r = best_of_overlap ? track_best_of_overlap(*tracker, seq[i].frame, current)
-                                                  : tracker->track(seq[i].frame);
+        const cv::Mat frame = prefilter(seq[i].frame);
+        const ft::TrackResult r = best_of_overlap ? track_best_of_overlap(*tracker, frame, current)
+                                                  : tracker->track(frame);
         history.push_back(r.params.to_vector());
         if (history.size() > 2) history.erase(history.begin());
         const Eigen::Matrix2Xd v = shaped.project(r.params);
@@ -497,8 +509,8 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
             if (!probe) probe = ft::make_tracker(bundle, kind, config);
             double at_truth = -1, at_fit = -1;
             if (seq[i].params) {
-                at_truth = probe->error(seq[i].frame, r.view, seq[i].params->to_vector());
-                at_fit = probe->error(seq[i].frame, r.view, r.params.to_vector());
+                at_truth = probe->error(frame, r.view, seq[i].params->to_vector());
+                at_fit = probe->error(frame, r.view, r.params.to_vector());
             }
             std::printf("  %s frame %3zu yaw %6.1f tracked %6.1f view %d rel %.2f err %.4f  E fit %.4g truth %.4g",
                         label, i, seq[i].yaw, r.params.pose.ry, r.view, r.relative, all, at_fit, at_truth);
@@ -509,7 +521,7 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
                     for (int d = -14; d <= 14; ++d) {
                         Eigen::VectorXd q = seq[i].params->to_vector();
                         q[1] += d;
-                        const double e = probe->error(seq[i].frame, vw, q);
+                        const double e = probe->error(frame, vw, q);
                         if (e < best) best = e, arg = d;
                     }
                     std::printf("  v%d %+3.0f %.3g", vw, arg, best);

@@ -88,6 +88,15 @@ TEST_P(TrackerKinds, AuLimitBoundsTheAus) {
     const ft::FaceParams bound = fit_with(limit);
     for (double a : bound.alpha) EXPECT_LE(std::abs(a), limit);
     EXPECT_NE(bound.to_vector(), free.to_vector());
+    // A start outside the limit (landmarks, a GSA) is brought inside it even when no step is taken.
+    ASSERT_GT(start.tail(start.size() - ft::FaceParams::kPoseDims).cwiseAbs().maxCoeff(), limit);
+    ft::TrackerConfig none;
+    none.au_limit = limit;
+    none.max_iterations = 0;
+    const ft::FaceParams kept =
+        ft::make_tracker(t.bundle, GetParam(), none)->fit(img, ft::FaceParams::from_vector(start), 0).params;
+    for (double a : kept.alpha) EXPECT_LE(std::abs(a), limit);
+    EXPECT_EQ(kept.pose.tx, ft::FaceParams::from_vector(start).pose.tx);  // the pose is left as it was
 }
 
 INSTANTIATE_TEST_SUITE_P(Kinds, TrackerKinds, ::testing::Values(ft::TrackerKind::Float, ft::TrackerKind::Fixed),

@@ -23,6 +23,7 @@ struct Options {
     bool gsa = false;
     std::vector<double> camera;  // fx, fy, cx, cy: pinhole tracking mode (docs/tracker.md)
     double head_mm = 90;
+    double au_limit = 0;  // TrackerConfig::au_limit
 };
 
 struct Row {
@@ -67,6 +68,7 @@ int run(const Options& o) {
     ft::TrackerConfig config;
     if (!o.camera.empty()) config.camera = ft::PinholeCamera{o.camera[0], o.camera[1], o.camera[2], o.camera[3]};
     config.head_mm_per_unit = o.head_mm;
+    config.au_limit = o.au_limit;
     auto tracker = ft::make_tracker(b, kind, config);
     fs::create_directories(o.out);
     if (o.gsa) fs::create_directories(fs::path(o.out) / "gsa");
@@ -168,6 +170,10 @@ void register_track(CLI::App& app, std::function<int()>& action) {
         ->expected(4);
     c->add_option("--head-mm", o->head_mm, "with --camera: the model's size in mm per CANDIDE unit (default 90)")
         ->check(CLI::PositiveNumber);
+    c->add_option("--au-limit", o->au_limit,
+                  "> 0: keep every AU within +-this during each fit, e.g. the training fits' largest |AU| "
+                  "(default 0: no limit; docs/tracker.md)")
+        ->check(CLI::NonNegativeNumber);
     c->callback([o, &action] { action = [o] { return run(*o); }; });
 }
 

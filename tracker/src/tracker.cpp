@@ -95,6 +95,9 @@ void Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view, Track
     Eigen::VectorXd& p = fit_p_;
     Eigen::VectorXd &dp = fit_dp_, &cand = fit_cand_;
     start.to_vector(p);  // before res is written: start may be res.params
+    if (config_.au_limit > 0)  // a start from elsewhere (landmarks, GSA) is brought inside the limit too
+        for (Eigen::Index j = FaceParams::kPoseDims; j < p.size(); ++j)
+            p[j] = std::clamp(p[j], -config_.au_limit, config_.au_limit);
     dp.resize(p.size()), cand.resize(p.size());
     res.state = TrackState::Tracking;
     res.view = view;
