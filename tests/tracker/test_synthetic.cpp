@@ -258,7 +258,7 @@ const SyntheticWorld& synthetic_world() {
         for (double yaw = -60; yaw <= 60; yaw += yaw_step, ++k) {
             ft::FaceParams p = a0;
             p.pose.ry = yaw;
-            p.pose.rx = 4 * std::sin(0.9 * k);
+            p.pose.rx = env_double("FACECAP_SYNTH_RENDER_PITCH", 4) * std::sin(0.9 * k);
             p.pose.rz = 3 * std::sin(1.3 * k);
             p.pose.tx = 320 + 12 * std::sin(0.7 * k);
             p.pose.ty = 240 + 10 * std::cos(0.5 * k);
