@@ -64,7 +64,7 @@ double env_double(const char* name, double fallback) {
 
 // FACECAP_SYNTH_BLUR = sigma (px): every training and tracked frame low-pass filtered first (an experiment).
 cv::Mat prefilter(const cv::Mat& frame) {
-    const double sigma = env_double("FACECAP_SYNTH_BLUR", 0);
+    static const double sigma = env_double("FACECAP_SYNTH_BLUR", 0);
     if (sigma <= 0) return frame;
     cv::Mat out;
     cv::GaussianBlur(frame, out, cv::Size(0, 0), sigma);
@@ -187,9 +187,8 @@ const SyntheticWorld& synthetic_world() {
     w->face_a = fit_imm_person(w->model, w->aus, kFaceA, {1, 2, 3, 4, 5, 6});
     w->face_b = fit_imm_person(w->model, w->aus, static_cast<int>(env_double("FACECAP_SYNTH_FACE_B", kFaceB)),
                                {1, 2, 3, 4, 5, 6});
-    auto texture_of = [&](const ImmPerson& p) { return frontal_texture(*w, p); };
-    w->texture_a = texture_of(w->face_a);
-    w->texture_b = texture_of(w->face_b);
+    w->texture_a = frontal_texture(*w, w->face_a);
+    w->texture_b = frontal_texture(*w, w->face_b);
     for (const auto& f : w->face_b.fit.images) w->scale_b += f.pose.scale / w->face_b.fit.images.size();
     const bool print_fits = std::getenv("FACECAP_SYNTH_PRINT_FITS") != nullptr;
     auto print_fit = [&](const std::string& name, const ImmPerson& p) {
@@ -234,16 +233,15 @@ const SyntheticWorld& synthetic_world() {
         ImmPerson p = fit_imm_person(w->model, w->aus, person, {1, 2, 3, 4});
         const bool extra = q >= std::size(kTrainPeople);
         if (render_people_mode == "all" || (extra && render_people_mode == "extra"))
-            render_people.emplace_back(texture_of(p), p.base);
+            render_people.emplace_back(frontal_texture(*w, p), p.base);
         print_fit(std::to_string(person), p);
         for (std::size_t k = 0; k < p.types.size(); ++k) {
             if (extra && extra_turned_only && p.types[k] < 3) continue;
             ft::TrainingSample s;
             s.name = imm_stem(person, p.types[k]);
-            s.frame = p.frames[k];
+            s.frame = prefilter(p.frames[k]);
             s.base = p.base;
             s.params = {p.fit.images[k].pose, p.fit.images[k].alpha};
-            s.frame = prefilter(s.frame);
             samples.push_back(std::move(s));
             ++w->real_samples;
         }
@@ -266,19 +264,18 @@ const SyntheticWorld& synthetic_world() {
                 p.alpha[j] = 0.25 * std::sin(0.8 * k + 1.7 * static_cast<double>(j));
             ft::TrainingSample s;
             s.name = name + "_" + std::to_string(static_cast<int>(yaw));
-            s.frame =
-                ft::render_synthetic_frame(texture, w->texture_face, shaped, p, make_background(100 + k));
+            s.frame = prefilter(
+                ft::render_synthetic_frame(texture, w->texture_face, shaped, p, make_background(100 + k)));
             s.base = base;
             s.params = p;
-            s.frame = prefilter(s.frame);
             samples.push_back(std::move(s));
             ++w->rendered_samples;
         }
     };
     add_renders(w->texture_a, w->face_a.base, env_double("FACECAP_SYNTH_RENDER_STEP", 5), "render_a");
+    const double people_step = env_double("FACECAP_SYNTH_PEOPLE_RENDER_STEP", 10);
     for (std::size_t q = 0; q < render_people.size(); ++q)
-        add_renders(render_people[q].first, render_people[q].second,
-                    env_double("FACECAP_SYNTH_PEOPLE_RENDER_STEP", 10), "render_" + std::to_string(q));
+        add_renders(render_people[q].first, render_people[q].second, people_step, "render_" + std::to_string(q));
     // FACECAP_SYNTH_MIRROR=1: every rendered person again with its texture mirrored (a new identity).
     if (env_double("FACECAP_SYNTH_MIRROR", 0) != 0) {
         std::vector<std::pair<cv::Mat, Eigen::Matrix3Xd>> all = render_people;
@@ -286,8 +283,7 @@ const SyntheticWorld& synthetic_world() {
         for (std::size_t q = 0; q < all.size(); ++q) {
             cv::Mat flipped;
             cv::flip(all[q].first, flipped, 1);
-            add_renders(flipped, all[q].second, env_double("FACECAP_SYNTH_PEOPLE_RENDER_STEP", 10),
-                        "render_mirror_" + std::to_string(q));
+            add_renders(flipped, all[q].second, people_step, "render_mirror_" + std::to_string(q));
         }
     }
     for (const auto& s : samples)

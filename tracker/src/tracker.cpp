@@ -9,6 +9,14 @@
 
 namespace facecap::tracker {
 
+namespace {
+// TrackerConfig::au_limit: every AU of p into [-limit, limit]; limit <= 0 leaves p as it is.
+void limit_aus(Eigen::VectorXd& p, double limit) {
+    if (limit <= 0) return;
+    for (Eigen::Index j = FaceParams::kPoseDims; j < p.size(); ++j) p[j] = std::clamp(p[j], -limit, limit);
+}
+}  // namespace
+
 const char* to_string(TrackState s) {
     switch (s) {
         case TrackState::Tracking: return "tracking";
@@ -95,9 +103,7 @@ void Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view, Track
     Eigen::VectorXd& p = fit_p_;
     Eigen::VectorXd &dp = fit_dp_, &cand = fit_cand_;
     start.to_vector(p);  // before res is written: start may be res.params
-    if (config_.au_limit > 0)  // a start from elsewhere (landmarks, GSA) is brought inside the limit too
-        for (Eigen::Index j = FaceParams::kPoseDims; j < p.size(); ++j)
-            p[j] = std::clamp(p[j], -config_.au_limit, config_.au_limit);
+    limit_aus(p, config_.au_limit);  // a start from elsewhere (landmarks, GSA) is brought inside the limit too
     dp.resize(p.size()), cand.resize(p.size());
     res.state = TrackState::Tracking;
     res.view = view;
@@ -110,9 +116,7 @@ void Tracker::fit(const cv::Mat& frame, const FaceParams& start, int view, Track
         double step = 1.0;
         for (int k = 0; k <= config_.max_halvings; ++k, step *= 0.5) {
             cand = p + step * dp;
-            if (config_.au_limit > 0)
-                for (Eigen::Index j = FaceParams::kPoseDims; j < cand.size(); ++j)
-                    cand[j] = std::clamp(cand[j], -config_.au_limit, config_.au_limit);
+            limit_aus(cand, config_.au_limit);
             int oof2 = 0;
             const double e2 = error(frame, view, cand, &oof2);
             ++res.evaluations;
