@@ -62,12 +62,34 @@ double env_double(const char* name, double fallback) {
     return v && *v ? std::strtod(v, nullptr) : fallback;
 }
 
-// FACECAP_SYNTH_BLUR = sigma (px): every training and tracked frame low-pass filtered first (an experiment).
+// Every training and tracked frame filtered first (experiments, docs/accuracy.md; each step writes a new
+// image, the caller's frame is never changed): FACECAP_SYNTH_BLUR = sigma (px) low-pass;
+// FACECAP_SYNTH_HIGHPASS = sigma (px): the frame minus its Gaussian low-pass, + 128
+// (FACECAP_SYNTH_HIGHPASS_GAIN scales the difference); FACECAP_SYNTH_CLAHE = clip limit: OpenCV's CLAHE
+// (8 x 8 tiles).
 cv::Mat prefilter(const cv::Mat& frame) {
     static const double sigma = env_double("FACECAP_SYNTH_BLUR", 0);
-    if (sigma <= 0) return frame;
-    cv::Mat out;
-    cv::GaussianBlur(frame, out, cv::Size(0, 0), sigma);
+    static const double highpass = env_double("FACECAP_SYNTH_HIGHPASS", 0);
+    static const double highpass_gain = env_double("FACECAP_SYNTH_HIGHPASS_GAIN", 1);
+    static const double clahe_clip = env_double("FACECAP_SYNTH_CLAHE", 0);
+    cv::Mat out = frame;
+    if (sigma > 0) {
+        cv::Mat blurred;
+        cv::GaussianBlur(out, blurred, cv::Size(0, 0), sigma);
+        out = blurred;
+    }
+    if (highpass > 0) {
+        cv::Mat f, low, high;
+        out.convertTo(f, CV_32F);
+        cv::GaussianBlur(f, low, cv::Size(0, 0), highpass);
+        cv::Mat((f - low) * highpass_gain + 128).convertTo(high, CV_8U);
+        out = high;
+    }
+    if (clahe_clip > 0) {
+        cv::Mat equalised;
+        cv::createCLAHE(clahe_clip, cv::Size(8, 8))->apply(out, equalised);
+        out = equalised;
+    }
     return out;
 }
 
