@@ -183,7 +183,6 @@ struct SyntheticWorld {
     double scale_b = 0;  // face B's mean fitted scale on its IMM images (px per model unit)
     int real_samples = 0, rendered_samples = 0;
     double au_limit = 0;  // the largest |AU| of the training samples (the trackers' TrackerConfig::au_limit)
-    std::vector<int> view_images;
     ft::ModelBundle bundle;  // tracks with face B's shape (a person-specific shape, generic appearance)
     ft::ModelBundle
         bundle_a;  // the same training set, tracking with face A's shape (the rendered training face)
@@ -361,12 +360,43 @@ const SyntheticWorld& synthetic_world() {
     // FACECAP_SYNTH_FRONT_TRACK_MAX: the frontal view tracked up to this |yaw| (trained up to front_max).
     if (const double t = env_double("FACECAP_SYNTH_FRONT_TRACK_MAX", 0); t > 0)
         w->bundle.views[0].spec.yaw_min = -t, w->bundle.views[0].spec.yaw_max = t;
-    for (double yaw : {45.0, -45.0}) {
-        ft::ViewSpec spec = ft::ViewSpec::for_yaw(yaw);
-        if (yaw > 0)
-            spec.yaw_min = side_min;
-        else
-            spec.yaw_max = -side_min;
+    // FACECAP_SYNTH_SIDE_YAWS: the side views' yaws on each side (default "45"; e.g. "30,52": two views per
+    // side, neighbours overlapping by 12 deg around their middle, the outermost to 67.5).
+    std::vector<double> side_yaws;
+    {
+        const char* e = std::getenv("FACECAP_SYNTH_SIDE_YAWS");
+        for (const char* c = e && *e ? e : "45"; *c;) {
+            char* end = nullptr;
+            const double y = std::strtod(c, &end);
+            if (end == c) break;
+            side_yaws.push_back(y);
+            c = *end ? end + 1 : end;
+        }
+    }
+    std::vector<ft::ViewSpec> side_specs;
+    for (double sign : {1.0, -1.0})
+        for (std::size_t q = 0; q < side_yaws.size(); ++q) {
+            const double lo = q == 0 ? side_min : 0.5 * (side_yaws[q - 1] + side_yaws[q]) - 6;
+            const double hi = q + 1 == side_yaws.size() ? 67.5 : 0.5 * (side_yaws[q] + side_yaws[q + 1]) + 6;
+            ft::ViewSpec spec;
+            spec.yaw = sign * side_yaws[q];
+            spec.yaw_min = sign > 0 ? lo : -hi;
+            spec.yaw_max = sign > 0 ? hi : -lo;
+            side_specs.push_back(spec);
+        }
+    // FACECAP_SYNTH_SIDE_TRAIN_WIDEN = w: with several side views per side, each is trained over its range
+    // widened by w deg at the borders it shares with another side view (tracked over its own range).
+    const double side_widen = env_double("FACECAP_SYNTH_SIDE_TRAIN_WIDEN", 0);
+    for (const ft::ViewSpec& track_spec : side_specs) {
+        const double yaw = track_spec.yaw;
+        ft::ViewSpec spec = track_spec;
+        if (side_yaws.size() > 1) {
+            const double outer = yaw > 0 ? spec.yaw_max : -spec.yaw_min, inner = yaw > 0 ? spec.yaw_min : -spec.yaw_max;
+            const double lo = inner > side_min ? inner - side_widen : inner;
+            const double hi = outer < 67.5 ? outer + side_widen : outer;
+            spec.yaw_min = yaw > 0 ? lo : -hi;
+            spec.yaw_max = yaw > 0 ? hi : -lo;
+        }
         // FACECAP_SYNTH_SIDE_SOURCES: 1 = the side views from the real images only, 2 = from the renders only
         // (an experiment; 0 = both).
         const int sources = static_cast<int>(env_double("FACECAP_SYNTH_SIDE_SOURCES", 0));
@@ -377,6 +407,7 @@ const SyntheticWorld& synthetic_world() {
                 side_samples.push_back(t);
         }
         w->bundle.views.push_back(ft::train_view(w->bundle.model, side_samples, spec, bo.face, side));
+        w->bundle.views.back().spec = track_spec;
         // FACECAP_SYNTH_SIDE_TRACK_MIN: the side views tracked only from this |yaw| on (trained from
         // side_min).
         if (const double t = env_double("FACECAP_SYNTH_SIDE_TRACK_MIN", 0); t > 0) {
@@ -391,7 +422,6 @@ const SyntheticWorld& synthetic_world() {
     // the same with face A's shape.
     w->bundle_a = w->bundle;
     w->bundle_a.shape = w->face_a.fit.shape;
-    for (const auto& v : w->bundle.views) w->view_images.push_back(v.images);
     return *w;
 }
 
@@ -472,6 +502,38 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
     for (std::size_t i = 0; i < seq.size(); ++i) {
         // FACECAP_SYNTH_PREDICT = k: start each frame from a constant-velocity prediction of the pose
         // (previous + k x the last change; an experiment, docs/accuracy.md).
+        // FACECAP_SYNTH_START_TRUTH=1: every frame starts from its own true parameters (what is left is the
+        // bias of the fit's minimum, not the lag of tracking; an experiment).
+        // FACECAP_SYNTH_START_TRUTH_PARAMS=0,1: only these parameter indices from the truth (0-5 pose, 6- AUs).
+        static const bool start_truth = env_double("FACECAP_SYNTH_START_TRUTH", 0) != 0;
+        if (start_truth && seq[i].params && !best_of_overlap) {
+            const char* list = std::getenv("FACECAP_SYNTH_START_TRUTH_PARAMS");
+            if (!list || !*list || i == 0) {
+                tracker->reset(*seq[i].params);
+            } else {
+                Eigen::VectorXd q = tracker->current().to_vector();
+                const Eigen::VectorXd t = seq[i].params->to_vector();
+                for (const char* c = list; *c;) {
+                    char* end = nullptr;
+                    const long k = std::strtol(c, &end, 10);
+                    if (end == c) break;
+                    q[k] = t[k];
+                    c = *end ? end + 1 : end;
+                }
+                tracker->reset(ft::FaceParams::from_vector(q));
+            }
+        }
+        // FACECAP_SYNTH_START_AU_SHRINK = f: every frame starts with the previous AUs x f (a prior towards
+        // neutral). FACECAP_SYNTH_PREDICT_YAW = k: the yaw alone predicted at constant velocity (previous + k x
+        // the last change). Experiments, docs/accuracy.md.
+        static const double au_shrink = env_double("FACECAP_SYNTH_START_AU_SHRINK", 1);
+        static const double predict_yaw = env_double("FACECAP_SYNTH_PREDICT_YAW", 0);
+        if ((au_shrink != 1 || (predict_yaw > 0 && history.size() == 2)) && !best_of_overlap && i > 0) {
+            Eigen::VectorXd q = tracker->current().to_vector();
+            q.tail(q.size() - ft::FaceParams::kPoseDims) *= au_shrink;
+            if (predict_yaw > 0 && history.size() == 2) q[1] += predict_yaw * (history[1][1] - history[0][1]);
+            tracker->reset(ft::FaceParams::from_vector(q));
+        }
         if (predict > 0 && !best_of_overlap && history.size() == 2) {
             Eigen::VectorXd q = history[1] + predict * (history[1] - history[0]);
             q.tail(q.size() - ft::FaceParams::kPoseDims) =
@@ -479,8 +541,48 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
             tracker->reset(ft::FaceParams::from_vector(q));
         }
         const cv::Mat frame = prefilter(seq[i].frame);
-        const ft::TrackResult r = best_of_overlap ? track_best_of_overlap(*tracker, frame, current)
-                                                  : tracker->track(frame);
+        ft::TrackResult r = best_of_overlap ? track_best_of_overlap(*tracker, frame, current)
+                                            : tracker->track(frame);
+        // FACECAP_SYNTH_YAW_SEARCH = d: after the fit, a pattern search on the yaw alone (steps d, d/2, d/4)
+        // with the tracker's own error, then the AAA again from there (an experiment).
+        static const double yaw_search = env_double("FACECAP_SYNTH_YAW_SEARCH", 0);
+        if (yaw_search > 0 && !best_of_overlap && r.state == ft::TrackState::Tracking) {
+            Eigen::VectorXd q = r.params.to_vector();
+            double e = tracker->error(frame, r.view, q);
+            for (double d = yaw_search; d >= yaw_search / 4; d /= 2)
+                for (bool moved = true; moved;) {
+                    moved = false;
+                    for (double sgn : {-1.0, 1.0}) {
+                        Eigen::VectorXd c = q;
+                        c[1] += sgn * d;
+                        const double ec = tracker->error(frame, r.view, c);
+                        if (ec < e) e = ec, q = c, moved = true;
+                    }
+                }
+            static const bool refit = env_double("FACECAP_SYNTH_YAW_SEARCH_REFIT", 1) != 0;
+            if (refit) {
+                r = tracker->fit(frame, ft::FaceParams::from_vector(q), r.view);
+            } else {
+                r.params = ft::FaceParams::from_vector(q);
+            }
+            tracker->reset(r.params);
+        }
+        // FACECAP_SYNTH_YAW_STARTS = d: the frame fitted again in the same view from the previous parameters
+        // with the yaw moved by -d and +d; the lowest residual of the three is kept (an experiment).
+        static const double yaw_starts = env_double("FACECAP_SYNTH_YAW_STARTS", 0);
+        if (yaw_starts > 0 && !best_of_overlap && i > 0 && r.state == ft::TrackState::Tracking) {
+            ft::TrackResult best = r;
+            for (double d : {-yaw_starts, yaw_starts}) {
+                ft::FaceParams s = ft::FaceParams::from_vector(history.back());
+                s.pose.ry += d;
+                const ft::TrackResult alt = tracker->fit(frame, s, r.view);
+                if (alt.residual < best.residual) best = alt;
+            }
+            if (best.residual < r.residual) {
+                r = best;
+                tracker->reset(r.params);
+            }
+        }
         history.push_back(r.params.to_vector());
         if (history.size() > 2) history.erase(history.begin());
         const Eigen::Matrix2Xd v = shaped.project(r.params);
@@ -619,16 +721,18 @@ TEST_P(SyntheticKinds, YawSweep) {
     REQUIRE_SYNTH();
     const auto& w = synthetic_world();
     // Every view is trained from both real IMM images and renders (checked here, not in a test of its own:
-    // each ctest case is a process that trains the bundles again).
-    ASSERT_EQ(w.bundle.views.size(), 3u);
-    std::printf(
-        "training: %d real IMM images, %d renders; images per view 0/+45/-45: %d %d %d; AU limit %.3f\n",
-        w.real_samples, w.rendered_samples, w.view_images[0], w.view_images[1], w.view_images[2], w.au_limit);
-    for (int n : w.view_images) EXPECT_GE(n, 15);
-    std::printf("texture modes per view 0/+45/-45: %d %d %d\n",
-                static_cast<int>(w.bundle.views[0].texture.modes.cols()),
-                static_cast<int>(w.bundle.views[1].texture.modes.cols()),
-                static_cast<int>(w.bundle.views[2].texture.modes.cols()));
+    // each ctest case is a process that trains the bundles again). Views 0, +45, -45 unless
+    // FACECAP_SYNTH_SIDE_YAWS sets others (an experiment).
+    if (!std::getenv("FACECAP_SYNTH_SIDE_YAWS")) {
+        ASSERT_EQ(w.bundle.views.size(), 3u);
+    }
+    std::printf("training: %d real IMM images, %d renders; AU limit %.3f\n", w.real_samples, w.rendered_samples,
+                w.au_limit);
+    for (const auto& v : w.bundle.views) {
+        std::printf("view %+.0f [%.1f, %.1f]: %d images, %d texture modes\n", v.spec.yaw, v.spec.yaw_min,
+                    v.spec.yaw_max, v.images, static_cast<int>(v.texture.modes.cols()));
+        EXPECT_GE(v.images, 15);
+    }
     const std::vector<ft::FaceParams> ps = yaw_sweep_params(w.face_b, w.scale_b);
     const cv::Mat bg = make_background(7);
 
@@ -664,8 +768,15 @@ TEST_P(SyntheticKinds, YawSweep) {
         auto tracker = ft::make_tracker(w.bundle_a, GetParam(), config);
         const ft::ShapedModel shaped(w.bundle_a.model, w.bundle_a.base(), w.bundle_a.selection);
         double worst_yaw = 0, worst_vertex = 0;
-        const int view = 2;  // views 0, +45, -45
-        ASSERT_EQ(w.bundle_a.views[static_cast<std::size_t>(view)].spec.yaw, -45.0);
+        // The outermost view whose range holds -45 (views 0, +45, -45: the -45 view).
+        int view = -1;
+        for (int v = 0; v < static_cast<int>(w.bundle_a.views.size()); ++v) {
+            const auto& spec = w.bundle_a.views[static_cast<std::size_t>(v)].spec;
+            if (spec.yaw_min <= -45 && spec.yaw_max >= -45 &&
+                (view < 0 || spec.yaw < w.bundle_a.views[static_cast<std::size_t>(view)].spec.yaw))
+                view = v;
+        }
+        ASSERT_GE(view, 0);
         for (std::size_t i = kStuckFrame; i < seq_a.size(); ++i) {
             const ft::TrackResult r = tracker->fit(seq_a[i].frame, ps[i - 1], view);
             const Eigen::Matrix2Xd& t = seq_a[i].vertices;
