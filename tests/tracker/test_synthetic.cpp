@@ -471,7 +471,8 @@ ft::TrackResult track_best_of_overlap(ft::Tracker& tracker, const cv::Mat& frame
 
 SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind,
                              const std::vector<FrameTruth>& seq, const ft::FaceParams& start,
-                             const char* label, bool best_of_overlap = false, ft::TrackerConfig config = {}) {
+                             const char* label, bool best_of_overlap = false, ft::TrackerConfig config = {},
+                             bool from_truth = false) {
     // The thesis' stopping rule, so that these measurements do not move with the default of the
     // performance option min_improvement (measured with 0.002: face B's yaw sweep 20.2 deg / 0.111 IOD max,
     // docs/accuracy.md); FACECAP_SYNTH_MIN_IMPROVEMENT sets another value.
@@ -502,11 +503,11 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
     for (std::size_t i = 0; i < seq.size(); ++i) {
         // FACECAP_SYNTH_PREDICT = k: start each frame from a constant-velocity prediction of the pose
         // (previous + k x the last change; an experiment, docs/accuracy.md).
-        // FACECAP_SYNTH_START_TRUTH=1: every frame starts from its own true parameters (what is left is the
-        // bias of the fit's minimum, not the lag of tracking; an experiment).
+        // from_truth, or FACECAP_SYNTH_START_TRUTH=1: every frame starts from its own true parameters (what is
+        // left is where the fit settles, not what tracking carries over from the frame before).
         // FACECAP_SYNTH_START_TRUTH_PARAMS=0,1: only these parameter indices from the truth (0-5 pose, 6- AUs).
         static const bool start_truth = env_double("FACECAP_SYNTH_START_TRUTH", 0) != 0;
-        if (start_truth && seq[i].params && !best_of_overlap) {
+        if ((from_truth || start_truth) && seq[i].params && !best_of_overlap) {
             const char* list = std::getenv("FACECAP_SYNTH_START_TRUTH_PARAMS");
             if (!list || !*list || i == 0) {
                 tracker->reset(*seq[i].params);
@@ -833,17 +834,19 @@ TEST_P(SyntheticKinds, YawSweep) {
 // The IMM people in no training image (10 is left out everywhere for its reversed eye contour); 32 is face B.
 const int kUnseenPeople[] = {16, 17, 19, 20, 21, 22, 23, 24, 25, 28, 29, 30, 32};
 
-// The yaw sweep of every unseen person (its static shape in the bundle as enrolment would give it, its
-// texture in no training image): one face is no measure of how the views generalise. Measured
-// (docs/accuracy.md, table "Yaw sweep, every unseen face"); asserted: the measured counts and the median
-// with a margin, so that a change that makes the views generalise worse fails here.
-TEST_P(SyntheticKinds, YawSweepUnseenFaces) {
-    REQUIRE_SYNTH();
+struct UnseenSummary {
+    int within = 0, yaw_within = 0, vertex_within = 0, tracked = 0;  // faces, on every frame
+    double median_max_yaw = 0;
+};
+
+// The yaw sweep (face B's motion and scale) rendered with every unseen person, each tracked with its own
+// static shape in the bundle (as enrolment would give it); prints a row per person and the summary.
+UnseenSummary track_unseen_faces(ft::TrackerKind kind, bool from_truth) {
     const auto& w = synthetic_world();
     const cv::Mat bg = make_background(7);
     const std::vector<ft::FaceParams> ps = yaw_sweep_params(w.face_b, w.scale_b);
     std::vector<double> max_yaw;
-    int within = 0, yaw_within = 0, vertex_within = 0, tracked = 0;  // faces, every frame
+    UnseenSummary u;
     std::printf("person  max yaw  mean yaw  max vertex  mean vertex  not tracking\n");
     for (int person : kUnseenPeople) {
         const ImmPerson p = fit_imm_person(w.model, w.aus, person, {1, 2, 3, 4, 5, 6});
@@ -855,30 +858,57 @@ TEST_P(SyntheticKinds, YawSweepUnseenFaces) {
         for (const auto& q : ps)
             seq.push_back({ft::render_synthetic_frame(texture, w.texture_face, shaped, q, bg), shaped.project(q),
                            q.pose.ry, q});
-        const std::string label = "yaw sweep, unseen person " + std::to_string(person);
-        const SequenceStats st = track_sequence(bundle, GetParam(), seq, ps.front(), label.c_str());
+        const std::string label =
+            std::string(from_truth ? "yaw sweep from the truth" : "yaw sweep") + ", unseen person " +
+            std::to_string(person);
+        const SequenceStats st =
+            track_sequence(bundle, kind, seq, ps.front(), label.c_str(), false, {}, from_truth);
         std::printf("%6d  %7.2f  %8.2f  %10.4f  %11.4f  %12d\n", person, st.max_yaw_error, st.mean_yaw_error,
                     st.max_vertex_error, st.mean_vertex_error, st.not_tracking);
         max_yaw.push_back(st.max_yaw_error);
-        yaw_within += st.max_yaw_error < 5.0;
-        vertex_within += st.max_vertex_error < 0.05;
-        within += st.max_yaw_error < 5.0 && st.max_vertex_error < 0.05;
-        tracked += st.not_tracking == 0;
+        u.yaw_within += st.max_yaw_error < 5.0;
+        u.vertex_within += st.max_vertex_error < 0.05;
+        u.within += st.max_yaw_error < 5.0 && st.max_vertex_error < 0.05;
+        u.tracked += st.not_tracking == 0;
     }
     std::sort(max_yaw.begin(), max_yaw.end());
-    const double median = max_yaw[max_yaw.size() / 2];
+    u.median_max_yaw = max_yaw[max_yaw.size() / 2];
     std::printf(
         "unseen faces: %zu; every frame within both criteria: %d; yaw < 5 deg: %d; vertex < 0.05 IOD: %d; "
         "tracking on every frame: %d; median of the max yaw error %.2f deg\n",
-        max_yaw.size(), within, yaw_within, vertex_within, tracked, median);
+        max_yaw.size(), u.within, u.yaw_within, u.vertex_within, u.tracked, u.median_max_yaw);
+    return u;
+}
+
+// The yaw sweep of every unseen person (its texture in no training image): one face is no measure of how
+// the views generalise. Measured (docs/accuracy.md, table "Yaw sweep, every unseen face"); asserted: the
+// measured counts and the median with a margin, so that a change that makes the views generalise worse
+// fails here.
+TEST_P(SyntheticKinds, YawSweepUnseenFaces) {
+    REQUIRE_SYNTH();
+    const UnseenSummary u = track_unseen_faces(GetParam(), false);
     // Measured (float / fixed): 3 / 3 faces within both criteria on every frame (19: 4.5 deg, 20: 4.7, 21:
     // 4.5 / 4.2), 12 / 12 within the vertex one (24 at 0.047), median of the max yaw error 6.04 / 6.55 deg;
     // person 22 is lost at frame ~70 (its +45 view holds the face turning back, 112 deg) and the loss
     // detector does not see it (the relative residual climbs to 27, the threshold is 30). With face A's
     // renders only (the former training): 0 faces within both, 4 within the vertex one, median 12.8 deg.
-    EXPECT_GE(within, 2);
-    EXPECT_GE(vertex_within, 11);
-    EXPECT_LT(median, 7.0);
+    EXPECT_GE(u.within, 2);
+    EXPECT_GE(u.vertex_within, 11);
+    EXPECT_LT(u.median_max_yaw, 7.0);
+}
+
+// The same sweeps with every frame's fit started from its own true parameters: where the fit settles,
+// without what tracking carries over from frame to frame (docs/accuracy.md, "Lag or bias?"). Measured
+// (float / fixed): 11 / 11 faces within both criteria on every frame, 13 / 13 within the vertex one, median
+// of the max yaw error 4.35 / 4.35 deg (tracked: 3, 12, 6.04 / 6.55). Face B (32) is one of the two that
+// stay out, at 7.44 / 7.92 deg: on its -45 view the fit settles 4-7 deg short of the truth with an error
+// below the error at the truth, so for it the minimum itself is off. Asserted with a margin.
+TEST_P(SyntheticKinds, YawSweepUnseenFacesFromTruth) {
+    REQUIRE_SYNTH();
+    const UnseenSummary u = track_unseen_faces(GetParam(), true);
+    EXPECT_GE(u.within, 9);
+    EXPECT_EQ(u.vertex_within, 13);
+    EXPECT_LT(u.median_max_yaw, 5.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(Kinds, SyntheticKinds,
