@@ -62,6 +62,19 @@ double env_double(const char* name, double fallback) {
     return v && *v ? std::strtod(v, nullptr) : fallback;
 }
 
+// A comma-separated list of numbers ("6,18,26"); parsing stops at the first thing that is not a number.
+std::vector<double> parse_list(const char* text) {
+    std::vector<double> out;
+    for (const char* c = text; *c;) {
+        char* end = nullptr;
+        const double x = std::strtod(c, &end);
+        if (end == c) break;
+        out.push_back(x);
+        c = *end ? end + 1 : end;
+    }
+    return out;
+}
+
 // Every training and tracked frame filtered first (experiments, docs/accuracy.md; each step writes a new
 // image, the caller's frame is never changed): FACECAP_SYNTH_BLUR = sigma (px) low-pass;
 // FACECAP_SYNTH_HIGHPASS = sigma (px): the frame minus its Gaussian low-pass, + 128
@@ -232,16 +245,8 @@ const SyntheticWorld& synthetic_world() {
     // has a moustache and a goatee; measured better than none, than these people's frontal images too, and
     // than all remaining people); FACECAP_SYNTH_EXTRA_PEOPLE sets another list ("" = none).
     const char* extra_env = std::getenv("FACECAP_SYNTH_EXTRA_PEOPLE");
-    {
-        const char* extra = extra_env ? extra_env : "6,18,26,27,31";
-        for (const char* c = extra; *c;) {
-            char* end = nullptr;
-            const long n = std::strtol(c, &end, 10);
-            if (end == c) break;
-            people.push_back(static_cast<int>(n));
-            c = *end ? end + 1 : end;
-        }
-    }
+    for (double n : parse_list(extra_env ? extra_env : "6,18,26,27,31"))
+        people.push_back(static_cast<int>(n));
     // FACECAP_SYNTH_EXTRA_TURNED_ONLY=0: the extra people give their frontal images (types 1/2) too.
     const bool extra_turned_only = env_double("FACECAP_SYNTH_EXTRA_TURNED_ONLY", 1) != 0;
     // Renders of every training person (FACECAP_SYNTH_RENDER_PEOPLE: "all", "extra" = the extra people
@@ -362,17 +367,8 @@ const SyntheticWorld& synthetic_world() {
         w->bundle.views[0].spec.yaw_min = -t, w->bundle.views[0].spec.yaw_max = t;
     // FACECAP_SYNTH_SIDE_YAWS: the side views' yaws on each side (default "45"; e.g. "30,52": two views per
     // side, neighbours overlapping by 12 deg around their middle, the outermost to 67.5).
-    std::vector<double> side_yaws;
-    {
-        const char* e = std::getenv("FACECAP_SYNTH_SIDE_YAWS");
-        for (const char* c = e && *e ? e : "45"; *c;) {
-            char* end = nullptr;
-            const double y = std::strtod(c, &end);
-            if (end == c) break;
-            side_yaws.push_back(y);
-            c = *end ? end + 1 : end;
-        }
-    }
+    const char* side_yaws_env = std::getenv("FACECAP_SYNTH_SIDE_YAWS");
+    const std::vector<double> side_yaws = parse_list(side_yaws_env && *side_yaws_env ? side_yaws_env : "45");
     std::vector<ft::ViewSpec> side_specs;
     for (double sign : {1.0, -1.0})
         for (std::size_t q = 0; q < side_yaws.size(); ++q) {
@@ -391,7 +387,8 @@ const SyntheticWorld& synthetic_world() {
         const double yaw = track_spec.yaw;
         ft::ViewSpec spec = track_spec;
         if (side_yaws.size() > 1) {
-            const double outer = yaw > 0 ? spec.yaw_max : -spec.yaw_min, inner = yaw > 0 ? spec.yaw_min : -spec.yaw_max;
+            const double outer = yaw > 0 ? spec.yaw_max : -spec.yaw_min;
+            const double inner = yaw > 0 ? spec.yaw_min : -spec.yaw_max;
             const double lo = inner > side_min ? inner - side_widen : inner;
             const double hi = outer < 67.5 ? outer + side_widen : outer;
             spec.yaw_min = yaw > 0 ? lo : -hi;
@@ -501,11 +498,10 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
     std::vector<Eigen::VectorXd> history;
     std::unique_ptr<ft::Tracker> probe;  // FACECAP_SYNTH_TRACE's error probe
     for (std::size_t i = 0; i < seq.size(); ++i) {
-        // FACECAP_SYNTH_PREDICT = k: start each frame from a constant-velocity prediction of the pose
-        // (previous + k x the last change; an experiment, docs/accuracy.md).
-        // from_truth, or FACECAP_SYNTH_START_TRUTH=1: every frame starts from its own true parameters (what is
-        // left is where the fit settles, not what tracking carries over from the frame before).
-        // FACECAP_SYNTH_START_TRUTH_PARAMS=0,1: only these parameter indices from the truth (0-5 pose, 6- AUs).
+        // from_truth, or FACECAP_SYNTH_START_TRUTH=1: every frame starts from its own true parameters (what
+        // is left is where the fit settles, not what tracking carries over from the frame before).
+        // FACECAP_SYNTH_START_TRUTH_PARAMS=0,1: only these parameters from the truth (indices: 0-5 the pose,
+        // 6 on the AUs).
         static const bool start_truth = env_double("FACECAP_SYNTH_START_TRUTH", 0) != 0;
         if ((from_truth || start_truth) && seq[i].params && !best_of_overlap) {
             const char* list = std::getenv("FACECAP_SYNTH_START_TRUTH_PARAMS");
@@ -514,19 +510,15 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
             } else {
                 Eigen::VectorXd q = tracker->current().to_vector();
                 const Eigen::VectorXd t = seq[i].params->to_vector();
-                for (const char* c = list; *c;) {
-                    char* end = nullptr;
-                    const long k = std::strtol(c, &end, 10);
-                    if (end == c) break;
-                    q[k] = t[k];
-                    c = *end ? end + 1 : end;
-                }
+                for (double k : parse_list(list))
+                    if (k >= 0 && k < static_cast<double>(q.size()))
+                        q[static_cast<Eigen::Index>(k)] = t[static_cast<Eigen::Index>(k)];
                 tracker->reset(ft::FaceParams::from_vector(q));
             }
         }
         // FACECAP_SYNTH_START_AU_SHRINK = f: every frame starts with the previous AUs x f (a prior towards
-        // neutral). FACECAP_SYNTH_PREDICT_YAW = k: the yaw alone predicted at constant velocity (previous + k x
-        // the last change). Experiments, docs/accuracy.md.
+        // neutral). FACECAP_SYNTH_PREDICT_YAW = k: the yaw alone predicted at constant velocity (previous + k
+        // x the last change). Experiments, docs/accuracy.md.
         static const double au_shrink = env_double("FACECAP_SYNTH_START_AU_SHRINK", 1);
         static const double predict_yaw = env_double("FACECAP_SYNTH_PREDICT_YAW", 0);
         if ((au_shrink != 1 || (predict_yaw > 0 && history.size() == 2)) && !best_of_overlap && i > 0) {
@@ -535,6 +527,8 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
             if (predict_yaw > 0 && history.size() == 2) q[1] += predict_yaw * (history[1][1] - history[0][1]);
             tracker->reset(ft::FaceParams::from_vector(q));
         }
+        // FACECAP_SYNTH_PREDICT = k: start each frame from a constant-velocity prediction of the pose
+        // (previous + k x the last change; an experiment, docs/accuracy.md).
         if (predict > 0 && !best_of_overlap && history.size() == 2) {
             Eigen::VectorXd q = history[1] + predict * (history[1] - history[0]);
             q.tail(q.size() - ft::FaceParams::kPoseDims) =
@@ -542,8 +536,8 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
             tracker->reset(ft::FaceParams::from_vector(q));
         }
         const cv::Mat frame = prefilter(seq[i].frame);
-        ft::TrackResult r = best_of_overlap ? track_best_of_overlap(*tracker, frame, current)
-                                            : tracker->track(frame);
+        ft::TrackResult r =
+            best_of_overlap ? track_best_of_overlap(*tracker, frame, current) : tracker->track(frame);
         // FACECAP_SYNTH_YAW_SEARCH = d: after the fit, a pattern search on the yaw alone (steps d, d/2, d/4)
         // with the tracker's own error, then the AAA again from there (an experiment).
         static const double yaw_search = env_double("FACECAP_SYNTH_YAW_SEARCH", 0);
@@ -727,8 +721,8 @@ TEST_P(SyntheticKinds, YawSweep) {
     if (!std::getenv("FACECAP_SYNTH_SIDE_YAWS")) {
         ASSERT_EQ(w.bundle.views.size(), 3u);
     }
-    std::printf("training: %d real IMM images, %d renders; AU limit %.3f\n", w.real_samples, w.rendered_samples,
-                w.au_limit);
+    std::printf("training: %d real IMM images, %d renders; AU limit %.3f\n", w.real_samples,
+                w.rendered_samples, w.au_limit);
     for (const auto& v : w.bundle.views) {
         std::printf("view %+.0f [%.1f, %.1f]: %d images, %d texture modes\n", v.spec.yaw, v.spec.yaw_min,
                     v.spec.yaw_max, v.images, static_cast<int>(v.texture.modes.cols()));
@@ -858,9 +852,8 @@ UnseenSummary track_unseen_faces(ft::TrackerKind kind, bool from_truth) {
         for (const auto& q : ps)
             seq.push_back({ft::render_synthetic_frame(texture, w.texture_face, shaped, q, bg), shaped.project(q),
                            q.pose.ry, q});
-        const std::string label =
-            std::string(from_truth ? "yaw sweep from the truth" : "yaw sweep") + ", unseen person " +
-            std::to_string(person);
+        const std::string label = std::string(from_truth ? "yaw sweep from the truth" : "yaw sweep") +
+                                  ", unseen person " + std::to_string(person);
         const SequenceStats st =
             track_sequence(bundle, kind, seq, ps.front(), label.c_str(), false, {}, from_truth);
         std::printf("%6d  %7.2f  %8.2f  %10.4f  %11.4f  %12d\n", person, st.max_yaw_error, st.mean_yaw_error,
