@@ -369,31 +369,30 @@ const SyntheticWorld& synthetic_world() {
     // side, neighbours overlapping by 12 deg around their middle, the outermost to 67.5).
     const char* side_yaws_env = std::getenv("FACECAP_SYNTH_SIDE_YAWS");
     const std::vector<double> side_yaws = parse_list(side_yaws_env && *side_yaws_env ? side_yaws_env : "45");
-    std::vector<ft::ViewSpec> side_specs;
-    for (double sign : {1.0, -1.0})
-        for (std::size_t q = 0; q < side_yaws.size(); ++q) {
-            const double lo = q == 0 ? side_min : 0.5 * (side_yaws[q - 1] + side_yaws[q]) - 6;
-            const double hi = q + 1 == side_yaws.size() ? 67.5 : 0.5 * (side_yaws[q] + side_yaws[q + 1]) + 6;
-            ft::ViewSpec spec;
-            spec.yaw = sign * side_yaws[q];
-            spec.yaw_min = sign > 0 ? lo : -hi;
-            spec.yaw_max = sign > 0 ? hi : -lo;
-            side_specs.push_back(spec);
-        }
     // FACECAP_SYNTH_SIDE_TRAIN_WIDEN = w: with several side views per side, each is trained over its range
     // widened by w deg at the borders it shares with another side view (tracked over its own range).
     const double side_widen = env_double("FACECAP_SYNTH_SIDE_TRAIN_WIDEN", 0);
-    for (const ft::ViewSpec& track_spec : side_specs) {
-        const double yaw = track_spec.yaw;
-        ft::ViewSpec spec = track_spec;
-        if (side_yaws.size() > 1) {
-            const double outer = yaw > 0 ? spec.yaw_max : -spec.yaw_min;
-            const double inner = yaw > 0 ? spec.yaw_min : -spec.yaw_max;
-            const double lo = inner > side_min ? inner - side_widen : inner;
-            const double hi = outer < 67.5 ? outer + side_widen : outer;
-            spec.yaw_min = yaw > 0 ? lo : -hi;
-            spec.yaw_max = yaw > 0 ? hi : -lo;
+    struct SideView {
+        ft::ViewSpec train, track;
+    };
+    std::vector<SideView> side_views;
+    for (double sign : {1.0, -1.0})
+        for (std::size_t q = 0; q < side_yaws.size(); ++q) {
+            const bool first = q == 0, last = q + 1 == side_yaws.size();
+            const double lo = first ? side_min : 0.5 * (side_yaws[q - 1] + side_yaws[q]) - 6;
+            const double hi = last ? 67.5 : 0.5 * (side_yaws[q] + side_yaws[q + 1]) + 6;
+            auto spec = [&](double a, double b) {  // |yaw| in [a, b] on this side
+                ft::ViewSpec v;
+                v.yaw = sign * side_yaws[q];
+                v.yaw_min = sign > 0 ? a : -b;
+                v.yaw_max = sign > 0 ? b : -a;
+                return v;
+            };
+            side_views.push_back(
+                {spec(first ? lo : lo - side_widen, last ? hi : hi + side_widen), spec(lo, hi)});
         }
+    for (const SideView& sv : side_views) {
+        const double yaw = sv.track.yaw;
         // FACECAP_SYNTH_SIDE_SOURCES: 1 = the side views from the real images only, 2 = from the renders only
         // (an experiment; 0 = both).
         const int sources = static_cast<int>(env_double("FACECAP_SYNTH_SIDE_SOURCES", 0));
@@ -403,8 +402,8 @@ const SyntheticWorld& synthetic_world() {
             if (sources == 0 || (sources == 1 && !rendered) || (sources == 2 && rendered))
                 side_samples.push_back(t);
         }
-        w->bundle.views.push_back(ft::train_view(w->bundle.model, side_samples, spec, bo.face, side));
-        w->bundle.views.back().spec = track_spec;
+        w->bundle.views.push_back(ft::train_view(w->bundle.model, side_samples, sv.train, bo.face, side));
+        w->bundle.views.back().spec = sv.track;
         // FACECAP_SYNTH_SIDE_TRACK_MIN: the side views tracked only from this |yaw| on (trained from
         // side_min).
         if (const double t = env_double("FACECAP_SYNTH_SIDE_TRACK_MIN", 0); t > 0) {
@@ -494,46 +493,51 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
     Eigen::VectorXd signed_err = Eigen::VectorXd::Zero(dims), abs_err = Eigen::VectorXd::Zero(dims),
                     fixed_err = Eigen::VectorXd::Zero(dims);
     int param_frames = 0;
+    // Experiment switches on where each frame's fit starts (docs/accuracy.md):
+    // - from_truth, or FACECAP_SYNTH_START_TRUTH=1: from the frame's own true parameters (what is left is
+    //   where the fit settles, not what tracking carries over from the frame before);
+    //   FACECAP_SYNTH_START_TRUTH_PARAMS=0,1: only these parameters from the truth (indices: 0-5 the pose,
+    //   6 on the AUs);
+    // - FACECAP_SYNTH_START_AU_SHRINK = f: the previous AUs x f (a prior towards neutral);
+    // - FACECAP_SYNTH_PREDICT_YAW = k: the yaw alone predicted at constant velocity (previous + k x the last
+    //   change);
+    // - FACECAP_SYNTH_PREDICT = k: the whole pose predicted that way (the AUs as before).
+    const bool start_truth = env_double("FACECAP_SYNTH_START_TRUTH", 0) != 0;
+    const char* truth_params_env = std::getenv("FACECAP_SYNTH_START_TRUTH_PARAMS");
+    const std::vector<double> truth_params = parse_list(truth_params_env ? truth_params_env : "");
+    const double au_shrink = env_double("FACECAP_SYNTH_START_AU_SHRINK", 1);
+    const double predict_yaw = env_double("FACECAP_SYNTH_PREDICT_YAW", 0);
     const double predict = env_double("FACECAP_SYNTH_PREDICT", 0);
     std::vector<Eigen::VectorXd> history;
     std::unique_ptr<ft::Tracker> probe;  // FACECAP_SYNTH_TRACE's error probe
     for (std::size_t i = 0; i < seq.size(); ++i) {
-        // from_truth, or FACECAP_SYNTH_START_TRUTH=1: every frame starts from its own true parameters (what
-        // is left is where the fit settles, not what tracking carries over from the frame before).
-        // FACECAP_SYNTH_START_TRUTH_PARAMS=0,1: only these parameters from the truth (indices: 0-5 the pose,
-        // 6 on the AUs).
-        static const bool start_truth = env_double("FACECAP_SYNTH_START_TRUTH", 0) != 0;
-        if ((from_truth || start_truth) && seq[i].params && !best_of_overlap) {
-            const char* list = std::getenv("FACECAP_SYNTH_START_TRUTH_PARAMS");
-            if (!list || !*list || i == 0) {
-                tracker->reset(*seq[i].params);
-            } else {
-                Eigen::VectorXd q = tracker->current().to_vector();
+        // Where the frame's fit starts: the tracker's own state unless a switch moves it.
+        if (!best_of_overlap) {
+            Eigen::VectorXd q = tracker->current().to_vector();
+            bool moved = false;
+            if ((from_truth || start_truth) && seq[i].params) {
                 const Eigen::VectorXd t = seq[i].params->to_vector();
-                for (double k : parse_list(list))
+                if (truth_params.empty() || i == 0) q = t;
+                for (double k : truth_params)
                     if (k >= 0 && k < static_cast<double>(q.size()))
                         q[static_cast<Eigen::Index>(k)] = t[static_cast<Eigen::Index>(k)];
-                tracker->reset(ft::FaceParams::from_vector(q));
+                moved = true;
             }
-        }
-        // FACECAP_SYNTH_START_AU_SHRINK = f: every frame starts with the previous AUs x f (a prior towards
-        // neutral). FACECAP_SYNTH_PREDICT_YAW = k: the yaw alone predicted at constant velocity (previous + k
-        // x the last change). Experiments, docs/accuracy.md.
-        static const double au_shrink = env_double("FACECAP_SYNTH_START_AU_SHRINK", 1);
-        static const double predict_yaw = env_double("FACECAP_SYNTH_PREDICT_YAW", 0);
-        if ((au_shrink != 1 || (predict_yaw > 0 && history.size() == 2)) && !best_of_overlap && i > 0) {
-            Eigen::VectorXd q = tracker->current().to_vector();
-            q.tail(q.size() - ft::FaceParams::kPoseDims) *= au_shrink;
-            if (predict_yaw > 0 && history.size() == 2) q[1] += predict_yaw * (history[1][1] - history[0][1]);
-            tracker->reset(ft::FaceParams::from_vector(q));
-        }
-        // FACECAP_SYNTH_PREDICT = k: start each frame from a constant-velocity prediction of the pose
-        // (previous + k x the last change; an experiment, docs/accuracy.md).
-        if (predict > 0 && !best_of_overlap && history.size() == 2) {
-            Eigen::VectorXd q = history[1] + predict * (history[1] - history[0]);
-            q.tail(q.size() - ft::FaceParams::kPoseDims) =
-                history[1].tail(q.size() - ft::FaceParams::kPoseDims);
-            tracker->reset(ft::FaceParams::from_vector(q));
+            if (i > 0 && au_shrink != 1) {
+                q.tail(q.size() - ft::FaceParams::kPoseDims) *= au_shrink;
+                moved = true;
+            }
+            if (history.size() == 2 && predict_yaw > 0) {
+                q[1] += predict_yaw * (history[1][1] - history[0][1]);
+                moved = true;
+            }
+            if (history.size() == 2 && predict > 0) {
+                q = history[1] + predict * (history[1] - history[0]);
+                q.tail(q.size() - ft::FaceParams::kPoseDims) =
+                    history[1].tail(q.size() - ft::FaceParams::kPoseDims);
+                moved = true;
+            }
+            if (moved) tracker->reset(ft::FaceParams::from_vector(q));
         }
         const cv::Mat frame = prefilter(seq[i].frame);
         ft::TrackResult r =
@@ -763,15 +767,7 @@ TEST_P(SyntheticKinds, YawSweep) {
         auto tracker = ft::make_tracker(w.bundle_a, GetParam(), config);
         const ft::ShapedModel shaped(w.bundle_a.model, w.bundle_a.base(), w.bundle_a.selection);
         double worst_yaw = 0, worst_vertex = 0;
-        // The outermost view whose range holds -45 (views 0, +45, -45: the -45 view).
-        int view = -1;
-        for (int v = 0; v < static_cast<int>(w.bundle_a.views.size()); ++v) {
-            const auto& spec = w.bundle_a.views[static_cast<std::size_t>(v)].spec;
-            if (spec.yaw_min <= -45 && spec.yaw_max >= -45 &&
-                (view < 0 || spec.yaw < w.bundle_a.views[static_cast<std::size_t>(view)].spec.yaw))
-                view = v;
-        }
-        ASSERT_GE(view, 0);
+        const int view = tracker->choose_view(-45.0, -1);  // views 0, +45, -45: the -45 view
         for (std::size_t i = kStuckFrame; i < seq_a.size(); ++i) {
             const ft::TrackResult r = tracker->fit(seq_a[i].frame, ps[i - 1], view);
             const Eigen::Matrix2Xd& t = seq_a[i].vertices;
