@@ -20,6 +20,7 @@
 #include "facecap/tracker/bary_lut.hpp"
 #include "facecap/tracker/bundle.hpp"
 #include "facecap/tracker/landmarks.hpp"
+#include "facecap/tracker/markers.hpp"
 #include "facecap/tracker/normalized_face.hpp"
 #include "facecap/tracker/quantized.hpp"
 #include "facecap/tracker/render.hpp"
@@ -465,6 +466,95 @@ ft::TrackResult track_best_of_overlap(ft::Tracker& tracker, const cv::Mat& frame
     return best;
 }
 
+// The pose change from the frame before to this one, measured on the images (experiments, docs/accuracy.md
+// "Measured motion"); both keep the AUs of p and return the moved parameter vector.
+// - marker_motion_start: the model's vertices at p tracked from prev to next with the virtual markers (NCC,
+//   15 x 15 in 25 x 25, sub-pixel), those with confidence >= min_ncc kept; the pose fitted to them by
+//   Gauss-Newton, dropping matches beyond 3 x the median distance (occluded or mismatched patches).
+// - direct_motion_start: the pose that warps next onto prev's own texture at p (the face's previous appearance
+//   as the template, in the view's normalised face), Gauss-Newton with central differences.
+Eigen::VectorXd marker_motion_start(const ft::ShapedModel& shaped, const cv::Mat& prev, const cv::Mat& next,
+                                    const ft::FaceParams& p, double min_ncc, const FrameTruth& truth_prev,
+                                    const FrameTruth& truth_next) {
+    const Eigen::Matrix2Xd v = shaped.project(p);
+    std::vector<Eigen::Vector2d> pts;
+    for (int k = 0; k < v.cols(); ++k) pts.push_back(v.col(k));
+    ft::MarkerTracker markers(ft::MarkerOptions{});
+    markers.init(prev, pts);
+    const std::vector<ft::MarkerStatus> st = markers.track(next);
+    auto found = [&](int k) { return st[static_cast<std::size_t>(k)].position; };
+    std::vector<int> use;
+    for (int k = 0; k < v.cols(); ++k)
+        if (!st[static_cast<std::size_t>(k)].lost && st[static_cast<std::size_t>(k)].confidence >= min_ncc)
+            use.push_back(k);
+    if (std::getenv("FACECAP_SYNTH_FLOW_TRACE") && !use.empty()) {  // the measured against the true motion
+        double err = 0, along = 0;
+        for (int k : use) {
+            const Eigen::Vector2d td = truth_next.vertices.col(k) - truth_prev.vertices.col(k);
+            const Eigen::Vector2d md = found(k) - v.col(k);
+            err += (td - md).norm();
+            along += md.dot(td) / std::max(td.squaredNorm(), 1e-9);
+        }
+        const double n = static_cast<double>(use.size());
+        std::printf("    markers %zu: mean error %.2f px, measured / true motion %.2f\n", use.size(), err / n,
+                    along / n);
+    }
+    Eigen::VectorXd q = p.to_vector();
+    for (int pass = 0; pass < 3 && use.size() >= 8; ++pass) {
+        for (int it = 0; it < 6; ++it) {
+            const Eigen::Matrix2Xd pv = shaped.project(ft::FaceParams::from_vector(q));
+            Eigen::VectorXd res(2 * static_cast<Eigen::Index>(use.size()));
+            Eigen::MatrixXd jac(res.size(), 6);
+            for (std::size_t u = 0; u < use.size(); ++u)
+                res.segment<2>(2 * static_cast<Eigen::Index>(u)) = pv.col(use[u]) - found(use[u]);
+            for (int j = 0; j < 6; ++j) {
+                Eigen::VectorXd qq = q;
+                const double h = j == 3 ? 1e-3 * q[3] : 0.05;
+                qq[j] += h;
+                const Eigen::Matrix2Xd pj = shaped.project(ft::FaceParams::from_vector(qq));
+                for (std::size_t u = 0; u < use.size(); ++u)
+                    jac.block<2, 1>(2 * static_cast<Eigen::Index>(u), j) = (pj.col(use[u]) - pv.col(use[u])) / h;
+            }
+            q.head(6) += jac.colPivHouseholderQr().solve(-res);
+        }
+        const Eigen::Matrix2Xd pv = shaped.project(ft::FaceParams::from_vector(q));
+        std::vector<double> dist;
+        for (int k : use) dist.push_back((pv.col(k) - found(k)).norm());
+        std::vector<double> sorted = dist;
+        std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
+        const double limit = 3 * std::max(sorted[sorted.size() / 2], 0.1);
+        std::vector<int> keep;
+        for (std::size_t u = 0; u < use.size(); ++u)
+            if (dist[u] <= limit) keep.push_back(use[u]);
+        if (keep.size() < 8) break;
+        use = keep;
+    }
+    return q;
+}
+
+Eigen::VectorXd direct_motion_start(const ft::ShapedModel& shaped, const ft::BaryLut& lut, const cv::Mat& prev,
+                                    const cv::Mat& next, const ft::FaceParams& p) {
+    auto sample = [&](const cv::Mat& img, const Eigen::VectorXd& q) {
+        return ft::sample_texture(img, shaped.project(ft::FaceParams::from_vector(q)), lut);
+    };
+    Eigen::VectorXd q = p.to_vector();
+    const Eigen::VectorXf tmpl = sample(prev, q);
+    for (int it = 0; it < 8; ++it) {
+        const Eigen::VectorXd r = (sample(next, q) - tmpl).cast<double>();
+        Eigen::MatrixXd jac(r.size(), 6);
+        for (int k = 0; k < 6; ++k) {
+            const double h = k == 3 ? 2e-3 * q[3] : 0.2;  // degrees, px; scale relative
+            Eigen::VectorXd qp = q, qm = q;
+            qp[k] += h, qm[k] -= h;
+            jac.col(k) = (sample(next, qp) - sample(next, qm)).cast<double>() / (2 * h);
+        }
+        const Eigen::VectorXd d = (jac.transpose() * jac).ldlt().solve(-jac.transpose() * r);
+        q.head(6) += d;
+        if (d.head(3).cwiseAbs().maxCoeff() < 0.01) break;
+    }
+    return q;
+}
+
 SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind,
                              const std::vector<FrameTruth>& seq, const ft::FaceParams& start,
                              const char* label, bool best_of_overlap = false, ft::TrackerConfig config = {},
@@ -501,7 +591,11 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
     // - FACECAP_SYNTH_START_AU_SHRINK = f: the previous AUs x f (a prior towards neutral);
     // - FACECAP_SYNTH_PREDICT_YAW = k: the yaw alone predicted at constant velocity (previous + k x the last
     //   change);
-    // - FACECAP_SYNTH_PREDICT = k: the whole pose predicted that way (the AUs as before).
+    // - FACECAP_SYNTH_PREDICT = k: the whole pose predicted that way (the AUs as before);
+    // - FACECAP_SYNTH_FLOW = 1 / 2: the pose moved by the motion measured from the frame before, with the
+    //   virtual markers (FACECAP_SYNTH_FLOW_NCC: their least confidence, default 0.9) / by registering the
+    //   frame on the face's own previous texture; FACECAP_SYNTH_FLOW_BLEND = b: after the fit, the pose
+    //   reported and carried on is b x that start + (1 - b) x the fit; FACECAP_SYNTH_FLOW_TRACE prints both.
     const bool start_truth = env_double("FACECAP_SYNTH_START_TRUTH", 0) != 0;
     const char* truth_params_env = std::getenv("FACECAP_SYNTH_START_TRUTH_PARAMS");
     const std::vector<double> truth_params = parse_list(truth_params_env ? truth_params_env : "");
@@ -509,6 +603,11 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
     const double predict_yaw = env_double("FACECAP_SYNTH_PREDICT_YAW", 0);
     const double predict = env_double("FACECAP_SYNTH_PREDICT", 0);
     std::vector<Eigen::VectorXd> history;
+    const int motion = static_cast<int>(env_double("FACECAP_SYNTH_FLOW", 0));
+    const double motion_ncc = env_double("FACECAP_SYNTH_FLOW_NCC", 0.9);
+    const double motion_blend = env_double("FACECAP_SYNTH_FLOW_BLEND", 0);
+    cv::Mat prev_frame;     // the frame before, as tracked (prefiltered)
+    Eigen::VectorXd motion_q;  // this frame's start from the measured motion
     std::unique_ptr<ft::Tracker> probe;  // FACECAP_SYNTH_TRACE's error probe
     for (std::size_t i = 0; i < seq.size(); ++i) {
         // Where the frame's fit starts: the tracker's own state unless a switch moves it.
@@ -537,9 +636,23 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
                     history[1].tail(q.size() - ft::FaceParams::kPoseDims);
                 moved = true;
             }
+            if (motion > 0 && i > 0) {
+                const double before = q[1];
+                const cv::Mat next = prefilter(seq[i].frame);
+                const ft::FaceParams from = ft::FaceParams::from_vector(q);
+                q = motion == 2 ? direct_motion_start(shaped, bundle.views[static_cast<std::size_t>(tracker->view())].lut,
+                                                      prev_frame, next, from)
+                                : marker_motion_start(shaped, prev_frame, next, from, motion_ncc, seq[i - 1], seq[i]);
+                if (std::getenv("FACECAP_SYNTH_FLOW_TRACE"))
+                    std::printf("  motion %s frame %zu yaw from %.2f to %.2f, true %.2f\n", label, i, before, q[1],
+                                seq[i].yaw);
+                moved = true;
+            }
             if (moved) tracker->reset(ft::FaceParams::from_vector(q));
+            motion_q = q;
         }
         const cv::Mat frame = prefilter(seq[i].frame);
+        prev_frame = frame;
         ft::TrackResult r =
             best_of_overlap ? track_best_of_overlap(*tracker, frame, current) : tracker->track(frame);
         // FACECAP_SYNTH_YAW_SEARCH = d: after the fit, a pattern search on the yaw alone (steps d, d/2, d/4)
@@ -581,6 +694,12 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
                 r = best;
                 tracker->reset(r.params);
             }
+        }
+        if (motion_blend > 0 && motion > 0 && i > 0 && r.state == ft::TrackState::Tracking) {
+            Eigen::VectorXd out = r.params.to_vector();
+            out.head(6) = motion_blend * motion_q.head(6) + (1 - motion_blend) * out.head(6);
+            r.params = ft::FaceParams::from_vector(out);
+            tracker->reset(r.params);
         }
         history.push_back(r.params.to_vector());
         if (history.size() > 2) history.erase(history.begin());
