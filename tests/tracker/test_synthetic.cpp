@@ -471,8 +471,8 @@ ft::TrackResult track_best_of_overlap(ft::Tracker& tracker, const cv::Mat& frame
 // - marker_motion_start: the model's vertices at p tracked from prev to next with the virtual markers (NCC,
 //   15 x 15 in 25 x 25, sub-pixel), those with confidence >= min_ncc kept; the pose fitted to them by
 //   Gauss-Newton, dropping matches beyond 3 x the median distance (occluded or mismatched patches).
-// - direct_motion_start: the pose that warps next onto prev's own texture at p (the face's previous appearance
-//   as the template, in the view's normalised face), Gauss-Newton with central differences.
+// - direct_motion_start: the pose that warps next onto prev's own texture at p (the face's previous
+//   appearance as the template, in the view's normalised face), Gauss-Newton with central differences.
 Eigen::VectorXd marker_motion_start(const ft::ShapedModel& shaped, const cv::Mat& prev, const cv::Mat& next,
                                     const ft::FaceParams& p, double min_ncc, const FrameTruth& truth_prev,
                                     const FrameTruth& truth_next) {
@@ -513,7 +513,8 @@ Eigen::VectorXd marker_motion_start(const ft::ShapedModel& shaped, const cv::Mat
                 qq[j] += h;
                 const Eigen::Matrix2Xd pj = shaped.project(ft::FaceParams::from_vector(qq));
                 for (std::size_t u = 0; u < use.size(); ++u)
-                    jac.block<2, 1>(2 * static_cast<Eigen::Index>(u), j) = (pj.col(use[u]) - pv.col(use[u])) / h;
+                    jac.block<2, 1>(2 * static_cast<Eigen::Index>(u), j) =
+                        (pj.col(use[u]) - pv.col(use[u])) / h;
             }
             q.head(6) += jac.colPivHouseholderQr().solve(-res);
         }
@@ -532,8 +533,8 @@ Eigen::VectorXd marker_motion_start(const ft::ShapedModel& shaped, const cv::Mat
     return q;
 }
 
-Eigen::VectorXd direct_motion_start(const ft::ShapedModel& shaped, const ft::BaryLut& lut, const cv::Mat& prev,
-                                    const cv::Mat& next, const ft::FaceParams& p) {
+Eigen::VectorXd direct_motion_start(const ft::ShapedModel& shaped, const ft::BaryLut& lut,
+                                    const cv::Mat& prev, const cv::Mat& next, const ft::FaceParams& p) {
     auto sample = [&](const cv::Mat& img, const Eigen::VectorXd& q) {
         return ft::sample_texture(img, shaped.project(ft::FaceParams::from_vector(q)), lut);
     };
@@ -606,8 +607,8 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
     const int motion = static_cast<int>(env_double("FACECAP_SYNTH_FLOW", 0));
     const double motion_ncc = env_double("FACECAP_SYNTH_FLOW_NCC", 0.9);
     const double motion_blend = env_double("FACECAP_SYNTH_FLOW_BLEND", 0);
-    cv::Mat prev_frame;     // the frame before, as tracked (prefiltered)
-    Eigen::VectorXd motion_q;  // this frame's start from the measured motion
+    cv::Mat prev_frame;                  // the frame before, as tracked (prefiltered)
+    Eigen::VectorXd motion_q;            // this frame's start from the measured motion
     std::unique_ptr<ft::Tracker> probe;  // FACECAP_SYNTH_TRACE's error probe
     for (std::size_t i = 0; i < seq.size(); ++i) {
         // Where the frame's fit starts: the tracker's own state unless a switch moves it.
@@ -640,12 +641,14 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
                 const double before = q[1];
                 const cv::Mat next = prefilter(seq[i].frame);
                 const ft::FaceParams from = ft::FaceParams::from_vector(q);
-                q = motion == 2 ? direct_motion_start(shaped, bundle.views[static_cast<std::size_t>(tracker->view())].lut,
-                                                      prev_frame, next, from)
-                                : marker_motion_start(shaped, prev_frame, next, from, motion_ncc, seq[i - 1], seq[i]);
+                q = motion == 2
+                        ? direct_motion_start(shaped,
+                                              bundle.views[static_cast<std::size_t>(tracker->view())].lut,
+                                              prev_frame, next, from)
+                        : marker_motion_start(shaped, prev_frame, next, from, motion_ncc, seq[i - 1], seq[i]);
                 if (std::getenv("FACECAP_SYNTH_FLOW_TRACE"))
-                    std::printf("  motion %s frame %zu yaw from %.2f to %.2f, true %.2f\n", label, i, before, q[1],
-                                seq[i].yaw);
+                    std::printf("  motion %s frame %zu yaw from %.2f to %.2f, true %.2f\n", label, i, before,
+                                q[1], seq[i].yaw);
                 moved = true;
             }
             if (moved) tracker->reset(ft::FaceParams::from_vector(q));
