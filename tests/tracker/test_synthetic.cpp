@@ -466,6 +466,39 @@ ft::TrackResult track_best_of_overlap(ft::Tracker& tracker, const cv::Mat& frame
     return best;
 }
 
+// Gauss-Newton with a forward-difference Jacobian: the first `dims` parameters of q moved so that the
+// projected vertices `use` (every vertex when empty) come closest to `target` (2 x N, by vertex index). h is
+// the step of the rotations, translations and AUs, h_scale x the scale the scale's; stops after `iterations`
+// or when the step is below 1e-9.
+Eigen::VectorXd fit_to_points(const ft::ShapedModel& shaped, Eigen::VectorXd q,
+                              const Eigen::Matrix2Xd& target, const std::vector<int>& use, int dims,
+                              int iterations, double h, double h_scale) {
+    const Eigen::Index n = use.empty() ? target.cols() : static_cast<Eigen::Index>(use.size());
+    auto residual = [&](const Eigen::VectorXd& x) {
+        const Eigen::Matrix2Xd pv = shaped.project(ft::FaceParams::from_vector(x));
+        Eigen::VectorXd r(2 * n);
+        for (Eigen::Index u = 0; u < n; ++u) {
+            const Eigen::Index k = use.empty() ? u : use[static_cast<std::size_t>(u)];
+            r.segment<2>(2 * u) = pv.col(k) - target.col(k);
+        }
+        return r;
+    };
+    for (int it = 0; it < iterations; ++it) {
+        const Eigen::VectorXd r = residual(q);
+        Eigen::MatrixXd jac(r.size(), dims);
+        for (int j = 0; j < dims; ++j) {
+            Eigen::VectorXd qh = q;
+            const double step = j == 3 ? h_scale * q[3] : h;
+            qh[j] += step;
+            jac.col(j) = (residual(qh) - r) / step;
+        }
+        const Eigen::VectorXd dq = jac.colPivHouseholderQr().solve(-r);
+        q.head(dims) += dq;
+        if (dq.norm() < 1e-9) break;
+    }
+    return q;
+}
+
 // The pose change from the frame before to this one, measured on the images (experiments, docs/accuracy.md
 // "Measured motion"); both keep the AUs of p and return the moved parameter vector.
 // - marker_motion_start: the model's vertices at p tracked from prev to next with the virtual markers (NCC,
@@ -474,24 +507,26 @@ ft::TrackResult track_best_of_overlap(ft::Tracker& tracker, const cv::Mat& frame
 // - direct_motion_start: the pose that warps next onto prev's own texture at p (the face's previous
 //   appearance as the template, in the view's normalised face), Gauss-Newton with central differences.
 Eigen::VectorXd marker_motion_start(const ft::ShapedModel& shaped, const cv::Mat& prev, const cv::Mat& next,
-                                    const ft::FaceParams& p, double min_ncc, const FrameTruth& truth_prev,
-                                    const FrameTruth& truth_next) {
+                                    const ft::FaceParams& p, double min_ncc, const FrameTruth* trace_prev,
+                                    const FrameTruth* trace_next) {
     const Eigen::Matrix2Xd v = shaped.project(p);
     std::vector<Eigen::Vector2d> pts;
     for (int k = 0; k < v.cols(); ++k) pts.push_back(v.col(k));
     ft::MarkerTracker markers(ft::MarkerOptions{});
     markers.init(prev, pts);
     const std::vector<ft::MarkerStatus> st = markers.track(next);
-    auto found = [&](int k) { return st[static_cast<std::size_t>(k)].position; };
+    Eigen::Matrix2Xd found(2, v.cols());
     std::vector<int> use;
-    for (int k = 0; k < v.cols(); ++k)
+    for (int k = 0; k < v.cols(); ++k) {
+        found.col(k) = st[static_cast<std::size_t>(k)].position;
         if (!st[static_cast<std::size_t>(k)].lost && st[static_cast<std::size_t>(k)].confidence >= min_ncc)
             use.push_back(k);
-    if (std::getenv("FACECAP_SYNTH_FLOW_TRACE") && !use.empty()) {  // the measured against the true motion
+    }
+    if (trace_prev && trace_next && !use.empty()) {  // the measured against the true motion
         double err = 0, along = 0;
         for (int k : use) {
-            const Eigen::Vector2d td = truth_next.vertices.col(k) - truth_prev.vertices.col(k);
-            const Eigen::Vector2d md = found(k) - v.col(k);
+            const Eigen::Vector2d td = trace_next->vertices.col(k) - trace_prev->vertices.col(k);
+            const Eigen::Vector2d md = found.col(k) - v.col(k);
             err += (td - md).norm();
             along += md.dot(td) / std::max(td.squaredNorm(), 1e-9);
         }
@@ -501,26 +536,10 @@ Eigen::VectorXd marker_motion_start(const ft::ShapedModel& shaped, const cv::Mat
     }
     Eigen::VectorXd q = p.to_vector();
     for (int pass = 0; pass < 3 && use.size() >= 8; ++pass) {
-        for (int it = 0; it < 6; ++it) {
-            const Eigen::Matrix2Xd pv = shaped.project(ft::FaceParams::from_vector(q));
-            Eigen::VectorXd res(2 * static_cast<Eigen::Index>(use.size()));
-            Eigen::MatrixXd jac(res.size(), 6);
-            for (std::size_t u = 0; u < use.size(); ++u)
-                res.segment<2>(2 * static_cast<Eigen::Index>(u)) = pv.col(use[u]) - found(use[u]);
-            for (int j = 0; j < 6; ++j) {
-                Eigen::VectorXd qq = q;
-                const double h = j == 3 ? 1e-3 * q[3] : 0.05;
-                qq[j] += h;
-                const Eigen::Matrix2Xd pj = shaped.project(ft::FaceParams::from_vector(qq));
-                for (std::size_t u = 0; u < use.size(); ++u)
-                    jac.block<2, 1>(2 * static_cast<Eigen::Index>(u), j) =
-                        (pj.col(use[u]) - pv.col(use[u])) / h;
-            }
-            q.head(6) += jac.colPivHouseholderQr().solve(-res);
-        }
+        q = fit_to_points(shaped, q, found, use, ft::FaceParams::kPoseDims, 6, 0.05, 1e-3);
         const Eigen::Matrix2Xd pv = shaped.project(ft::FaceParams::from_vector(q));
         std::vector<double> dist;
-        for (int k : use) dist.push_back((pv.col(k) - found(k)).norm());
+        for (int k : use) dist.push_back((pv.col(k) - found.col(k)).norm());
         std::vector<double> sorted = dist;
         std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2), sorted.end());
         const double limit = 3 * std::max(sorted[sorted.size() / 2], 0.1);
@@ -607,10 +626,12 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
     const int motion = static_cast<int>(env_double("FACECAP_SYNTH_FLOW", 0));
     const double motion_ncc = env_double("FACECAP_SYNTH_FLOW_NCC", 0.9);
     const double motion_blend = env_double("FACECAP_SYNTH_FLOW_BLEND", 0);
+    const bool motion_trace = std::getenv("FACECAP_SYNTH_FLOW_TRACE") != nullptr;
     cv::Mat prev_frame;                  // the frame before, as tracked (prefiltered)
     Eigen::VectorXd motion_q;            // this frame's start from the measured motion
     std::unique_ptr<ft::Tracker> probe;  // FACECAP_SYNTH_TRACE's error probe
     for (std::size_t i = 0; i < seq.size(); ++i) {
+        const cv::Mat frame = prefilter(seq[i].frame);
         // Where the frame's fit starts: the tracker's own state unless a switch moves it.
         if (!best_of_overlap) {
             Eigen::VectorXd q = tracker->current().to_vector();
@@ -639,14 +660,13 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
             }
             if (motion > 0 && i > 0) {
                 const double before = q[1];
-                const cv::Mat next = prefilter(seq[i].frame);
                 const ft::FaceParams from = ft::FaceParams::from_vector(q);
-                q = motion == 2
-                        ? direct_motion_start(shaped,
-                                              bundle.views[static_cast<std::size_t>(tracker->view())].lut,
-                                              prev_frame, next, from)
-                        : marker_motion_start(shaped, prev_frame, next, from, motion_ncc, seq[i - 1], seq[i]);
-                if (std::getenv("FACECAP_SYNTH_FLOW_TRACE"))
+                q = motion == 2 ? direct_motion_start(
+                                      shaped, bundle.views[static_cast<std::size_t>(tracker->view())].lut,
+                                      prev_frame, frame, from)
+                                : marker_motion_start(shaped, prev_frame, frame, from, motion_ncc,
+                                                      motion_trace ? &seq[i - 1] : nullptr, &seq[i]);
+                if (motion_trace)
                     std::printf("  motion %s frame %zu yaw from %.2f to %.2f, true %.2f\n", label, i, before,
                                 q[1], seq[i].yaw);
                 moved = true;
@@ -654,7 +674,6 @@ SequenceStats track_sequence(const ft::ModelBundle& bundle, ft::TrackerKind kind
             if (moved) tracker->reset(ft::FaceParams::from_vector(q));
             motion_q = q;
         }
-        const cv::Mat frame = prefilter(seq[i].frame);
         prev_frame = frame;
         ft::TrackResult r =
             best_of_overlap ? track_best_of_overlap(*tracker, frame, current) : tracker->track(frame);
@@ -1031,26 +1050,10 @@ namespace {
 // Least-squares weak-perspective parameters closest to given image vertices (Gauss-Newton with a numeric
 // Jacobian): the best any weak-perspective tracker could do on a perspective frame.
 ft::FaceParams best_weak_fit(const ft::ShapedModel& shaped, const Eigen::Matrix2Xd& target,
-                             ft::FaceParams p) {
-    Eigen::VectorXd x = p.to_vector();
-    auto residual = [&](const Eigen::VectorXd& q) {
-        const Eigen::Matrix2Xd d = shaped.project(ft::FaceParams::from_vector(q)) - target;
-        return Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(d.data(), d.size()));
-    };
-    for (int it = 0; it < 30; ++it) {
-        const Eigen::VectorXd r = residual(x);
-        Eigen::MatrixXd jac(r.size(), x.size());
-        for (int j = 0; j < x.size(); ++j) {
-            Eigen::VectorXd xh = x;
-            const double h = j == 3 ? 1e-4 * x[3] : 1e-4;
-            xh[j] += h;
-            jac.col(j) = (residual(xh) - r) / h;
-        }
-        const Eigen::VectorXd dx = jac.colPivHouseholderQr().solve(-r);
-        x += dx;
-        if (dx.norm() < 1e-9) break;
-    }
-    return ft::FaceParams::from_vector(x);
+                             const ft::FaceParams& p) {
+    const Eigen::VectorXd x = p.to_vector();
+    return ft::FaceParams::from_vector(
+        fit_to_points(shaped, x, target, {}, static_cast<int>(x.size()), 30, 1e-4, 1e-4));
 }
 
 struct HeadMountedRun {
