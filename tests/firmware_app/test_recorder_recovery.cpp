@@ -264,6 +264,41 @@ TEST(SessionRecovery, DamagedBytesAndZeroFilledTailsAreDroppedNotFatal) {
     }
 }
 
+// Issue 22 defect 3: a damaged frames.csv header loses the header line only; every complete, valid row
+// after it is kept (AU columns from the manifest, or from the rows themselves when that is damaged too).
+TEST(SessionRecovery, DamagedHeaderAloneKeepsEveryRow) {
+    OpenSessionTemplate t;
+    const std::string csv = slurp(t.dir / "frames.csv");
+    const std::size_t header_len = csv.find('\n') + 1;
+    ScratchDir work("header");
+    for (int manifest_damaged = 0; manifest_damaged < 2; ++manifest_damaged) {
+        for (const std::string& header : {std::string("\xff\xfe garbage"), std::string(header_len - 1, '\0'),
+                                          csv.substr(0, header_len / 2)}) {
+            SCOPED_TRACE("manifest damaged " + std::to_string(manifest_damaged) + ", header of " +
+                         std::to_string(header.size()) + " bytes");
+            const fs::path root = work.path() / "r";
+            const fs::path dir = root / t.id;
+            fs::remove_all(root);
+            fs::create_directories(root);
+            fs::copy(t.dir, dir, fs::copy_options::recursive);
+            spit(dir / "frames.csv", header + "\n" + csv.substr(header_len));
+            if (manifest_damaged) spit(dir / "manifest.yaml", std::string(100, '\xff') + "\n");
+            auto recovered = recover_sessions(root);
+            ASSERT_EQ(recovered.size(), 1u);
+            const RecoveredSession& r = recovered[0];
+            EXPECT_TRUE(r.ok);
+            EXPECT_EQ(r.rows_kept, 300u);
+            EXPECT_EQ(r.lines_dropped, 1u);
+            expect_recovered_prefix(r, 300);
+            RowsScan scan;
+            read_rows_file(dir / "frames.csv", &scan);
+            if (!manifest_damaged) EXPECT_EQ(scan.au_names, test_au_names());
+            EXPECT_EQ(scan.au_names.size(), 4u);
+            EXPECT_TRUE(recover_sessions(root).empty());
+        }
+    }
+}
+
 TEST(SessionRecovery, MissingFilesAndLeftoversAreRepaired) {
     OpenSessionTemplate t;
     ScratchDir work("missing");
@@ -336,8 +371,24 @@ TEST(SessionRecovery, TrainingTakeFilesAreCutToTheFramesCompleteInBoth) {
     spit(dir / "training/frames.y4m", y4m);
     spit(dir / "training/frames.csv",
          "index,sequence,monotonic_ns,realtime_ns\n0,10,1,2\n1,11,3,4\n2,12,5,6\n3,13,7,8\n4,1");
+    // The manifest as a training take writes it at the start: frames 0 until the close.
+    auto mp0 = parse_yaml(slurp(dir / "manifest.yaml"));
+    ASSERT_TRUE(mp0.complete);
+    auto training = facecap::session::internal::YamlNode::new_map();
+    training.set("frames_file", facecap::session::internal::YamlNode::str("training/frames.y4m"));
+    training.set("frames", facecap::session::internal::YamlNode::plain("0"));
+    mp0.root.set("kind", facecap::session::internal::YamlNode::plain("training"));
+    mp0.root.set("training", std::move(training));
+    spit(dir / "manifest.yaml", facecap::session::internal::emit_yaml(mp0.root));
     auto r = recover_sessions(root);
     ASSERT_EQ(r.size(), 1u);
+    // Issue 22 defect 11: the recovered manifest counts the frames kept, not the 0 of the start.
+    auto mp = parse_yaml(slurp(dir / "manifest.yaml"));
+    ASSERT_TRUE(mp.complete) << mp.problem;
+    const auto* tr = mp.root.find("training");
+    ASSERT_NE(tr, nullptr);
+    EXPECT_EQ(tr->get("frames"), "3");
+    EXPECT_EQ(tr->get("frames_file"), "training/frames.y4m");
     EXPECT_EQ(slurp(dir / "training/frames.y4m"), y4m.substr(0, header.size() + 3 * 14));
     EXPECT_EQ(slurp(dir / "training/frames.csv"),
               "index,sequence,monotonic_ns,realtime_ns\n0,10,1,2\n1,11,3,4\n2,12,5,6\n");

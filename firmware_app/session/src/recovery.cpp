@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <optional>
 
 #include "facecap/session/internal/files.hpp"
 #include "facecap/session/internal/session_files.hpp"
@@ -31,10 +32,13 @@ namespace {
 bool rewrite_rows(const internal::Io& io, const fs::path& rows, const std::vector<std::string>& au_names,
                   std::vector<std::string>& notes) {
     std::string text = rows_header(au_names) + "\n";
-    scan_rows_file(rows, [&](const FrameRow&, std::string_view line) {
-        text.append(line);
-        text += '\n';
-    });
+    scan_rows_file(
+        rows,
+        [&](const FrameRow&, std::string_view line) {
+            text.append(line);
+            text += '\n';
+        },
+        &au_names);
     fs::path damaged = rows;
     damaged += ".damaged";
     ::unlink(damaged.c_str());
@@ -66,22 +70,24 @@ bool append_events(const internal::Io& io, const fs::path& file, const std::vect
 }
 
 // A training take's files (docs/sessions.md "Training takes"): training/frames.y4m (mono) and its index
-// training/frames.csv are cut to the frames complete in both, so readers never see a half frame.
-void recover_training(const internal::Io& io, const fs::path& dir, std::vector<std::string>& notes) {
+// training/frames.csv are cut to the frames complete in both, so readers never see a half frame. Returns
+// the number of frames kept (nothing when there is no training take to recover).
+std::optional<std::uint64_t> recover_training(const internal::Io& io, const fs::path& dir,
+                                              std::vector<std::string>& notes) {
     const fs::path y4m = dir / "training" / "frames.y4m", csv = dir / "training" / "frames.csv";
     std::error_code ec;
-    if (!fs::exists(y4m, ec) || !fs::exists(csv, ec)) return;
+    if (!fs::exists(y4m, ec) || !fs::exists(csv, ec)) return std::nullopt;
     std::string index;
-    if (!internal::read_file(csv, index, std::size_t{1} << 30)) return;
+    if (!internal::read_file(csv, index, std::size_t{1} << 30)) return std::nullopt;
     const std::size_t header_end = index.find('\n');
-    if (header_end == std::string::npos) return;
+    if (header_end == std::string::npos) return std::nullopt;
     std::vector<std::size_t> line_ends;  // offset after each complete index line
     for (std::size_t p = header_end + 1, q; (q = index.find('\n', p)) != std::string::npos; p = q + 1)
         line_ends.push_back(q + 1);
     std::string head;
     {
         std::FILE* f = std::fopen(y4m.c_str(), "rb");
-        if (!f) return;
+        if (!f) return std::nullopt;
         char buf[256];
         const std::size_t n = std::fread(buf, 1, sizeof buf, f);
         std::fclose(f);
@@ -90,7 +96,7 @@ void recover_training(const internal::Io& io, const fs::path& dir, std::vector<s
     const std::size_t nl = head.find('\n');
     if (nl == std::string::npos || head.rfind("YUV4MPEG2 ", 0) != 0 || head.substr(0, nl).find(" Cmono") == std::string::npos) {
         notes.push_back("training/frames.y4m: not a mono Y4M stream, left as it is");
-        return;
+        return std::nullopt;
     }
     long w = 0, h = 0;
     for (std::size_t p = 0; p < nl; ++p) {
@@ -98,10 +104,10 @@ void recover_training(const internal::Io& io, const fs::path& dir, std::vector<s
         if (head[p + 1] == 'W') w = std::strtol(head.c_str() + p + 2, nullptr, 10);
         if (head[p + 1] == 'H') h = std::strtol(head.c_str() + p + 2, nullptr, 10);
     }
-    if (w <= 0 || h <= 0) return;
+    if (w <= 0 || h <= 0) return std::nullopt;
     const std::uint64_t frame_bytes = 6 + static_cast<std::uint64_t>(w) * static_cast<std::uint64_t>(h);
     const std::uint64_t size = fs::file_size(y4m, ec);
-    if (ec) return;
+    if (ec) return std::nullopt;
     const std::uint64_t frames = size > nl + 1 ? (size - nl - 1) / frame_bytes : 0;
     const std::uint64_t keep = std::min<std::uint64_t>(frames, line_ends.size());
     const std::uint64_t y4m_keep = nl + 1 + keep * frame_bytes;
@@ -113,6 +119,7 @@ void recover_training(const internal::Io& io, const fs::path& dir, std::vector<s
                         std::to_string(frames) + " whole) and training/frames.csv (" + std::to_string(line_ends.size()) +
                         " lines)" + (e1 || e2 ? ", truncate failed: " + std::string(std::strerror(e1 ? e1 : e2)) : ""));
     }
+    return keep;
 }
 
 bool recover_dir(const fs::path& dir, RecoveredSession& out) {
@@ -170,16 +177,19 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
     // Rows: keep every complete, valid row; cut off or rewrite the rest.
     const fs::path rows_path = dir / internal::kRowsFile;
     internal::RowTally tally;
-    RowsScan scan = scan_rows_file(rows_path, [&](const FrameRow& row, std::string_view) { tally.add(row); });
+    // A damaged header leaves the AU columns unknown: the manifest's au_names give them.
+    std::vector<std::string> manifest_aus;
+    if (const YamlNode* list = manifest.find("au_names"); list && list->kind == YamlNode::Kind::List)
+        manifest_aus = list->list;
+    RowsScan scan = scan_rows_file(
+        rows_path, [&](const FrameRow& row, std::string_view) { tally.add(row); },
+        manifest.find("au_names") ? &manifest_aus : nullptr);
     notes.insert(notes.end(), scan.notes.begin(), scan.notes.end());
     out.rows_kept = scan.rows;
     out.lines_dropped = scan.lines_dropped;
     out.bytes_dropped = scan.bytes_dropped;
     std::vector<std::string> au_names = scan.au_names;
-    if (!scan.header_ok) {
-        if (const YamlNode* list = manifest.find("au_names"); list && list->kind == YamlNode::Kind::List)
-            au_names = list->list;
-    }
+    if (!scan.header_ok && manifest.find("au_names")) au_names = manifest_aus;
     if (scan.file_found && (!scan.header_ok || scan.damage_before_end)) {
         if (!rewrite_rows(io, rows_path, au_names, notes)) out.ok = false;
     } else if (scan.file_found && scan.tail_bytes > 0) {
@@ -200,7 +210,7 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
         }
     }
 
-    recover_training(io, dir, notes);
+    const std::optional<std::uint64_t> training_frames = recover_training(io, dir, notes);
 
     // Summary from what survived.
     Summary& s = out.summary;
@@ -244,6 +254,12 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
         frames.set("last_mono_ns", YamlNode::integer(tally.last_mono));
         frames.set("last_realtime_ns", YamlNode::integer(tally.last_real));
         manifest.set("frames", std::move(frames));
+    }
+    if (training_frames) {
+        // What the take's folder holds now, whatever the crashed writer had (or had not) written.
+        YamlNode* t = manifest.find("training");
+        if (!t || t->kind != YamlNode::Kind::Map) t = &manifest.set("training", YamlNode::new_map());
+        t->set("frames", YamlNode::uinteger(*training_frames));
     }
     put_summary_in_manifest(manifest, s);
     YamlNode rec = YamlNode::new_map();

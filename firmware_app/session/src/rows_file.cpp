@@ -233,8 +233,10 @@ void append_row(std::string& out, const FrameRow& row, std::size_t au_count) {
 }
 
 RowsScan scan_rows_file(const std::filesystem::path& file,
-                        const std::function<void(const FrameRow&, std::string_view line)>& on_row) {
+                        const std::function<void(const FrameRow&, std::string_view line)>& on_row,
+                        const std::vector<std::string>* au_names_if_no_header) {
     RowsScan scan;
+    bool columns_known = false;  // the header, or the fallback after a damaged one, gave the AU count
     try {
         std::ifstream in(file, std::ios::binary);
         if (!in) {
@@ -261,17 +263,32 @@ RowsScan scan_rows_file(const std::filesystem::path& file,
                      " (" + std::to_string(line.size()) + " bytes without newline)");
                 break;
             }
-            if (!scan.header_ok) {
-                if (line_no == 1 && parse_header(line, scan.au_names)) {
-                    scan.header_ok = true;
+            if (line_no == 1) {
+                if (parse_header(line, scan.au_names)) {
+                    scan.header_ok = columns_known = true;
                     scan.valid_end = offset + line_bytes;
                 } else {
+                    // Only the header is lost: the rows after it stay valid (docs/sessions.md), their AU
+                    // columns given by the caller (the manifest's au_names) or by the first row that parses.
                     ++scan.lines_dropped;
                     scan.bytes_dropped += line_bytes;
-                    note(file.filename().string() + ": line " + std::to_string(line_no) +
-                         (line_no == 1 ? ": not a frames.csv header" : ": no header before it"));
+                    note(file.filename().string() + ": line 1: not a frames.csv header");
+                    if (au_names_if_no_header) {
+                        scan.au_names = *au_names_if_no_header;
+                        columns_known = true;
+                    }
                 }
-            } else if (parse_row(line, scan.au_names.size(), fields, row)) {
+                offset += line_bytes;
+                continue;
+            }
+            if (!columns_known && split_csv(line, fields) && fields.size() >= kLead + kTail &&
+                parse_row(line, fields.size() - kLead - kTail, fields, row)) {
+                const std::size_t n = fields.size() - kLead - kTail;
+                scan.au_names.clear();
+                for (std::size_t i = 0; i < n; ++i) scan.au_names.push_back("au" + std::to_string(i + 1));
+                columns_known = true;
+            }
+            if (columns_known && parse_row(line, scan.au_names.size(), fields, row)) {
                 if (scan.valid_end < offset) scan.damage_before_end = true;
                 ++scan.rows;
                 scan.valid_end = offset + line_bytes;

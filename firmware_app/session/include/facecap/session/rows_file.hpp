@@ -36,9 +36,12 @@ struct RowsScan {
 };
 
 // Reads frames.csv, calling on_row for each valid row with its text (without newline). A row counts only
-// when its newline is there and every field parses; other lines are dropped and counted. Never throws.
+// when its newline is there and every field parses; other lines are dropped and counted. A damaged header
+// line loses only itself: the rows are read with the AU columns of `au_names_if_no_header` when given, else
+// with the column count of the first line that parses as a row (names au1, au2, ...). Never throws.
 RowsScan scan_rows_file(const std::filesystem::path& file,
-                        const std::function<void(const FrameRow&, std::string_view line)>& on_row);
+                        const std::function<void(const FrameRow&, std::string_view line)>& on_row,
+                        const std::vector<std::string>* au_names_if_no_header = nullptr);
 
 // All valid rows of a rows file (values written empty come back as NaN; done_ns = mono_ns + latency).
 std::vector<FrameRow> read_rows_file(const std::filesystem::path& file, RowsScan* scan = nullptr);
