@@ -508,6 +508,38 @@ TEST(DownstreamControl, TooManyClientsAndIdleClientsAreClosed) {
     EXPECT_GE(server.stats().refused, 1u);
 }
 
+// Issue 22 defect 7: idle connections filling every slot do not lock other clients out for idle_timeout;
+// repeating the attack does not either.
+TEST(DownstreamControl, IdleConnectionsCannotLockOtherClientsOut) {
+    RecordingHandler handler;
+    auto config = local_config();
+    config.max_clients = 4;
+    config.frame_timeout = 200ms;
+    config.idle_timeout = 60s;
+    ds::ControlServer server(config, handler);
+    for (int round = 0; round < 3; ++round) {
+        SCOPED_TRACE("round " + std::to_string(round));
+        std::vector<std::unique_ptr<RawConnection>> idle;
+        for (int i = 0; i < 4; ++i) {
+            idle.push_back(std::make_unique<RawConnection>(server.port()));
+            ASSERT_TRUE(idle.back()->connected);
+        }
+        std::this_thread::sleep_for(300ms);  // all four accepted, silent longer than frame_timeout
+        Client client(server.port());
+        ASSERT_TRUE(client.connected);
+        const auto r = client.input(ds::status_reg::kMapVersion, 2);
+        ASSERT_EQ(r.size(), 2u) << "a client was locked out by idle connections";
+        EXPECT_EQ(r[0], ds::status_reg::kMapVersionValue);
+        // A client that keeps asking is not the one evicted by the next newcomer.
+        std::this_thread::sleep_for(250ms);
+        EXPECT_EQ(client.input(ds::status_reg::kUnitId, 1).size(), 1u);
+        Client second(server.port());
+        EXPECT_EQ(second.input(ds::status_reg::kUnitId, 1).size(), 1u);
+        EXPECT_EQ(client.input(ds::status_reg::kUnitId, 1).size(), 1u) << "the active client was evicted";
+    }
+    EXPECT_GE(server.stats().evicted, 6u);
+}
+
 TEST(DownstreamControl, ConfigurationErrorsNameTheProblem) {
     RecordingHandler handler;
     auto bad_list = local_config();

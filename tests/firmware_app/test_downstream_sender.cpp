@@ -207,6 +207,51 @@ TEST(DownstreamSender, FullWaitIsBoundedThenDropsTheOldest) {
     expect_counts_add_up(sender.stats());
 }
 
+// Issue 22 defect 6: a dead peer (refuses every connect, or accepts and times out every send) is down, not
+// slow: replay's full_wait does not apply to it, offers go on at the producer's speed and its packets are
+// counted lost; when it answers again it gets the packets again.
+TEST(DownstreamSender, ADeadPeerDoesNotStallAReplay) {
+    for (const bool refuses : {true, false}) {
+        SCOPED_TRACE(refuses ? "refuses connections" : "never answers");
+        auto script = std::make_shared<Script>();
+        if (refuses) script->connect_failures_left = 1 << 30;
+        else script->send_failures_left = 1 << 30;
+        ds::SenderConfig config;
+        config.queue_capacity = 4;
+        config.full_wait = 1s;  // as facecapd's replay and virtual-time pacing
+        config.backoff_initial = 10ms;
+        config.backoff_max = 200ms;
+        ds::SenderThread sender(std::make_unique<ScriptedTransport>(script), config);
+        constexpr std::uint64_t kOffers = 50;
+        const auto started = Clock::now();
+        for (std::uint64_t i = 0; i < kOffers; ++i) {
+            EXPECT_TRUE(sender.offer(make_packet(i)));
+            std::this_thread::sleep_for(2ms);  // a replay's frame time
+        }
+        const auto took = Clock::now() - started;
+        // Waiting for the dead peer was ~1 s per frame once the queue was full (46 s here).
+        EXPECT_LT(took, 10s) << std::chrono::duration_cast<std::chrono::milliseconds>(took).count() << " ms";
+        EXPECT_TRUE(sender.stats().down);
+        // Back alive: the next packets arrive.
+        {
+            std::lock_guard lock(script->mu);
+            script->connect_failures_left = 0;
+            script->send_failures_left = 0;
+        }
+        std::this_thread::sleep_for(300ms);  // one backoff
+        for (std::uint64_t i = kOffers; i < kOffers + 3; ++i) EXPECT_TRUE(sender.offer(make_packet(i)));
+        sender.stop();
+        const auto s = sender.stats();
+        const auto got = delivered(*script);
+        EXPECT_EQ(s.sent, got.size());
+        ASSERT_FALSE(got.empty());
+        EXPECT_EQ(got.back(), kOffers + 2);
+        EXPECT_FALSE(s.down);
+        EXPECT_EQ(s.lost, kOffers + 3 - got.size());
+        expect_counts_add_up(s);
+    }
+}
+
 TEST(DownstreamSender, RateLimitSendsTheNewestAndCountsTheRestDecimated) {
     auto script = std::make_shared<Script>();
     script->allowed_sends = 0;

@@ -13,6 +13,7 @@
 #include <bit>
 #include <cerrno>
 #include <cstring>
+#include <functional>
 #include <mutex>
 #include <span>
 #include <stdexcept>
@@ -98,8 +99,11 @@ struct ControlServer::Impl {
     void listen_or_throw();
     void run();
     void accept_client();
+    void evict_idle_client();
     bool read_client(Client& client);  // false: close it
     bool serve_frame(Client& client, std::span<const std::uint8_t> frame);
+    std::size_t answer_frame(std::span<const std::uint8_t> frame, std::array<std::uint8_t, kMaxAduSize>& reply);
+    bool consume(std::vector<std::uint8_t>& buffer, const std::function<bool(std::span<const std::uint8_t>)>& serve);
     void fill_input(std::array<std::uint16_t, status_reg::kCount>& input);
     std::uint8_t write_registers(int address, std::span<const std::uint16_t> values);
     void count(std::uint64_t ControlServerStats::*field) {
@@ -198,6 +202,7 @@ void ControlServer::Impl::accept_client() {
                          (peer.sin_family == AF_INET &&
                           std::any_of(allowed.begin(), allowed.end(),
                                       [&](const Net& n) { return (peer_ip & n.mask) == n.network; }));
+    if (on_list && static_cast<int>(clients.size()) >= config.max_clients) evict_idle_client();
     if (!on_list || static_cast<int>(clients.size()) >= config.max_clients) {
         count(&ControlServerStats::refused);
         ::close(fd);
@@ -211,6 +216,21 @@ void ControlServer::Impl::accept_client() {
     count(&ControlServerStats::accepted);
 }
 
+// All slots taken: the client silent the longest (no request pending, silent for at least frame_timeout)
+// makes room, so idle connections cannot lock the server for idle_timeout (issue 22).
+void ControlServer::Impl::evict_idle_client() {
+    const auto now = Clock::now();
+    auto victim = clients.end();
+    for (auto it = clients.begin(); it != clients.end(); ++it)
+        if (it->buffer.empty() && it->last_activity + config.frame_timeout <= now &&
+            (victim == clients.end() || it->last_activity < victim->last_activity))
+            victim = it;
+    if (victim == clients.end()) return;
+    count(&ControlServerStats::evicted);
+    ::close(victim->fd);
+    clients.erase(victim);
+}
+
 bool ControlServer::Impl::read_client(Client& client) {
     std::uint8_t chunk[512];
     const ssize_t n = ::recv(client.fd, chunk, sizeof chunk, 0);
@@ -218,29 +238,55 @@ bool ControlServer::Impl::read_client(Client& client) {
     if (n < 0) return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR;
     if (client.buffer.empty()) client.frame_started = Clock::now();
     client.buffer.insert(client.buffer.end(), chunk, chunk + n);
-    while (client.buffer.size() >= kMbapSize) {
-        const auto protocol = load_be<std::uint16_t>(client.buffer.data() + 2);
-        const auto length = load_be<std::uint16_t>(client.buffer.data() + 4);  // unit id + PDU
+    return consume(client.buffer, [&](std::span<const std::uint8_t> frame) {
+        if (!serve_frame(client, frame)) return false;
+        client.last_activity = client.frame_started = Clock::now();
+        return true;
+    });
+}
+
+// Serves every complete request at the front of `buffer` and removes it; false when the bytes are not
+// Modbus TCP (the connection is closed) or `serve` refused.
+bool ControlServer::Impl::consume(std::vector<std::uint8_t>& buffer,
+                                  const std::function<bool(std::span<const std::uint8_t>)>& serve) {
+    while (buffer.size() >= kMbapSize) {
+        const auto protocol = load_be<std::uint16_t>(buffer.data() + 2);
+        const auto length = load_be<std::uint16_t>(buffer.data() + 4);  // unit id + PDU
         if (protocol != 0 || length < 2 || length > kMaxAduSize - 6) {  // not Modbus TCP: drop the connection
             count(&ControlServerStats::malformed);
             return false;
         }
         const std::size_t frame_size = 6 + static_cast<std::size_t>(length);
-        if (client.buffer.size() < frame_size) break;
-        if (!serve_frame(client, std::span(client.buffer.data(), frame_size))) return false;
-        client.buffer.erase(client.buffer.begin(),
-                            client.buffer.begin() + static_cast<std::ptrdiff_t>(frame_size));
-        client.last_activity = client.frame_started = Clock::now();
+        if (buffer.size() < frame_size) break;
+        if (!serve(std::span(buffer.data(), frame_size))) return false;
+        buffer.erase(buffer.begin(), buffer.begin() + static_cast<std::ptrdiff_t>(frame_size));
     }
     return true;
 }
 
+bool ControlServer::answer_stream(std::span<const std::uint8_t> stream, std::vector<std::uint8_t>& replies) {
+    std::vector<std::uint8_t> buffer(stream.begin(), stream.end());
+    return impl_->consume(buffer, [&](std::span<const std::uint8_t> frame) {
+        std::array<std::uint8_t, kMaxAduSize> reply;
+        const std::size_t size = impl_->answer_frame(frame, reply);
+        replies.insert(replies.end(), reply.begin(), reply.begin() + static_cast<std::ptrdiff_t>(size));
+        return true;
+    });
+}
+
 bool ControlServer::Impl::serve_frame(Client& client, std::span<const std::uint8_t> frame) {
+    std::array<std::uint8_t, kMaxAduSize> reply;
+    const std::size_t size = answer_frame(frame, reply);
+    // A client that does not read its answers (socket buffer full) is dropped rather than waited for.
+    return ::send(client.fd, reply.data(), size, MSG_DONTWAIT | MSG_NOSIGNAL) == static_cast<ssize_t>(size);
+}
+
+std::size_t ControlServer::Impl::answer_frame(std::span<const std::uint8_t> frame,
+                                              std::array<std::uint8_t, kMaxAduSize>& reply) {
     const std::uint8_t* pdu = frame.data() + kMbapSize;
     const std::size_t pdu_size = frame.size() - kMbapSize;
     const std::uint8_t function = pdu[0];
 
-    std::array<std::uint8_t, kMaxAduSize> reply;
     std::memcpy(reply.data(), frame.data(), kMbapSize);  // same transaction id, protocol 0, unit id
     std::size_t reply_pdu = 0;
     std::uint8_t exception = 0;
@@ -318,9 +364,7 @@ bool ControlServer::Impl::serve_frame(Client& client, std::span<const std::uint8
         ++stats_.requests;
         if (exception) ++stats_.exceptions;
     }
-    const std::size_t size = kMbapSize + reply_pdu;
-    // A client that does not read its answers (socket buffer full) is dropped rather than waited for.
-    return ::send(client.fd, reply.data(), size, MSG_DONTWAIT | MSG_NOSIGNAL) == static_cast<ssize_t>(size);
+    return kMbapSize + reply_pdu;
 }
 
 void ControlServer::Impl::fill_input(std::array<std::uint16_t, status_reg::kCount>& input) {

@@ -86,8 +86,11 @@ bool SenderThread::offer_encoded(std::span<const std::uint8_t> bytes) {
             return false;
         }
         const std::size_t capacity = ring_.size();
-        if (count_ == capacity && config_.full_wait.count() > 0)
-            room_cv_.wait_for(lock, config_.full_wait, [&] { return stopping_ || count_ < capacity; });
+        // Lossless replay waits for a slow peer, never for a dead one (its last connect or send failed):
+        // that one is down, its packets are dropped at once and counted lost (issue 22).
+        if (count_ == capacity && config_.full_wait.count() > 0 && failures_ == 0)
+            room_cv_.wait_for(lock, config_.full_wait,
+                              [&] { return stopping_ || count_ < capacity || failures_ > 0; });
         if (stopping_) {
             ++stats_.lost;
             return false;
@@ -132,7 +135,6 @@ void SenderThread::run() {
                               ? std::chrono::duration_cast<Clock::duration>(
                                     std::chrono::duration<double>(1.0 / config_.max_rate_hz))
                               : Clock::duration::zero();
-    int failures = 0;
     Clock::time_point retry_at{};
     Clock::time_point next_slot{};
 
@@ -154,13 +156,14 @@ void SenderThread::run() {
             const std::string error = ok ? std::string() : transport_->last_error();
             lock.lock();
             if (ok) {
-                ++stats_.connects;
-                failures = 0;
+                ++stats_.connects;  // up, but not healthy again before a packet went through
             } else {
                 ++stats_.connect_failures;
                 stats_.last_error = error;
                 retry_at =
-                    Clock::now() + backoff_delay(++failures, config_.backoff_initial, config_.backoff_max);
+                    Clock::now() + backoff_delay(++failures_, config_.backoff_initial, config_.backoff_max);
+                stats_.down = true;
+                room_cv_.notify_all();
             }
             stats_.connected = ok;
             continue;
@@ -170,8 +173,9 @@ void SenderThread::run() {
             cv_.wait(lock, [this] { return stopping_ || count_ > 0; });
             continue;
         }
-        // Rate rule: wait for the next slot (not when stopping: the final frame goes out at once).
-        if (interval > Clock::duration::zero() && !stopping_ && Clock::now() < next_slot) {
+        // Rate rule, or the backoff of a failing peer: wait for the next slot (not when stopping: the final
+        // frame goes out at once).
+        if (!stopping_ && Clock::now() < next_slot) {
             cv_.wait_until(lock, next_slot, [this] { return stopping_; });
             continue;
         }
@@ -200,11 +204,21 @@ void SenderThread::run() {
         next_slot = started + interval;
         if (ok) {
             ++stats_.sent;
+            failures_ = 0;
+            stats_.down = false;
         } else {
             ++stats_.lost;
             stats_.last_error = error;
             stats_.connected = still_up;
-            retry_at = Clock::now();  // a link that just broke is retried at once, then with backoff
+            stats_.down = true;
+            room_cv_.notify_all();
+            // A link that just broke is retried at once; a peer failing again and again (timeouts: accepts
+            // but never answers) only after the backoff, for the reconnect and for the next send alike.
+            const auto hold = ++failures_ == 1 ? Clock::duration::zero()
+                                                : std::chrono::duration_cast<Clock::duration>(backoff_delay(
+                                                      failures_ - 1, config_.backoff_initial, config_.backoff_max));
+            retry_at = Clock::now() + hold;
+            next_slot = std::max(next_slot, retry_at);
         }
     }
     stats_.lost += count_;  // never sent: link down or drain time over

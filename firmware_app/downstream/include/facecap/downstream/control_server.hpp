@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -98,7 +99,9 @@ struct ControlServerConfig {
     // client. A client not on the list is disconnected at accept, before any of its bytes is read.
     std::vector<std::string> allow_list;
     std::uint16_t unit_id = 0;                      // the facecap unit id shown in status register 1
-    int max_clients = 4;                            // further connections are closed at accept
+    // Further connections are closed at accept, unless a connected client has been silent (no request
+    // pending) for at least frame_timeout: the longest silent one is closed to make room.
+    int max_clients = 4;
     std::chrono::milliseconds frame_timeout{1000};  // a request not complete by then closes its connection
     std::chrono::milliseconds idle_timeout{60000};  // a connection silent this long is closed
 };
@@ -106,6 +109,7 @@ struct ControlServerConfig {
 struct ControlServerStats {
     std::uint64_t accepted = 0;    // connections accepted
     std::uint64_t refused = 0;     // connections closed at accept (allow-list, max_clients)
+    std::uint64_t evicted = 0;     // silent clients closed to make room for a new connection
     std::uint64_t requests = 0;    // complete requests answered
     std::uint64_t exceptions = 0;  // of them, answered with an exception
     std::uint64_t malformed = 0;   // connections closed for a broken frame or a timeout
@@ -131,6 +135,11 @@ class ControlServer {
 
     ControlServerStats stats() const;
     void stop();  // closes every connection and joins; idempotent
+
+    // The request handler without a socket (tests, fuzzing): answers the complete Modbus TCP requests in
+    // `stream` as the server thread would and appends the replies; false where the server would close the
+    // connection. Touches the holding registers the server thread owns: only while no client is connected.
+    bool answer_stream(std::span<const std::uint8_t> stream, std::vector<std::uint8_t>& replies);
 
   private:
     struct Impl;

@@ -26,7 +26,9 @@ struct SenderConfig {
     std::chrono::milliseconds backoff_max{5000};     // doubling stops here
     std::chrono::milliseconds drain_timeout{1000};   // stop() keeps sending queued packets this long at most
     // 0 (live): a full queue drops its oldest at once. > 0 (lossless replay, where frames come faster than
-    // real time): offer() first waits this long for the sender to make room, then drops the oldest.
+    // real time): offer() first waits this long for the sender to make room, then drops the oldest. Only
+    // for a live peer: once a connect or a send has failed (refused, timed out) the peer is down and a full
+    // queue drops at once, until a send goes through again.
     std::chrono::milliseconds full_wait{0};
 };
 
@@ -40,6 +42,7 @@ struct SenderStats {
     std::uint64_t connect_failures = 0;  // failed connect() calls
     std::size_t queued = 0;              // waiting right now
     bool connected = false;
+    bool down = false;  // the last connect or send failed: full_wait no longer applies until a send succeeds
     std::string last_error;
 };
 
@@ -89,6 +92,7 @@ class SenderThread {
     std::vector<Image> ring_;  // capacity queue_capacity, preallocated
     std::size_t head_ = 0, count_ = 0;
     bool stopping_ = false;
+    int failures_ = 0;  // consecutive failed connects and sends (a send that goes through resets it)
     std::chrono::steady_clock::time_point drain_deadline_{};
     SenderStats stats_;  // guarded by mu_
 
