@@ -292,7 +292,9 @@ TEST(SessionRecovery, DamagedHeaderAloneKeepsEveryRow) {
             expect_recovered_prefix(r, 300);
             RowsScan scan;
             read_rows_file(dir / "frames.csv", &scan);
-            if (!manifest_damaged) EXPECT_EQ(scan.au_names, test_au_names());
+            if (!manifest_damaged) {
+                EXPECT_EQ(scan.au_names, test_au_names());
+            }
             EXPECT_EQ(scan.au_names.size(), 4u);
             EXPECT_TRUE(recover_sessions(root).empty());
         }
