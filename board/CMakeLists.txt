@@ -4,6 +4,7 @@ add_library(facecap_board
   src/config.cpp
   src/calibration.cpp
   src/factory.cpp
+  src/camera_controls.cpp
 )
 add_library(facecap::board ALIAS facecap_board)
 target_include_directories(facecap_board PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

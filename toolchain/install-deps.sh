@@ -4,7 +4,7 @@ set -euo pipefail
 
 # python3-serial(-asyncio): pymodbus 3.0's server module imports them (Debian only recommends them).
 NATIVE=(
-  build-essential cmake ninja-build pkg-config git ca-certificates
+  build-essential cmake ninja-build pkg-config git ca-certificates ccache debootstrap
   libeigen3-dev libopencv-core-dev libopencv-imgproc-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
   libmodbus-dev libgpiod-dev libcamera-dev libturbojpeg0-dev libsystemd-dev zlib1g-dev

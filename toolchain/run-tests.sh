@@ -2,7 +2,8 @@
 # All tests: installs dependencies, then builds and tests host-asan (every test but the slow data runs,
 # natively with ASan+UBSan), host-release (the 'slow' data runs, natively at full speed) and aarch64-release
 # (the 'qemu' subset, with every bit-exactness test, as ARM code under qemu-aarch64-static). Logs each
-# stage's time.
+# stage's time. (The Debian 13 stage, toolchain/run-trixie-tests.sh, is not part of it yet: its full build
+# has not been timed within the budget.)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -17,6 +18,11 @@ else
   echo "FACECAP_DATA=$FACECAP_DATA is absent: data tests will be skipped"
 fi
 export CTEST_PARALLEL_LEVEL="${CTEST_PARALLEL_LEVEL:-2}"
+# ccache (installed by install-deps) for every build of the stages: a second run, or a tree whose files
+# another clone already compiled, builds from the cache. Paths are made relative to the tree's parent.
+export CMAKE_C_COMPILER_LAUNCHER="${CMAKE_C_COMPILER_LAUNCHER:-ccache}"
+export CMAKE_CXX_COMPILER_LAUNCHER="${CMAKE_CXX_COMPILER_LAUNCHER:-ccache}"
+export CCACHE_BASEDIR="${CCACHE_BASEDIR:-$(cd .. && pwd)}"
 export CMAKE_BUILD_PARALLEL_LEVEL="${CMAKE_BUILD_PARALLEL_LEVEL:-2}"
 
 total0=$SECONDS

@@ -1,6 +1,8 @@
 // Board files: the key table, typed values, parsing from cv::FileStorage and validation.
 #include "facecap/board/config.hpp"
 
+#include "camera_controls.hpp"
+
 #include <arpa/inet.h>
 
 #include <algorithm>
@@ -65,6 +67,25 @@ std::vector<KeySpec> make_table() {
         choices(def("camera.pixel_format", T::choice, "auto", "capture format (all become 8-bit luma)"),
                 {"auto", "grey", "y10", "y10p", "yuyv", "nv12", "yuv420", "mjpeg"}),
         range(def("camera.buffers", T::integer, "4", "capture buffers in flight"), 2, 32),
+        def("camera.auto_exposure", T::boolean, "true", "libcamera/v4l2: automatic exposure and gain"),
+        range(opt("camera.exposure_us", T::integer, "libcamera/v4l2: manual exposure time in microseconds"),
+              1, 10'000'000),
+        range(opt("camera.analogue_gain", T::number, "libcamera/v4l2: manual analogue gain (1 = none)"), 1, 64),
+        list(range(opt("camera.frame_duration_us", T::numbers,
+                       "libcamera/v4l2: frame-duration limits [min, max] in microseconds (default 1/fps)"),
+                   100, 10'000'000),
+             2, 2),
+        def("camera.hflip", T::boolean, "false", "libcamera/v4l2: mirror the image left-right"),
+        def("camera.vflip", T::boolean, "false", "libcamera/v4l2: flip the image upside down"),
+        choices(def("camera.rotation", T::integer, "0", "libcamera/v4l2: rotate the image (degrees)"),
+                {"0", "180"}),
+        opt("camera.sensor_mode", T::string, "libcamera: sensor output WxH or WxH:BITS (e.g. 2028x1520:12)"),
+        range(def("camera.frame_step", T::integer, "1",
+                  "libcamera: keep one frame in N (the virtual camera shows each image 4 times)"),
+              1, 64),
+        range(def("camera.max_frames", T::integer, "0",
+                  "libcamera: end of stream after N kept frames (0: endless; for test sources)"),
+              0, 1'000'000'000),
         opt("camera.sim.path", T::path, "sim: directory of JPEG/PGM/PPM frames, a .y4m file or one image"),
         choices(def("camera.sim.source", T::choice, "path",
                     "sim: frames from camera.sim.path or a synthetic renderer"),
@@ -524,6 +545,7 @@ void BoardConfig::validate() const {
     };
     if (text("camera.backend") == "sim" && text("camera.sim.source") == "path")
         need("camera.sim.path", "camera.backend is sim");
+    validate_camera_controls(*this);
     if (text("gpio.backend") == "gpiod") {
         need("gpio.button.line", "gpio.backend is gpiod");
         const std::string chip = text("gpio.chip");

@@ -58,6 +58,7 @@ hal::CameraConfig camera_config(const BoardConfig& board) {
     c.pixel_format =
         hal::parse_pixel_format(board.text("camera.pixel_format")).value_or(hal::PixelFormat::automatic);
     c.buffer_count = static_cast<int>(board.integer("camera.buffers"));
+    c.controls = camera_controls(board);
     return c;
 }
 
@@ -70,6 +71,8 @@ hal::CameraOptions camera_options(const BoardConfig& board, hal::Clock& clock,
     o.generator = std::move(synthetic);
     o.loop = board.boolean("camera.sim.loop");
     o.pacing = board.text("camera.sim.pacing") == "asfast" ? hal::SimPacing::asfast : hal::SimPacing::clock;
+    o.frame_step = static_cast<std::uint32_t>(board.integer("camera.frame_step"));
+    o.max_frames = static_cast<std::uint64_t>(board.integer("camera.max_frames"));
     return o;
 }
 

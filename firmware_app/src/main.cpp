@@ -7,12 +7,35 @@
 #include <CLI/CLI.hpp>
 
 #include "daemon.hpp"
+#include "facecap/hal/camera.hpp"
+
+namespace {
+// `facecapd --list-cameras`: each camera's id, model and modes, libcamera's first, then V4L2 nodes.
+int list_cameras() {
+    int n = 0;
+    for (const char* backend : {"libcamera", "v4l2"}) {
+        try {
+            for (const auto& c : facecap::hal::list_cameras(backend)) {
+                std::printf("%d : %s [%s] (%s)\n", n++, c.model.empty() ? "?" : c.model.c_str(), c.id.c_str(),
+                            c.backend.c_str());
+                for (const auto& m : c.modes) std::printf("    %s\n", m.c_str());
+            }
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "facecapd: %s cameras: %s\n", backend, e.what());
+        }
+    }
+    if (n == 0) std::printf("No cameras available!\n");
+    return n == 0 ? 1 : 0;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
     facecap::daemon::DaemonArgs args;
     CLI::App app{"facecapd: marker-less facial capture unit daemon (docs/daemon.md)"};
+    bool list = false;
+    app.add_flag("--list-cameras", list, "print each camera's id, model and modes (libcamera, V4L2), then exit");
     app.add_option("--board", args.board_file, "board file (board/boards/*.yaml, /etc/facecap/board.yaml)")
-        ->required();
+        ->excludes("--list-cameras");
     app.add_option("--set", args.overrides, "override a board key: KEY=VALUE (repeatable)");
     app.add_option("--sessions", args.sessions, "sessions folder (default: the board's sessions.dir)");
     app.add_flag("--check-config", args.check_config,
@@ -28,6 +51,11 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(1, 1024));
     app.set_version_flag("--version", "facecapd 0.1.0");
     CLI11_PARSE(app, argc, argv);
+    if (list) return list_cameras();
+    if (args.board_file.empty()) {
+        std::fprintf(stderr, "facecapd: --board is required (or --list-cameras)\n%s", app.help().c_str());
+        return 106;  // CLI11's RequiredError
+    }
 
     // SIGINT/SIGTERM are taken synchronously by the main loop (sigtimedwait): blocked here, before any
     // thread exists, so every thread inherits the mask. A peer closing a socket must not kill us.

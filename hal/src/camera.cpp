@@ -122,4 +122,10 @@ std::unique_ptr<Camera> create_camera(const std::string& backend, const CameraOp
     return factory(options);
 }
 
+std::vector<CameraInfo> list_cameras(const std::string& backend) {
+    if (backend == "libcamera") return internal::list_libcamera_cameras();
+    if (backend == "v4l2") return internal::list_v4l2_cameras();
+    throw CameraError("cannot list cameras of backend '" + backend + "' (libcamera or v4l2)");
+}
+
 }  // namespace facecap::hal

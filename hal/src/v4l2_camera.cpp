@@ -13,6 +13,7 @@
 
 #include "facecap/hal/camera.hpp"
 #include "facecap/hal/internal/backends.hpp"
+#include "facecap/hal/internal/v4l2_controls.hpp"
 #include "facecap/hal/pixel_convert.hpp"
 #include "facecap/hal/v4l2_formats.hpp"
 
@@ -196,27 +197,51 @@ class V4l2Camera final : public Camera {
         c.pixel_format = chosen;
         stride_ = fmt.fmt.pix.bytesperline;
 
-        if (wanted.fps > 0) {
+        apply_controls(wanted.controls);
+        // The shortest frame duration allowed is the rate V4L2 runs at (it has no range to set).
+        const double fps = wanted.controls.frame_duration_min_us
+                               ? 1e6 / static_cast<double>(*wanted.controls.frame_duration_min_us)
+                               : wanted.fps;
+        if (fps > 0) {
             v4l2_streamparm parm{};
             parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
             if (xioctl(device_->fd, VIDIOC_G_PARM, &parm) == 0 &&
                 (parm.parm.capture.capability & V4L2_CAP_TIMEPERFRAME)) {
                 parm.parm.capture.timeperframe.numerator = 1000;
                 parm.parm.capture.timeperframe.denominator =
-                    static_cast<std::uint32_t>(std::lround(wanted.fps * 1000));
+                    static_cast<std::uint32_t>(std::lround(fps * 1000));
                 if (xioctl(device_->fd, VIDIOC_S_PARM, &parm) != 0)
-                    throw CameraError("v4l2 camera " + path + ": cannot set " + std::to_string(wanted.fps) +
+                    throw CameraError("v4l2 camera " + path + ": cannot set " + std::to_string(fps) +
                                       " fps: " + errno_text());
                 const auto& tpf = parm.parm.capture.timeperframe;
                 if (tpf.numerator > 0) c.fps = static_cast<double>(tpf.denominator) / tpf.numerator;
-                if (std::abs(c.fps - wanted.fps) > 0.01 * wanted.fps)
-                    throw CameraError("v4l2 camera " + path + ": " + std::to_string(wanted.fps) +
+                if (std::abs(c.fps - fps) > 0.01 * fps)
+                    throw CameraError("v4l2 camera " + path + ": " + std::to_string(fps) +
                                       " fps is not available; the driver chose " + std::to_string(c.fps));
             }
         }
         config_ = c;
         configured_ = true;
         return c;
+    }
+
+    // The board's camera controls through VIDIOC_S_CTRL, each checked against VIDIOC_QUERYCTRL first.
+    void apply_controls(const CameraControls& controls) {
+        const int fd = device_->fd;
+        auto query = [fd](std::uint32_t id) -> std::optional<V4l2CtrlInfo> {
+            v4l2_queryctrl q{};
+            q.id = id;
+            if (xioctl(fd, VIDIOC_QUERYCTRL, &q) != 0 || (q.flags & V4L2_CTRL_FLAG_DISABLED)) return std::nullopt;
+            return V4l2CtrlInfo{q.minimum, q.maximum, q.default_value};
+        };
+        for (const auto& setting : v4l2_settings_for(controls, query, device_->path)) {
+            v4l2_control ctrl{};
+            ctrl.id = setting.id;
+            ctrl.value = static_cast<std::int32_t>(setting.value);
+            if (xioctl(fd, VIDIOC_S_CTRL, &ctrl) != 0)
+                throw CameraError("v4l2 camera " + device_->path + ": " + setting.key + ": " + setting.name +
+                                  " = " + std::to_string(setting.value) + ": " + errno_text());
+        }
     }
 
     void start() override {
@@ -364,6 +389,50 @@ class V4l2Camera final : public Camera {
 
 std::unique_ptr<Camera> make_v4l2_camera(const CameraOptions& options) {
     return std::make_unique<V4l2Camera>(options);
+}
+
+// Every /dev/video* node that is a streaming capture device, with its card name and formats/sizes.
+std::vector<CameraInfo> list_v4l2_cameras() {
+    std::vector<CameraInfo> out;
+    for (int n = 0; n < 64; ++n) {
+        const std::string path = "/dev/video" + std::to_string(n);
+        const int fd = ::open(path.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
+        if (fd < 0) continue;
+        v4l2_capability cap{};
+        const bool ok = xioctl(fd, VIDIOC_QUERYCAP, &cap) == 0;
+        const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
+        if (ok && (caps & V4L2_CAP_VIDEO_CAPTURE) && (caps & V4L2_CAP_STREAMING)) {
+            CameraInfo info{"v4l2", path, reinterpret_cast<const char*>(cap.card), {}};
+            for (std::uint32_t i = 0;; ++i) {
+                v4l2_fmtdesc d{};
+                d.index = i;
+                d.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+                if (xioctl(fd, VIDIOC_ENUM_FMT, &d) != 0) break;
+                std::string line("stream ");
+                line.append(fourcc_to_string(d.pixelformat)).append(":");
+                for (std::uint32_t k = 0;; ++k) {
+                    v4l2_frmsizeenum fs{};
+                    fs.index = k;
+                    fs.pixel_format = d.pixelformat;
+                    if (xioctl(fd, VIDIOC_ENUM_FRAMESIZES, &fs) != 0) break;
+                    if (fs.type == V4L2_FRMSIZE_TYPE_DISCRETE) {
+                        line.append(" ").append(std::to_string(fs.discrete.width)).append("x");
+                        line.append(std::to_string(fs.discrete.height));
+                    } else {
+                        line.append(" ").append(std::to_string(fs.stepwise.min_width)).append("x");
+                        line.append(std::to_string(fs.stepwise.min_height)).append("-");
+                        line.append(std::to_string(fs.stepwise.max_width)).append("x");
+                        line.append(std::to_string(fs.stepwise.max_height));
+                        break;
+                    }
+                }
+                info.modes.push_back(line);
+            }
+            out.push_back(std::move(info));
+        }
+        ::close(fd);
+    }
+    return out;
 }
 
 }  // namespace internal

@@ -326,3 +326,50 @@ TEST(BoardFactory, SyntheticSourceAndWrongBackend) {
         f, {"gpio.backend=gpiod", "gpio.chip=gpiochip-none", "gpio.button.line=4"}, data_lookup());
     EXPECT_THROW(board::make_gpio(g, clock), hal::GpioError);
 }
+
+TEST(BoardFiles, CameraControlKeys) {
+    const fs::path f = write(temp_dir(), "c.yaml", kMinimal);
+    auto b = board::load_board(f,
+                               {"camera.backend=libcamera", "camera.auto_exposure=false", "camera.exposure_us=8000",
+                                "camera.analogue_gain=2.5", "camera.frame_duration_us=[33333, 40000]",
+                                "camera.hflip=true", "camera.rotation=180", "camera.sensor_mode=2028x1520:12"},
+                               data_lookup());
+    const hal::CameraControls c = board::camera_controls(b);
+    EXPECT_FALSE(c.auto_exposure);
+    EXPECT_EQ(c.exposure_us, 8000);
+    EXPECT_DOUBLE_EQ(*c.analogue_gain, 2.5);
+    EXPECT_EQ(c.frame_duration_min_us, 33333);
+    EXPECT_EQ(c.frame_duration_max_us, 40000);
+    EXPECT_TRUE(c.hflip);
+    EXPECT_FALSE(c.vflip);
+    EXPECT_EQ(c.rotation, 180);
+    ASSERT_TRUE(c.sensor_mode);
+    EXPECT_EQ(c.sensor_mode->width, 2028);
+    EXPECT_EQ(c.sensor_mode->height, 1520);
+    EXPECT_EQ(c.sensor_mode->bit_depth, 12);
+    EXPECT_EQ(board::camera_config(b).controls.rotation, 180);
+    const hal::CameraControls d = board::camera_controls(board::load_board(f, {}, data_lookup()));
+    EXPECT_TRUE(d.auto_exposure);
+    EXPECT_FALSE(d.exposure_us || d.analogue_gain || d.frame_duration_min_us || d.sensor_mode);
+
+    auto refused = [&](const std::vector<std::string>& o, const std::string& what) {
+        try {
+            board::load_board(f, o, data_lookup());
+            ADD_FAILURE() << "accepted " << o.back();
+        } catch (const BoardError& e) {
+            EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+        }
+    };
+    refused({"camera.exposure_us=8000"}, "camera.exposure_us: is a manual setting: it needs camera.auto_exposure: false");
+    refused({"camera.analogue_gain=0.5"}, "camera.analogue_gain: '0.5' is not allowed");
+    refused({"camera.rotation=90"}, "camera.rotation");
+    refused({"camera.frame_duration_us=[40000, 33333]"}, "the minimum is above the maximum");
+    refused({"camera.frame_duration_us=[40000]"}, "camera.frame_duration_us");
+    refused({"camera.auto_exposure=false", "camera.exposure_us=50000"}, "is longer than one frame at camera.fps");
+    refused({"camera.auto_exposure=false", "camera.exposure_us=50000", "camera.frame_duration_us=[33333, 40000]"},
+            "is longer than the longest frame");
+    refused({"camera.backend=libcamera", "camera.sensor_mode=2028x"}, "expected WIDTHxHEIGHT or WIDTHxHEIGHT:BITS");
+    refused({"camera.backend=libcamera", "camera.sensor_mode=2028x1520:99"}, "camera.sensor_mode");
+    refused({"camera.frame_step=4"}, "camera.frame_step: needs camera.backend: libcamera");
+    refused({"camera.backend=v4l2", "camera.max_frames=500"}, "camera.max_frames: needs camera.backend: libcamera");
+}

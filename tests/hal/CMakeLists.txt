@@ -19,3 +19,15 @@ facecap_add_test(test_hal_gpio
   SOURCES test_gpio.cpp
   LIBS facecap::hal
   LABELS "unit;qemu")
+target_compile_definitions(test_hal_gpio PRIVATE FACECAP_GPIOD_API=${FACECAP_GPIOD_API})
+facecap_add_test(test_hal_camera_controls
+  SOURCES test_camera_controls.cpp
+  LIBS facecap::hal
+  LABELS "unit;qemu")
+# The libcamera backend against libcamera's virtual pipeline handler (libcamera >= 0.4: the trixie stage).
+if(LIBCAMERA_VERSION VERSION_GREATER_EQUAL 0.4)
+  facecap_add_test(test_hal_libcamera_virtual
+    SOURCES test_libcamera_virtual.cpp
+    LIBS facecap::hal PkgConfig::LIBCAMERA
+    LABELS "trixie;data")
+endif()

@@ -6,6 +6,7 @@
 
 #include "facecap/hal/control_socket.hpp"
 #include "facecap/hal/gpio.hpp"
+#include "facecap/hal/internal/gpiod_compat.hpp"
 #include "facecap/hal/sim_gpio.hpp"
 #include "hal_test_util.hpp"
 
@@ -333,4 +334,54 @@ TEST(GpiodGpio, RealChipIfPresent) {
         EXPECT_NE(std::string(e.what()).find("button line 100000 does not exist"), std::string::npos)
             << e.what();
     }
+}
+
+// The gpiod seam's chip lookup (used by the libgpiod 2 backend, which opens chips by path): no chip needed.
+TEST(GpiodChip, BoardChipNamesResolveToDevicePaths) {
+    using facecap::hal::internal::gpiod_seam::resolve_chip;
+    const std::vector<facecap::hal::internal::gpiod_seam::ChipEntry> pi5 = {
+        {"/dev/gpiochip0", "gpio-brcmstb@107d508500"}, {"/dev/gpiochip4", "pinctrl-rp1"}};
+    EXPECT_EQ(resolve_chip("/dev/gpiochip4", pi5), "/dev/gpiochip4");
+    EXPECT_EQ(resolve_chip("4", pi5), "/dev/gpiochip4");
+    EXPECT_EQ(resolve_chip("gpiochip0", pi5), "/dev/gpiochip0");
+    EXPECT_EQ(resolve_chip("pinctrl-rp1", pi5), "/dev/gpiochip4");
+    try {
+        resolve_chip("pinctrl-bcm2711", pi5);
+        FAIL();
+    } catch (const GpioError& e) {
+        EXPECT_STREQ(e.what(),
+                     "gpio chip pinctrl-bcm2711: no chip with that name or label (present: /dev/gpiochip0 "
+                     "'gpio-brcmstb@107d508500', /dev/gpiochip4 'pinctrl-rp1')");
+    }
+    try {
+        resolve_chip("pinctrl-rp1", {});
+        FAIL();
+    } catch (const GpioError& e) {
+        EXPECT_STREQ(e.what(), "gpio chip pinctrl-rp1: no chip with that name or label (no /dev/gpiochip* present)");
+    }
+}
+
+TEST(GpiodChip, LinesOutsideTheChipAreNamed) {
+    using facecap::hal::internal::gpiod_seam::check_line;
+    EXPECT_NO_THROW(check_line("gpiochip4", 54, 0, "button"));
+    EXPECT_NO_THROW(check_line("gpiochip4", 54, 53, "LED"));
+    try {
+        check_line("gpiochip4", 54, 54, "LED");
+        FAIL();
+    } catch (const GpioError& e) {
+        EXPECT_STREQ(e.what(), "gpio chip gpiochip4: LED line 54 does not exist (the chip has lines 0..53)");
+    }
+    EXPECT_THROW(check_line("gpiochip4", 54, -1, "button"), GpioError);
+    EXPECT_THROW(check_line("gpiochip4", 0, 0, "button"), GpioError);
+}
+
+// The chip paths themselves need a chip: there is no gpio-sim kernel module in CI, so this says so.
+TEST(GpiodChip, ChipPathIfPresent) {
+    if (!std::filesystem::exists("/dev/gpiochip0"))
+        GTEST_SKIP() << "no /dev/gpiochip0 (no GPIO chip or gpio-sim module here): the libgpiod "
+                     << FACECAP_GPIOD_API << " chip path is not exercised";
+    GpioOptions o;
+    o.chip = "/dev/gpiochip0";
+    o.button_line = 100000;
+    EXPECT_THROW(create_gpio("gpiod", o), GpioError);
 }

@@ -11,6 +11,8 @@
 namespace facecap::board {
 
 hal::CameraConfig camera_config(const BoardConfig& board);
+// camera.auto_exposure, exposure_us, analogue_gain, frame_duration_us, hflip, vflip, rotation, sensor_mode.
+hal::CameraControls camera_controls(const BoardConfig& board);
 hal::CameraOptions camera_options(const BoardConfig& board, hal::Clock& clock,
                                   std::shared_ptr<hal::FrameGenerator> synthetic = nullptr);
 // Opens camera.backend and configures it (not started). With a `synthetic` generator the sim camera

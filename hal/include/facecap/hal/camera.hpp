@@ -44,12 +44,36 @@ bool is_zero_copy(PixelFormat f);
 PixelFormat choose_pixel_format(const std::vector<PixelFormat>& offered, PixelFormat wanted,
                                 const std::string& device);
 
+// A sensor mode: the size (and bit depth, 0 = any) the sensor itself outputs before the ISP scales it.
+struct SensorMode {
+    int width = 0;
+    int height = 0;
+    int bit_depth = 0;
+};
+
+// The sensor controls a head-mounted rig sets (board keys camera.exposure_us, ...). The device backends
+// apply them through libcamera controls and the configuration's orientation/sensor mode, or V4L2 controls;
+// a control the device does not have is a CameraError naming it. Unset: the device's default. The sim
+// camera ignores them.
+struct CameraControls {
+    bool auto_exposure = true;                  // AE (and AGC) on
+    std::optional<std::int64_t> exposure_us;    // manual exposure time (with auto_exposure false)
+    std::optional<double> analogue_gain;        // manual analogue gain (with auto_exposure false)
+    std::optional<std::int64_t> frame_duration_min_us;  // frame-duration limits; unset: 1/fps
+    std::optional<std::int64_t> frame_duration_max_us;
+    bool hflip = false;
+    bool vflip = false;
+    int rotation = 0;  // 0 or 180 (a sensor flips, it does not transpose); 180 = hflip + vflip
+    std::optional<SensorMode> sensor_mode;
+};
+
 struct CameraConfig {
     int width = 0;   // 0: the source's own size (sim) or the device default
     int height = 0;  //
     double fps = 0;  // 0: the source's own rate (Y4M) or the device default
     PixelFormat pixel_format = PixelFormat::automatic;
     int buffer_count = 4;  // capture buffers in flight (also the sim camera's queue depth for drops)
+    CameraControls controls;
 };
 
 // One captured frame. `luma` is CV_8UC1 and may be a view with stride on the camera's buffer; it stays
@@ -128,7 +152,22 @@ struct CameraOptions {
     std::shared_ptr<FrameGenerator> generator;  // sim: a synthetic source instead of `device`
     bool loop = false;                          // sim: start again after the last frame
     SimPacing pacing = SimPacing::clock;        // sim
+    // libcamera: keep one frame in `frame_step` (libcamera's virtual camera shows each image 4 times), and
+    // end the stream after `max_frames` kept frames (0: endless). For test sources such as the virtual camera.
+    std::uint32_t frame_step = 1;
+    std::uint64_t max_frames = 0;
 };
+
+// One camera as `facecapd --list-cameras` prints it: id, model and the modes it offers.
+struct CameraInfo {
+    std::string backend;
+    std::string id;
+    std::string model;
+    std::vector<std::string> modes;  // "1920x1080 NV12" ...; sensor modes "2028x1520 12-bit" where known
+};
+// The cameras a backend can open ("libcamera": every camera of the camera manager; "v4l2": /dev/video*
+// capture nodes). Throws CameraError when the backend cannot be asked at all.
+std::vector<CameraInfo> list_cameras(const std::string& backend);
 
 using CameraFactory = std::function<std::unique_ptr<Camera>(const CameraOptions&)>;
 
