@@ -9,7 +9,7 @@
 # The aarch64 count is turned into a Cortex-A72 estimate at 1.5 GHz and IPC 1.
 #
 # Usage: count-instructions.sh x86|aarch64 BUILD_DIR BUNDLE [KIND] [A] [B]
-#   KIND: fixed (default) | fixed-scalar | fixed-neon | float | baseline;  A, B: tracked frames (default 2, 7).
+#   KIND: fixed (default) | fixed-scalar | fixed-sse2 | fixed-neon | float | baseline;  A, B: tracked frames (default 2, 7).
 #   BUNDLE: a model bundle (e.g. from `facecap train`); the aarch64 run must not train under emulation.
 # Environment: FACECAP_DATA (default ../shared/data next to the checkout), QEMU (default qemu-aarch64-static),
 #   FACECAP_AARCH64_CPU (default cortex-a72).

@@ -24,6 +24,9 @@ add_library(facecap_tracker
   src/tracker_float.cpp
   src/tracker_fixed.cpp
   src/fixed_dot.cpp
+  src/kernels.cpp
+  src/span_warp.cpp
+  src/triangle_warp.cpp
   src/smoothing.cpp
   src/view_policy.cpp
   src/enrol.cpp

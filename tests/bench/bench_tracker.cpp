@@ -10,6 +10,7 @@
 
 #include "facecap/tracker/error_measure.hpp"
 #include "facecap/tracker/internal/fixed_dot.hpp"
+#include "facecap/tracker/internal/span_warp.hpp"
 #include "facecap/tracker/texture_model.hpp"
 #include "facecap/tracker/warp.hpp"
 #include "tracker_bench_fixture.hpp"
@@ -62,20 +63,12 @@ struct StageInputs {
 };
 
 bool kind_available(Kind k) {
-    return k != Kind::FixedNeon || ft::warp_kernel_available(ft::WarpKernel::Neon);
-}
-
-// Fixed: the best kernels of this CPU (SSE2 or AVX2 span warp and dots on x86-64, NEON warp and dots on
-// aarch64).
-fi::FixedKernels kernels_of(Kind k) {
-    if (k == Kind::FixedNeon) return {ft::WarpKernel::Neon, fi::DotKernel::Simd};
-    if (k == Kind::Fixed) return {};
-    return fi::FixedKernels::scalar();
+    return !is_fixed(k) || fi::isa_available(isa_of(k));
 }
 
 #define SKIP_UNAVAILABLE(state, kind)                                \
     if (!kind_available(kind)) {                                     \
-        (state).SkipWithError("NEON kernels exist on aarch64 only"); \
+        (state).SkipWithError("these kernels do not exist on this CPU"); \
         return;                                                      \
     }
 
@@ -105,16 +98,9 @@ void BM_Warp(benchmark::State& state, Kind kind) {
         }
     } else {
         fi::AlignedI16 s(static_cast<std::size_t>(v.lut.pixel_count()) + 8);
-        const fi::FixedKernels kernels = kernels_of(kind);
-        const ft::WarpKernel k = kernels.warp;
-        const fi::SpanWarpPlan plan = fi::SpanWarpPlan::build(v.lut);
+        const fi::ViewWarp warp(v.lut, isa_of(kind));  // as the fixed tracker warps
         for (auto _ : state) {
-            // As the fixed tracker warps: the span warp (with its plan) for the scalar kernel.
-            if (k == ft::WarpKernel::Scalar)
-                fi::warp_fixed_spans(t.frames[i], in.q16[i], v.lut, s.data(), kernels.span_simd, &plan,
-                                     kernels.span_avx2);
-            else
-                ft::warp_fixed(t.frames[i], in.q16[i], v.lut, s.data(), nullptr, k);
+            warp.warp(t.frames[i], in.q16[i], v.lut, s.data());
             benchmark::DoNotOptimize(s.data());
             i = (i + 1) % n;
         }
@@ -147,7 +133,7 @@ void BM_Error(benchmark::State& state, Kind kind) {
         }
     } else {
         const fi::PackedView pv = fi::pack_view(t.bundle.quantized[0]);
-        const fi::DotKernel k = kernels_of(kind).dot;
+        const fi::Isa k = isa_of(kind);
         for (auto _ : state) {
             fi::FixedEvalState st;
             const double e = fi::packed_error(pv, v.cx, in.samples[i].data(), st, k);
@@ -183,7 +169,7 @@ void BM_Update(benchmark::State& state, Kind kind) {
         }
     } else {
         const fi::PackedView pv = fi::pack_view(t.bundle.quantized[0]);
-        const fi::DotKernel k = kernels_of(kind).dot;
+        const fi::Isa k = isa_of(kind);
         std::vector<fi::FixedEvalState> states(n);
         for (std::size_t f = 0; f < n; ++f) fi::packed_error(pv, v.cx, in.samples[f].data(), states[f], k);
         for (auto _ : state) {
@@ -267,7 +253,7 @@ void track_frames(benchmark::State& state, Kind kind) {
         static_cast<double>(iterations), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
     state.counters["mean_error"] = acc.mean_error;
     state.counters["max_dev_vs_float_px"] = acc.max_dev_px;
-    if (kind == Kind::Fixed || kind == Kind::FixedScalar || kind == Kind::FixedNeon) {
+    if (is_fixed(kind)) {
         // Tracker state plus one view's tables as the fixed path touches them per frame.
         const auto& v = t.bundle.views[0];
         const fi::PackedView pv = fi::pack_view(t.bundle.quantized[0]);
@@ -292,6 +278,9 @@ void BM_TrackFrame_Fixed(benchmark::State& s) {
 void BM_TrackFrame_FixedScalar(benchmark::State& s) {
     track_frames(s, Kind::FixedScalar);
 }
+void BM_TrackFrame_FixedSse2(benchmark::State& s) {
+    track_frames(s, Kind::FixedSse2);
+}
 void BM_TrackFrame_FixedNeon(benchmark::State& s) {
     track_frames(s, Kind::FixedNeon);
 }
@@ -307,6 +296,7 @@ void BM_TrackFrame_FixedNeon(benchmark::State& s) {
     FACECAP_STAGE(stage, Float);       \
     FACECAP_STAGE(stage, Fixed);       \
     FACECAP_STAGE(stage, FixedScalar); \
+    FACECAP_STAGE(stage, FixedSse2);   \
     FACECAP_STAGE(stage, FixedNeon)
 
 FACECAP_STAGES(Warp);
@@ -324,6 +314,7 @@ FACECAP_FRAME(BM_TrackFrame_Baseline);
 FACECAP_FRAME(BM_TrackFrame_Float);
 FACECAP_FRAME(BM_TrackFrame_Fixed);
 FACECAP_FRAME(BM_TrackFrame_FixedScalar);
+FACECAP_FRAME(BM_TrackFrame_FixedSse2);
 FACECAP_FRAME(BM_TrackFrame_FixedNeon);
 
 }  // namespace

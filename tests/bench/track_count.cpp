@@ -1,8 +1,8 @@
 // facecap_track_count: decodes K Talking Face frames, then tracks the first N of them; used by
 // toolchain/count-instructions.sh, which runs it at two values of N and divides the difference of the
 // executed instruction counts by the difference of N (start-up, decoding and training cancel out). Usage:
-// facecap_track_count KIND LOADED TRACKED [BUNDLE]   KIND = fixed | fixed-scalar | fixed-neon | float |
-// baseline
+// facecap_track_count KIND LOADED TRACKED [BUNDLE]
+//   KIND = fixed (the best ISA) | fixed-scalar | fixed-sse2 | fixed-neon | float | baseline
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -32,6 +32,8 @@ int main(int argc, char** argv) {
             kind = fb::Kind::Fixed;
         else if (kind_name == "fixed-scalar")
             kind = fb::Kind::FixedScalar;
+        else if (kind_name == "fixed-sse2")
+            kind = fb::Kind::FixedSse2;
         else if (kind_name == "fixed-neon")
             kind = fb::Kind::FixedNeon;
         else if (kind_name == "float")

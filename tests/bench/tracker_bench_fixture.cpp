@@ -112,10 +112,24 @@ const char* to_string(Kind k) {
             return "fixed";
         case Kind::FixedScalar:
             return "fixed-scalar";
+        case Kind::FixedSse2:
+            return "fixed-sse2";
         case Kind::FixedNeon:
             return "fixed-neon";
     }
     return "?";
+}
+
+bool is_fixed(Kind k) {
+    return k != Kind::Baseline && k != Kind::Float;
+}
+
+tracker::internal::Isa isa_of(Kind k) {
+    using tracker::internal::Isa;
+    return k == Kind::FixedScalar ? Isa::Scalar
+           : k == Kind::FixedSse2 ? Isa::Sse2
+           : k == Kind::FixedNeon ? Isa::Neon
+                                  : tracker::internal::best_isa();
 }
 
 std::unique_ptr<ft::Tracker> make_bench_tracker(const ft::ModelBundle& b, Kind k) {
@@ -128,10 +142,10 @@ std::unique_ptr<ft::Tracker> make_bench_tracker(const ft::ModelBundle& b, Kind k
         case Kind::Fixed:
             return ft::make_tracker(b, ft::TrackerKind::Fixed);
         case Kind::FixedScalar:
-            return fi::make_fixed_tracker(b, {}, fi::FixedKernels::scalar());
+        case Kind::FixedSse2:
         case Kind::FixedNeon:
-            if (!ft::warp_kernel_available(ft::WarpKernel::Neon)) return nullptr;
-            return fi::make_fixed_tracker(b, {}, {ft::WarpKernel::Neon, fi::DotKernel::Simd});
+            if (!fi::isa_available(isa_of(k))) return nullptr;
+            return fi::make_fixed_tracker(b, {}, isa_of(k));
     }
     return nullptr;
 }

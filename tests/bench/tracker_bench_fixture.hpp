@@ -2,6 +2,8 @@
 // the landmark start, the conventional baseline tracker (per-triangle cv::warpAffine + dense Eigen).
 #pragma once
 
+#include "facecap/tracker/internal/kernels.hpp"
+
 #include <memory>
 #include <string>
 #include <vector>
@@ -29,9 +31,13 @@ struct TrackerBench {
 // Trains the bench bundle exactly as `facecap adapt --frames 0:500:20` + `facecap train` (defaults) would.
 tracker::ModelBundle train_talking_face_bundle(const std::string& data);
 
-enum class Kind { Baseline, Float, Fixed, FixedScalar, FixedNeon };
+// Fixed: the best ISA's kernels (tracker::internal::best_isa()); FixedScalar, FixedSse2, FixedNeon: that ISA's.
+enum class Kind { Baseline, Float, Fixed, FixedScalar, FixedSse2, FixedNeon };
 const char* to_string(Kind k);
-// Empty when the kind cannot run on this CPU (FixedNeon off aarch64).
+bool is_fixed(Kind k);
+// The ISA of a fixed kind.
+tracker::internal::Isa isa_of(Kind k);
+// Empty when the kind cannot run on this CPU (FixedSse2 off x86-64, FixedNeon off aarch64).
 std::unique_ptr<tracker::Tracker> make_bench_tracker(const tracker::ModelBundle& b, Kind k);
 std::unique_ptr<tracker::Tracker> make_baseline_tracker(const tracker::ModelBundle& b);
 

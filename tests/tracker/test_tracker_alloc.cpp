@@ -17,6 +17,7 @@
 
 #include "facecap/tracker/adapt.hpp"
 #include "facecap/tracker/internal/fixed_dot.hpp"
+#include "facecap/tracker/internal/span_warp.hpp"
 #include "facecap/tracker/tracker.hpp"
 #include "facecap/tracker/warp.hpp"
 #include "test_data.hpp"
@@ -175,13 +176,13 @@ TEST(TrackerAlloc, PackedKernelsAgree) {
                 ft::warp_fixed(img, ft::vertices_to_q16(shaped.project(p)), b.views[0].lut, samples.data())
                     .ok());
             const int rows = pv.error_rows + pv.update_rows;
-            fi::packed_dots(pv, 0, rows, samples.data(), dots_s.data(), fi::DotKernel::Scalar);
+            fi::packed_dots(pv, 0, rows, samples.data(), dots_s.data(), fi::Isa::Scalar);
             fi::FixedEvalState ss;
-            const double es = fi::packed_error(pv, b.views[0].cx, samples.data(), ss, fi::DotKernel::Scalar);
-            fi::packed_update(pv, samples.data(), ss, dp_s.data(), fi::DotKernel::Scalar);
-            // Every vector kernel this CPU has (SSE2 or NEON, and AVX2) gives the scalar kernel's numbers.
-            for (fi::DotKernel k : {fi::DotKernel::Simd, fi::DotKernel::Avx2}) {
-                if (!fi::dot_kernel_available(k)) continue;
+            const double es = fi::packed_error(pv, b.views[0].cx, samples.data(), ss, fi::Isa::Scalar);
+            fi::packed_update(pv, samples.data(), ss, dp_s.data(), fi::Isa::Scalar);
+            // Every vector ISA this CPU has (SSE2 and AVX2, or NEON) gives the scalar kernel's numbers.
+            for (fi::Isa k : fi::available_isas()) {
+                if (k == fi::Isa::Scalar) continue;
                 fi::packed_dots(pv, 0, rows, samples.data(), dots_v.data(), k);
                 EXPECT_EQ(dots_s, dots_v) << fi::to_string(k);
                 fi::FixedEvalState sv;
@@ -199,11 +200,24 @@ TEST(TrackerAlloc, PackedKernelsAgree) {
             for (int k = 0; k < q.modes; ++k)
                 EXPECT_EQ(dots_s[static_cast<std::size_t>(1 + k)],
                           fi::dot_i16_scalar(q.modes_q.row(k), samples.data(), q.pixels));
+            // Tables packed in the triangle warp's order against its samples: the same integers and figures.
+            const fi::TrianglePlan tp = fi::TrianglePlan::build(b.views[0].lut);
+            const fi::PackedView pt = fi::pack_view(q, tp.order);
+            fi::AlignedI16 permuted(static_cast<std::size_t>(pt.padded_pixels()));
+            for (int k = 0; k < tp.samples(); ++k)
+                permuted.data()[k] = samples.data()[tp.order[static_cast<std::size_t>(k)]];
+            fi::packed_dots(pt, 0, rows, permuted.data(), dots_v.data(), fi::Isa::Scalar);
+            EXPECT_EQ(dots_s, dots_v) << "triangle order";
+            fi::FixedEvalState st;
+            EXPECT_EQ(es, fi::packed_error(pt, b.views[0].cx, permuted.data(), st, fi::Isa::Scalar));
+            fi::packed_update(pt, permuted.data(), st, dp_v.data(), fi::Isa::Scalar);
+            EXPECT_EQ(dp_s, dp_v) << "triangle order";
         }
     }
+    EXPECT_THROW(fi::pack_view(q, std::vector<int>(3)), std::invalid_argument);
 }
 
-// The tracker's span warp (scalar and, on x86-64, SSE2 sampler, with and without the SpanWarpPlan fast path)
+// The tracker's warps (every ISA's span warp with and without the SpanWarpPlan fast path, and its triangle warp)
 // gives warp_fixed's samples and out-of-frame count exactly, inside the frame, across its borders and where
 // the fast path ends.
 TEST(TrackerAlloc, SpanWarpMatchesWarpFixed) {
@@ -213,37 +227,38 @@ TEST(TrackerAlloc, SpanWarpMatchesWarpFixed) {
     ft::ShapedModel shaped(b.model, b.base(), b.selection);
     const std::size_t n = static_cast<std::size_t>(lut.pixel_count());
     // One sentinel past the pixels: the span warp writes exactly pixel_count() samples.
-    std::vector<std::int16_t> ref(n), got(n + 1), got_simd(n + 1), got_plan(n + 1), got_avx2(n + 1);
-    const bool avx2 = fi::x86_avx2_available();
+    std::vector<std::int16_t> ref(n), got(n + 1);
     const fi::SpanWarpPlan plan = fi::SpanWarpPlan::build(lut);
+    const fi::TrianglePlan tplan = fi::TrianglePlan::build(lut);
     EXPECT_TRUE(plan.usable);
+    ASSERT_EQ(tplan.samples(), lut.pixel_count());
+    {  // the triangle order is a permutation of the mask pixels
+        std::vector<int> sorted = tplan.order;
+        std::sort(sorted.begin(), sorted.end());
+        for (int k = 0; k < lut.pixel_count(); ++k) ASSERT_EQ(sorted[static_cast<std::size_t>(k)], k);
+    }
     int checked = 0, crossing = 0, covered = 0;
     // Returns whether the plan's fast test held (all spans inside without a per-span test).
     const auto compare = [&](const cv::Mat& img, const ft::FaceParams& p, const char* what) {
         const auto q16 = ft::vertices_to_q16(shaped.project(p));
         const ft::WarpResult a = ft::warp_fixed(img, q16, lut, ref.data(), nullptr, ft::WarpKernel::Scalar);
-        got[n] = got_simd[n] = got_plan[n] = got_avx2[n] = 12345;
-        const ft::WarpResult c = fi::warp_fixed_spans(img, q16, lut, got.data(), false);
-        const ft::WarpResult d = fi::warp_fixed_spans(img, q16, lut, got_simd.data(), true);
-        const ft::WarpResult e = fi::warp_fixed_spans(img, q16, lut, got_plan.data(), true, &plan);
-        if (avx2) {  // the AVX2 gathers, with the plan (the tracker's path on such a CPU)
-            const ft::WarpResult f = fi::warp_fixed_spans(img, q16, lut, got_avx2.data(), true, &plan, true);
-            EXPECT_TRUE(f.ok()) << what;
-            EXPECT_EQ(a.out_of_frame, f.out_of_frame) << what;
-            EXPECT_TRUE(std::equal(ref.begin(), ref.end(), got_avx2.begin())) << what;
-            EXPECT_EQ(got_avx2[n], 12345) << what;
-        }
+        EXPECT_TRUE(a.ok()) << what;
+        // Every ISA's span warp, with and without the plan, and its triangle warp (samples permuted).
+        for (fi::Isa isa : fi::available_isas())
+            for (int variant = 0; variant < 3; ++variant) {
+                got[n] = 12345;
+                const ft::WarpResult r =
+                    variant == 2 ? fi::warp_fixed_triangles(img, q16, lut, tplan, got.data(), isa)
+                                 : fi::warp_fixed_spans(img, q16, lut, got.data(), isa, variant == 1 ? &plan : nullptr);
+                EXPECT_TRUE(r.ok()) << what;
+                EXPECT_EQ(a.out_of_frame, r.out_of_frame) << what << " " << fi::to_string(isa) << " " << variant;
+                bool same = true;
+                for (std::size_t k = 0; k < n; ++k)
+                    same = same && got[k] == ref[variant == 2 ? static_cast<std::size_t>(tplan.order[k]) : k];
+                EXPECT_TRUE(same) << what << " " << fi::to_string(isa) << " " << variant;
+                EXPECT_EQ(got[n], 12345) << what;
+            }
         const bool covers = plan.covers(img, q16);
-        EXPECT_TRUE(a.ok() && c.ok() && d.ok() && e.ok()) << what;
-        EXPECT_EQ(a.out_of_frame, c.out_of_frame) << what;
-        EXPECT_EQ(a.out_of_frame, d.out_of_frame) << what;
-        EXPECT_EQ(a.out_of_frame, e.out_of_frame) << what;
-        EXPECT_TRUE(std::equal(ref.begin(), ref.end(), got.begin())) << what;
-        EXPECT_TRUE(std::equal(ref.begin(), ref.end(), got_simd.begin())) << what;
-        EXPECT_TRUE(std::equal(ref.begin(), ref.end(), got_plan.begin())) << what;
-        EXPECT_EQ(got[n], 12345) << what;
-        EXPECT_EQ(got_simd[n], 12345) << what;
-        EXPECT_EQ(got_plan[n], 12345) << what;
         if (covers) {
             EXPECT_EQ(a.out_of_frame, 0) << what;
         }
@@ -303,13 +318,15 @@ TEST(TrackerAlloc, SpanWarpMatchesWarpFixed) {
     EXPECT_GT(covered, 100) << "too few poses on the fast path";
     EXPECT_GT(crossing, 40) << "too few poses across the frame border to test the slow path";
     // Errors as warp_fixed reports them.
-    for (bool simd : {false, true}) {
-        EXPECT_EQ(fi::warp_fixed_spans(cv::Mat(1, 1, CV_8UC1), std::vector<std::int32_t>(2 * lut.vertex_count()),
-                                       lut, got.data(), simd)
-                      .status,
+    for (fi::Isa isa : fi::available_isas()) {
+        const std::vector<std::int32_t> zeros(2 * static_cast<std::size_t>(lut.vertex_count())), few(4);
+        EXPECT_EQ(fi::warp_fixed_spans(cv::Mat(1, 1, CV_8UC1), zeros, lut, got.data(), isa).status,
                   ft::WarpStatus::BadFrame);
-        EXPECT_EQ(fi::warp_fixed_spans(talking_face_frame(0), std::vector<std::int32_t>(4), lut, got.data(), simd)
-                      .status,
+        EXPECT_EQ(fi::warp_fixed_spans(talking_face_frame(0), few, lut, got.data(), isa).status,
+                  ft::WarpStatus::BadVertices);
+        EXPECT_EQ(fi::warp_fixed_triangles(cv::Mat(1, 1, CV_8UC1), zeros, lut, tplan, got.data(), isa).status,
+                  ft::WarpStatus::BadFrame);
+        EXPECT_EQ(fi::warp_fixed_triangles(talking_face_frame(0), few, lut, tplan, got.data(), isa).status,
                   ft::WarpStatus::BadVertices);
     }
     EXPECT_EQ(grid_and_random, 2 * (90 / 2 + 200 + 1));

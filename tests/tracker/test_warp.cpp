@@ -11,6 +11,7 @@
 #include "facecap/tracker/bary_lut.hpp"
 #include "facecap/tracker/candide_model.hpp"
 #include "facecap/tracker/face_model.hpp"
+#include "facecap/tracker/internal/span_warp.hpp"
 #include "facecap/tracker/normalized_face.hpp"
 #include "facecap/tracker/warp.hpp"
 #include "test_data.hpp"
@@ -201,6 +202,49 @@ TEST_F(Warp, NeonIsBitIdenticalToScalar) {
         ASSERT_EQ(a, b);
         ASSERT_EQ(va, vb);
     }
+}
+
+// The tracker's warps of every ISA this CPU has (NEON under qemu-aarch64, SSE2 and AVX2 on x86-64): the span
+// warp (with its in-frame plan) and the triangle warp give warp_fixed's samples, in their order, and its
+// out-of-frame count, on a noise frame inside, across and far outside the frame.
+TEST_F(Warp, TrackerWarpsAreBitIdenticalToWarpFixed) {
+    namespace fi = ft::internal;
+    const cv::Mat frame = wt::noise_image(720, 576, 11);
+    const fi::SpanWarpPlan plan = fi::SpanWarpPlan::build(*lut_);
+    const fi::TrianglePlan tplan = fi::TrianglePlan::build(*lut_);
+    const std::size_t n = static_cast<std::size_t>(lut_->pixel_count());
+    std::vector<std::int16_t> ref(n), got(n + 1);
+    wt::Lcg rng(12);
+    int crossing = 0;
+    for (int trial = 0; trial < 60; ++trial) {
+        Eigen::Matrix2Xd src = random_pose(rng, trial % 2 ? 1.5 : 6.0);
+        if (trial % 3 == 1) src.row(0).array() += rng.uniform(150, 450);  // partly out of the frame
+        if (trial % 3 == 2) src.row(1).array() -= rng.uniform(150, 400);
+        if (trial == 59) src.array() += 20000;  // clamped vertices, all outside
+        const auto q = ft::vertices_to_q16(src);
+        const auto r = ft::warp_fixed(frame, q, *lut_, ref.data(), nullptr, ft::WarpKernel::Scalar);
+        crossing += r.out_of_frame > 0 && r.out_of_frame < lut_->pixel_count() ? 1 : 0;
+        for (fi::Isa isa : fi::available_isas()) {
+            for (bool triangles : {false, true}) {
+                got[n] = 777;
+                const auto w = triangles ? fi::warp_fixed_triangles(frame, q, *lut_, tplan, got.data(), isa)
+                                         : fi::warp_fixed_spans(frame, q, *lut_, got.data(), isa, &plan);
+                const char* what = triangles ? "triangle warp" : "span warp";
+                ASSERT_TRUE(w.ok()) << what << " " << fi::to_string(isa);
+                ASSERT_EQ(w.out_of_frame, r.out_of_frame) << what << " " << fi::to_string(isa) << " trial " << trial;
+                for (std::size_t k = 0; k < n; ++k)
+                    ASSERT_EQ(got[k], ref[triangles ? static_cast<std::size_t>(tplan.order[k]) : k])
+                        << what << " " << fi::to_string(isa) << " trial " << trial << " sample " << k;
+                ASSERT_EQ(got[n], 777) << what << " wrote past the samples";
+            }
+            // As the tracker runs it: ViewWarp's order is the triangle order or the mask order.
+            const fi::ViewWarp vw(*lut_, isa);
+            ASSERT_TRUE(vw.warp(frame, q, *lut_, got.data()).ok());
+            for (std::size_t k = 0; k < n; ++k)
+                ASSERT_EQ(got[k], ref[vw.order().empty() ? k : static_cast<std::size_t>(vw.order()[k])]);
+        }
+    }
+    EXPECT_GE(crossing, 20);
 }
 
 TEST_F(Warp, OutOfFrameSamplesAreCountedAndClampedToTheBorder) {

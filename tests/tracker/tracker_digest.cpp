@@ -3,8 +3,8 @@
 // may differ between CPUs, so only the native build trains: it writes the bundle's bytes to BUNDLE and the
 // ARM build (compiled without TRACKER_DIGEST_TRAINS) loads that file. compare-digests.sh always runs the
 // native twin first, so the file is fresh; both sides print the bundle's hash. The start is the bundle's mean
-// parameters (bytes from the bundle, no libm fit on the way). Both the best kernels (SSE2/NEON) and the
-// portable scalar ones track, and their results must be identical.
+// parameters (bytes from the bundle, no libm fit on the way). The kernels of every ISA this CPU has (scalar,
+// SSE2 and AVX2, or NEON) track, and their results must be identical.
 // Usage: tracker_digest DATA FRAMES BUNDLE
 #include <cinttypes>
 #include <cstdio>
@@ -71,8 +71,8 @@ struct Run {
     long iterations = 0, evaluations = 0, lost = 0;
 };
 
-Run track(const ft::ModelBundle& b, const std::vector<cv::Mat>& frames, ft::internal::FixedKernels k) {
-    auto tracker = ft::internal::make_fixed_tracker(b, {}, k);
+Run track(const ft::ModelBundle& b, const std::vector<cv::Mat>& frames, ft::internal::Isa isa) {
+    auto tracker = ft::internal::make_fixed_tracker(b, {}, isa);
     tracker->reset(b.mean_params);
     Fnv h;
     Run r;
@@ -129,13 +129,14 @@ int main(int argc, char** argv) {
             frames.push_back(facecap::hal::read_luma(frame_file(data, "images", i, "jpg")));
             luma.image(frames.back());
         }
-        const Run best = track(b, frames, ft::internal::FixedKernels{});
-        const Run scalar = track(b, frames, ft::internal::FixedKernels::scalar());
-        if (best.params_hash != scalar.params_hash) {
-            std::printf("the SIMD kernels (%s warp, %s dots) track differently from the scalar ones\n",
-                        ft::to_string(ft::best_warp_kernel()),
-                        ft::internal::to_string(ft::internal::best_dot_kernel()));
-            return 1;
+        const Run best = track(b, frames, ft::internal::best_isa());
+        for (ft::internal::Isa isa : ft::internal::available_isas()) {
+            if (isa == ft::internal::best_isa()) continue;
+            if (track(b, frames, isa).params_hash != best.params_hash) {
+                std::printf("the %s kernels track differently from the %s ones\n", ft::internal::to_string(isa),
+                            ft::internal::to_string(ft::internal::best_isa()));
+                return 1;
+            }
         }
         // Same text on every CPU: which kernels ran is not part of the digest.
         std::printf("bundle %016" PRIx64 " luma %016" PRIx64

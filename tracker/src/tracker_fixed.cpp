@@ -4,8 +4,10 @@
 #include <cmath>
 #include <memory>
 #include <stdexcept>
+#include <string>
 
 #include "facecap/tracker/internal/fixed_dot.hpp"
+#include "facecap/tracker/internal/span_warp.hpp"
 #include "facecap/tracker/tracker.hpp"
 #include "facecap/tracker/warp.hpp"
 
@@ -14,22 +16,18 @@ namespace {
 
 class FixedTracker final : public Tracker {
   public:
-    FixedTracker(const ModelBundle& b, TrackerConfig c, internal::FixedKernels k)
-        : Tracker(b, c), kernels_(k) {
-        if (!warp_kernel_available(k.warp))
-            throw std::invalid_argument("fixed tracker: warp kernel not available");
-        if (!internal::dot_kernel_available(k.dot))
-            throw std::invalid_argument("fixed tracker: dot-product kernel not available");
-        if (k.span_avx2 && !internal::x86_avx2_available())
-            throw std::invalid_argument("fixed tracker: AVX2 span sampler not available");
+    FixedTracker(const ModelBundle& b, TrackerConfig c, internal::Isa isa) : Tracker(b, c), isa_(isa) {
+        if (!internal::isa_available(isa))
+            throw std::invalid_argument(std::string("fixed tracker: ") + internal::to_string(isa) +
+                                        " kernels not available on this CPU");
         if (b.quantized.size() != b.views.size())
             throw std::invalid_argument("bundle without quantised tables");
         std::size_t max_padded = 0;
         for (std::size_t i = 0; i < b.views.size(); ++i) {
             if (b.quantized[i].pixels != b.views[i].lut.pixel_count())
                 throw std::invalid_argument("bundle: quantised tables do not match the view's lookup table");
-            packed_.push_back(internal::pack_view(b.quantized[i]));
-            plans_.push_back(internal::SpanWarpPlan::build(b.views[i].lut));
+            warps_.emplace_back(b.views[i].lut, isa);
+            packed_.push_back(internal::pack_view(b.quantized[i], warps_.back().order()));
             max_padded = std::max(max_padded, static_cast<std::size_t>(packed_.back().padded_pixels()));
         }
         // Zeros past the view's pixels: the warp writes only pixel_count() samples.
@@ -48,26 +46,23 @@ class FixedTracker final : public Tracker {
         const internal::PackedView& pv = packed_[static_cast<std::size_t>(view)];
         project_deterministic(shaped_, p, verts_);
         vertices_to_q16(verts_, q16_);
-        // Scalar: the span warp (same samples as warp_fixed's scalar kernel, fewer instructions; SSE2 on x86-64).
-        const WarpResult w = kernels_.warp == WarpKernel::Scalar
-                                 ? internal::warp_fixed_spans(frame, q16_, v.lut, samples_.data(), kernels_.span_simd,
-                                                              &plans_[static_cast<std::size_t>(view)], kernels_.span_avx2)
-                                 : warp_fixed(frame, q16_, v.lut, samples_.data(), nullptr, kernels_.warp);
+        // warp_fixed's samples in the order of the view's packed tables.
+        const WarpResult w = warps_[static_cast<std::size_t>(view)].warp(frame, q16_, v.lut, samples_.data());
         out_of_frame = w.out_of_frame;
         if (!w.ok()) return std::numeric_limits<double>::infinity();
-        return internal::packed_error(pv, v.cx, samples_.data(), state_, kernels_.dot);
+        return internal::packed_error(pv, v.cx, samples_.data(), state_, isa_);
     }
 
     // dp = U' (j' - x-bar) from the samples and sums error_impl left behind.
     void update_impl(int view, Eigen::VectorXd& dp) override {
         internal::packed_update(packed_[static_cast<std::size_t>(view)], samples_.data(), state_, dp.data(),
-                                kernels_.dot);
+                                isa_);
     }
 
   private:
-    internal::FixedKernels kernels_;
+    internal::Isa isa_;
+    std::vector<internal::ViewWarp> warps_;
     std::vector<internal::PackedView> packed_;
-    std::vector<internal::SpanWarpPlan> plans_;
     internal::AlignedI16 samples_;
     internal::FixedEvalState state_;  // of the last error_impl
     std::vector<std::int32_t> q16_;
@@ -78,8 +73,8 @@ class FixedTracker final : public Tracker {
 
 namespace internal {
 std::unique_ptr<Tracker> make_fixed_tracker(const ModelBundle& bundle, TrackerConfig config,
-                                            FixedKernels kernels) {
-    return std::unique_ptr<Tracker>(new FixedTracker(bundle, config, kernels));
+                                            Isa isa) {
+    return std::unique_ptr<Tracker>(new FixedTracker(bundle, config, isa));
 }
 }  // namespace internal
 
@@ -87,7 +82,7 @@ std::unique_ptr<Tracker> make_tracker(const ModelBundle& bundle, TrackerKind kin
     extern std::unique_ptr<Tracker> make_float_tracker(const ModelBundle&, TrackerConfig);
     return kind == TrackerKind::Float
                ? make_float_tracker(bundle, config)
-               : internal::make_fixed_tracker(bundle, config, internal::FixedKernels{});
+               : internal::make_fixed_tracker(bundle, config, internal::best_isa());
 }
 
 }  // namespace facecap::tracker

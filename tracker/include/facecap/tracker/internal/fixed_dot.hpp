@@ -1,6 +1,6 @@
 // Integer kernels of the fixed-point tracker: packed quantised tables, int16 dot products with exact integer
-// accumulation (portable scalar, SSE2 on x86-64, NEON on aarch64: all give identical results), and the fast
-// error and update formulas.
+// accumulation (portable scalar, SSE2 and AVX2 on x86-64, NEON on aarch64: all give identical results), and
+// the fast error and update formulas. The tracker's warps: span_warp.hpp.
 #pragma once
 
 #include <cstddef>
@@ -9,6 +9,7 @@
 #include <span>
 #include <vector>
 
+#include "facecap/tracker/internal/kernels.hpp"
 #include "facecap/tracker/quantized.hpp"
 #include "facecap/tracker/tracker.hpp"
 #include "facecap/tracker/warp.hpp"
@@ -39,14 +40,6 @@ double direct_error(const QuantizedView& q, double cx, const std::int16_t* sampl
 inline constexpr int kMaxSample = 255 * 16;
 inline constexpr int kBlockPixels = 8;  // one 128-bit vector of int16
 inline constexpr int kGroupRows = 4;    // table rows dotted in one pass over the samples
-
-// Simd: SSE2 on x86-64, NEON on aarch64; Avx2: x86-64 CPUs with AVX2 (a run-time choice). All exact.
-enum class DotKernel { Scalar, Simd, Avx2 };
-// x86-64 with AVX2, and FACECAP_NO_AVX2 unset (that variable measures the SSE2 kernels on an AVX2 machine).
-bool x86_avx2_available();
-const char* to_string(DotKernel k);
-bool dot_kernel_available(DotKernel k);
-DotKernel best_dot_kernel();
 
 // 64-byte aligned int16 storage, zero-filled (a padded sample buffer or a packed table).
 class AlignedI16 {
@@ -81,15 +74,18 @@ struct PackedView {
     int padded_pixels() const { return blocks * kBlockPixels; }
     std::size_t bytes() const;  // heap memory held
 };
-PackedView pack_view(const QuantizedView& q);
+// order (optional): packed pixel k is the view's mask pixel order[k] (a permutation: the samples of a warp
+// in ViewWarp::order()). The error and update are sums over the pixels, exact in integers, so they do not
+// depend on the order.
+PackedView pack_view(const QuantizedView& q, std::span<const int> order = {});
 
 // dots[r] = sum_i table row r . samples for the rows [first_row, first_row + rows) (multiples of
 // kGroupRows); samples has padded_pixels() entries in [0, kMaxSample], zeros past pixels.
 void packed_dots(const PackedView& v, int first_row, int rows, const std::int16_t* samples,
-                 std::int64_t* dots, DotKernel kernel);
+                 std::int64_t* dots, Isa isa);
 // sum_i j_i and sum_i j_i^2 over the padded samples.
 void sample_sums(const std::int16_t* samples, int blocks, std::int64_t& sum, std::int64_t& sum_sq,
-                 DotKernel kernel);
+                 Isa isa);
 
 // What the update needs from the error evaluation of the same samples.
 struct FixedEvalState {
@@ -102,52 +98,13 @@ struct FixedEvalState {
 // and a row w = scale * q, n w . (j - mean) = scale (n q . j - S sum(q)) exactly, and
 // w . j' = scale (n q . j - S sum(q)) * g. +inf for a flat texture. Fills `state` for packed_update.
 double packed_error(const PackedView& v, double cx, const std::int16_t* samples, FixedEvalState& state,
-                    DotKernel kernel);
+                    Isa isa);
 // dp = U' (j' - x-bar) for the samples packed_error just saw (dp = 0 for a flat texture).
 void packed_update(const PackedView& v, const std::int16_t* samples, const FixedEvalState& state, double* dp,
-                   DotKernel kernel);
+                   Isa isa);
 
-// The tracker's warp off aarch64: the same integer arithmetic as warp_fixed (bit-identical samples and
-// out-of-frame count, no validity flags), with the per-pixel clamping and frame test hoisted to whole spans
-// that lie inside the frame. simd: sample those with SSE2, four pixels at a time (x86-64; ignored where
-// span_warp_simd_available() is false). Writes exactly lut.pixel_count() samples.
-//
-// plan (optional, SpanWarpPlan::build(lut) of the same lut): lets the SSE2 path skip the per-span in-frame
-// test when all source vertices lie well inside the frame (same samples and count with or without it).
-struct SpanWarpPlan;
-// avx2 (with simd, where x86_avx2_available()): the sampler takes eight pixels at a time with AVX2 gathers.
-WarpResult warp_fixed_spans(const cv::Mat& frame, std::span<const std::int32_t> src_vertices_q16,
-                            const BaryLut& lut, std::int16_t* out, bool simd = false,
-                            const SpanWarpPlan* plan = nullptr, bool avx2 = false);
-
-// A per-warp fast test for the common case of a face well inside the frame. Every LUT pixel's source
-// coordinate is T = b0 v0 + b1 v1 + b2 v2 (its triangle's vertices, exact Q2.30 weights b = w + i gx,
-// b2 = 1 - b0 - b1) up to the rounding of its span's start and steps (at most (length + 1) / 2 Q16 units).
-// With every weight >= -e, at most two of them negative, T lies within 2 e W of the bounding box [X0, X0 + W]
-// of all the clamped source vertices (per axis). So if that box, widened by 2 e W and the rounding bound,
-// lies inside the clamp box, every span does and the SSE2 path skips the per-span in-frame test (same
-// samples and count).
-struct SpanWarpPlan {
-    std::int64_t extrapolation_q30 = 0;  // e >= 0: minus the most negative weight over all span ends
-    std::int32_t margin_q16 = 0;         // rounding bound: longest span / 2 + 1 Q16 units
-    bool usable = false;                 // false: e > 2 (no exact int64 bound), or no spans
-    static SpanWarpPlan build(const BaryLut& lut);
-    // The test above for these source vertices (Q16.16, as warp_fixed_spans takes them) in this frame.
-    bool covers(const cv::Mat& frame, std::span<const std::int32_t> src_vertices_q16) const;
-};
-bool span_warp_simd_available();
-
-// The fixed-point tracker with chosen kernels (make_tracker(bundle, TrackerKind::Fixed) uses the best ones).
-struct FixedKernels {
-    WarpKernel warp = best_warp_kernel();
-    DotKernel dot = best_dot_kernel();
-    // With WarpKernel::Scalar: the span warp's SSE2 sampler (x86-64), and its AVX2 gathers where available.
-    bool span_simd = span_warp_simd_available();
-    bool span_avx2 = x86_avx2_available();
-    static FixedKernels scalar() { return {WarpKernel::Scalar, DotKernel::Scalar, false, false}; }
-};
-// Throws std::invalid_argument for a kernel this CPU lacks or a bundle without quantised tables.
-std::unique_ptr<Tracker> make_fixed_tracker(const ModelBundle& bundle, TrackerConfig config,
-                                            FixedKernels kernels);
+// The fixed-point tracker with one ISA's kernels (make_tracker(bundle, TrackerKind::Fixed) uses best_isa()).
+// Throws std::invalid_argument for an ISA this CPU lacks or a bundle without quantised tables.
+std::unique_ptr<Tracker> make_fixed_tracker(const ModelBundle& bundle, TrackerConfig config, Isa isa);
 
 }  // namespace facecap::tracker::internal
