@@ -89,6 +89,7 @@ __attribute__((target("avx2"))) int warp_triangles_avx2(const FrameGeometry& g, 
     const __m256i zero = _mm256_setzero_si256();
     const __m256i xclamp = _mm256_set1_epi32(g.xclamp_q), yclamp = _mm256_set1_epi32(g.yclamp_q);
     const __m256i xmax = _mm256_set1_epi32(g.xmax_q), ymax = _mm256_set1_epi32(g.ymax_q);
+    const int total = p.samples();
     int outside = 0;
     for (const TrianglePlan::Run& run : p.runs) {
         const TriangleSetup& s = setups[run.triangle];
@@ -105,8 +106,8 @@ __attribute__((target("avx2"))) int warp_triangles_avx2(const FrameGeometry& g, 
             const __m256i w0o = _mm256_srli_epi64(w0, 32), w1o = _mm256_srli_epi64(w1, 32);
             const __m256i x = avx2_coordinate(w0, w0o, w1, w1o, dx0, dx1, bx, index, sx);
             const __m256i y = avx2_coordinate(w0, w0o, w1, w1o, dy0, dy1, by, index, sy);
-            const int n = std::min(8, end - k);
             if constexpr (kCount) {
+                const int n = std::min(8, end - k);
                 const __m256i out_lanes =
                     _mm256_or_si256(_mm256_or_si256(_mm256_cmpgt_epi32(zero, x), _mm256_cmpgt_epi32(x, xmax)),
                                     _mm256_or_si256(_mm256_cmpgt_epi32(zero, y), _mm256_cmpgt_epi32(y, ymax)));
@@ -115,7 +116,8 @@ __attribute__((target("avx2"))) int warp_triangles_avx2(const FrameGeometry& g, 
             }
             const __m256i cx = _mm256_max_epi32(_mm256_min_epi32(x, xclamp), zero);
             const __m256i cy = _mm256_max_epi32(_mm256_min_epi32(y, yclamp), zero);
-            avx2_store_samples(avx2_sample8(sampler, cx, cy), n, out + k);
+            // Whole vectors: lanes past the run are overwritten by the next runs; none past the last sample.
+            avx2_store_samples(avx2_sample8(sampler, cx, cy), total - k, out + k);
         }
     }
     return outside;
@@ -136,6 +138,7 @@ template <bool kCount>
 int warp_triangles_neon(const FrameGeometry& g, const TriangleSetup* setups, const TrianglePlan& p,
                         std::int16_t* out) {
     const NeonFrame f = neon_frame(g);
+    const int total = p.samples();
     uint32x4_t outside = vdupq_n_u32(0);
     const std::int32_t lane_ids[4] = {0, 1, 2, 3};
     const int32x4_t lanes = vld1q_s32(lane_ids);
@@ -153,17 +156,17 @@ int warp_triangles_neon(const FrameGeometry& g, const TriangleSetup* setups, con
             const int32x4_t x = neon_coordinate(w0, w1, dx, bx, index, sx);
             const int32x4_t y = neon_coordinate(w0, w1, dy, by, index, sy);
             const uint16x4_t r = neon_sample4(f, x, y);
-            const int n = end - k;
             if constexpr (kCount) {
-                const uint32x4_t live = vcltq_s32(lanes, vdupq_n_s32(n));
+                const uint32x4_t live = vcltq_s32(lanes, vdupq_n_s32(end - k));
                 outside = vsubq_u32(outside, vbicq_u32(live, neon_inside(f, x, y)));  // -1 where outside
             }
-            if (n >= 4) {
+            // Whole vectors: lanes past the run are overwritten by the next runs; none past the last sample.
+            if (k + 4 <= total) {
                 vst1_s16(out + k, vreinterpret_s16_u16(r));
             } else {
                 std::int16_t tail[4];
                 vst1_s16(tail, vreinterpret_s16_u16(r));
-                for (int i = 0; i < n; ++i) out[k + i] = tail[i];
+                for (int i = 0; i < total - k; ++i) out[k + i] = tail[i];
             }
         }
     }
