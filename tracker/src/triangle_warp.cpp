@@ -17,8 +17,10 @@ TrianglePlan TrianglePlan::build(const BaryLut& lut) {
     const auto spans = lut.spans();
     std::vector<int> by_triangle(spans.size());
     std::iota(by_triangle.begin(), by_triangle.end(), 0);
-    std::stable_sort(by_triangle.begin(), by_triangle.end(),
-                     [&](int a, int b) { return spans[a].triangle < spans[b].triangle; });
+    // By triangle, then mask order (std::sort: no temporary buffer).
+    std::sort(by_triangle.begin(), by_triangle.end(), [&](int a, int b) {
+        return spans[a].triangle != spans[b].triangle ? spans[a].triangle < spans[b].triangle : a < b;
+    });
     const std::size_t n = static_cast<std::size_t>(lut.pixel_count());
     p.order.reserve(n);
     p.w0.reserve(n + kPad), p.w1.reserve(n + kPad), p.index.reserve(n + kPad);
