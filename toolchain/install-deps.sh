@@ -2,6 +2,9 @@
 # Installs everything facecap needs to build and test natively and for aarch64 (Debian 12). Idempotent.
 set -euo pipefail
 
+# libyaml-cpp-dev is not Multi-Arch: same in Debian 12, so the arm64 build uses its headers with the arm64
+# runtime library (libyaml-cpp0.7:arm64; toolchain/cmake/FacecapDeps.cmake). python3-yaml: the board-file
+# test compares facecap's reading with PyYAML's.
 # python3-serial(-asyncio): pymodbus 3.0's server module imports them (Debian only recommends them).
 NATIVE=(
   build-essential cmake ninja-build pkg-config git ca-certificates ccache debootstrap
@@ -11,12 +14,14 @@ NATIVE=(
   g++-aarch64-linux-gnu qemu-user-static
   mbpoll python3-pymodbus python3-serial python3-serial-asyncio socat valgrind dpkg-dev file
   libcpp-httplib-dev nlohmann-json3-dev chromium
+  libyaml-cpp-dev python3-yaml
 )
 ARM64=(
   libopencv-core-dev:arm64 libopencv-imgproc-dev:arm64
   libgtest-dev:arm64 libgmock-dev:arm64 libbenchmark-dev:arm64
   libmodbus-dev:arm64 libgpiod-dev:arm64 libcamera-dev:arm64
   libturbojpeg0-dev:arm64 libsystemd-dev:arm64 zlib1g-dev:arm64
+  libyaml-cpp0.7:arm64
 )
 
 SUDO=""

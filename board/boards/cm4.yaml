@@ -1,5 +1,3 @@
-%YAML:1.0
----
 # Compute Module 4 (BCM2711) on a carrier such as the CM4 IO board, in the head-mounted unit.
 #
 # Camera: a mono global-shutter sensor (e.g. OV9281) on CAM1, driven through V4L2 directly (unicam,

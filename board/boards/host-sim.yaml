@@ -1,5 +1,3 @@
-%YAML:1.0
----
 # host-sim: this computer as a capture unit. The sim camera plays the Talking Face sequence, the sim
 # button presses start at the first frame and stop after the last, and a control socket lets a person
 # or a test press the button: `echo press | socat - UNIX-CONNECT:/tmp/facecap-host-sim.sock`.

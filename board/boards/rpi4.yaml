@@ -1,5 +1,3 @@
-%YAML:1.0
----
 # Raspberry Pi 4 Model B (BCM2711) on Raspberry Pi OS / Debian bookworm.
 #
 # Wiring (40-pin header, BCM numbering = gpiochip0 line offsets):

@@ -1,5 +1,3 @@
-%YAML:1.0
----
 # Raspberry Pi 5 (BCM2712 with the RP1 I/O chip).
 #
 # NOTE: the Pi 5's camera pipeline (PiSP) is not in Debian bookworm's libcamera 0.0.3. Install

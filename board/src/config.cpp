@@ -1,4 +1,4 @@
-// Board files: the key table, typed values, parsing from cv::FileStorage and validation.
+// Board files: the key table, typed values, reading the YAML tree (yaml_reader.cpp) and validation.
 #include "facecap/board/config.hpp"
 
 #include "camera_controls.hpp"
@@ -8,8 +8,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <opencv2/core.hpp>
 #include <sstream>
+
+#include "yaml_reader.hpp"
 
 namespace facecap::board {
 namespace {
@@ -252,27 +253,28 @@ bool valid_cidr(const std::string& s) {
 // Parses one value of `spec` from text items (one item for scalars). `where` names the file for errors.
 BoardValue parse_value(const KeySpec& s, const std::vector<std::string>& items, bool is_list,
                        const std::string& where, const VariableLookup& lookup,
-                       const std::filesystem::path& base_dir) {
+                       const std::filesystem::path& base_dir, int line = 0) {
     const std::string key(s.key);
+    auto error = [&](const std::string& problem) { return BoardError(where, line, key, problem); };
     auto fail = [&](const std::string& got) {
-        return BoardError(where, key, "'" + got + "' is not allowed; expected " + allowed(s));
+        return error("'" + got + "' is not allowed; expected " + allowed(s));
     };
     std::vector<std::string> expanded;
     for (const auto& item : items) {
         try {
             expanded.push_back(expand_variables(item, lookup));
         } catch (const std::invalid_argument& e) {
-            throw BoardError(where, key, e.what());
+            throw error(e.what());
         }
     }
     const bool list_type = s.type == T::numbers || s.type == T::strings;
-    if (is_list && !list_type) throw BoardError(where, key, "a list is not allowed; expected " + allowed(s));
+    if (is_list && !list_type) throw error("a list is not allowed; expected " + allowed(s));
     if (list_type) {
         if (s.type == T::strings) {
             std::vector<std::string> out;
             for (auto& e : expanded) {
                 if (key == "control.modbus.allow" && !valid_cidr(e))
-                    throw BoardError(where, key, "'" + e + "' is not an IPv4 address or network (a.b.c.d/n)");
+                    throw error("'" + e + "' is not an IPv4 address or network (a.b.c.d/n)");
                 out.push_back(e);
             }
             return out;
@@ -280,12 +282,11 @@ BoardValue parse_value(const KeySpec& s, const std::vector<std::string>& items, 
         std::vector<double> out;
         for (auto& e : expanded) {
             auto v = parse_double(e);
-            if (!v) throw BoardError(where, key, "'" + e + "' is not a number; expected " + allowed(s));
+            if (!v) throw error("'" + e + "' is not a number; expected " + allowed(s));
             out.push_back(*v);
         }
         if (out.size() < s.list_min || out.size() > s.list_max)
-            throw BoardError(where, key,
-                             std::to_string(out.size()) + " numbers given; expected " + allowed(s));
+            throw error(std::to_string(out.size()) + " numbers given; expected " + allowed(s));
         return out;
     }
     const std::string& t = expanded.front();
@@ -298,7 +299,7 @@ BoardValue parse_value(const KeySpec& s, const std::vector<std::string>& items, 
         case T::string:
         case T::choice:
             if (key == "control.modbus.bind" && !valid_ipv4(t))
-                throw BoardError(where, key, "'" + t + "' is not an IPv4 address");
+                throw error("'" + t + "' is not an IPv4 address");
             return t;
         case T::path: {
             if (t.empty()) return t;
@@ -355,71 +356,108 @@ std::string value_text(const BoardValue& v) {
         v);
 }
 
-// Flattens the YAML tree into dotted keys; refuses unknown keys with the known ones under the same prefix.
-void read_node(const cv::FileNode& node, const std::string& prefix, const std::string& where,
-               const VariableLookup& lookup, const std::filesystem::path& base_dir, BoardConfig& config) {
-    for (auto it = node.begin(); it != node.end(); ++it) {
-        const cv::FileNode child = *it;
-        const std::string key = prefix.empty() ? child.name() : prefix + "." + child.name();
-        const KeySpec* s = find_board_key(key);
-        if (!s) {
-            const std::string under = key + ".";
-            bool is_prefix = false;
-            for (const auto& k : board_keys())
-                is_prefix = is_prefix || k.key.substr(0, under.size()) == under;
-            if (is_prefix && child.isMap()) {
-                read_node(child, key, where, lookup, base_dir, config);
-                continue;
-            }
-            if (is_prefix) throw BoardError(where, key, "must be a section (a map of keys)");
-            std::vector<std::string> names;
-            const std::string parent = prefix.empty() ? "" : prefix + ".";
-            for (const auto& k : board_keys()) {
-                if (k.key.substr(0, parent.size()) != parent) continue;
-                std::string rest(k.key.substr(parent.size()));
-                rest = rest.substr(0, rest.find('.'));
-                if (std::find(names.begin(), names.end(), rest) == names.end()) names.push_back(rest);
-            }
-            std::string known;
-            for (const auto& n : names) known += " " + n + (&n == &names.back() ? "" : ",");
-            throw BoardError(where, key,
-                             "unknown key (known " +
-                                 (prefix.empty() ? std::string("sections") : "keys in " + prefix) + ":" +
-                                 known + ")");
+// The text a scalar gives a key of type `t`: text keys take the scalar as written (`device: 0` is "0"),
+// typed keys the value PyYAML resolves (0x1E is 30, 1_000 is 1000, yes is true, ~ is empty).
+std::string item_text(const internal::YamlScalar& v, KeyType t) {
+    using K = internal::YamlScalar::Kind;
+    if (t == T::string || t == T::path || t == T::choice || t == T::strings || v.kind == K::text)
+        return v.source;
+    switch (v.kind) {
+        case K::null:
+            return "";
+        case K::boolean:
+            return v.boolean ? "true" : "false";
+        case K::integer:
+            return std::to_string(v.integer);
+        case K::real:
+            return std::isfinite(v.real) ? number_text(v.real) : v.source;
+        default:
+            return v.source;
+    }
+}
+
+struct TreeReader {
+    std::string where;
+    const VariableLookup& lookup;
+    std::filesystem::path base_dir;
+    BoardConfig& config;
+    std::map<std::string, int> lines;  // dotted key -> line it was set at (a.b: and a: {b:} are one key)
+
+    [[noreturn]] void unknown(const std::string& key, const std::string& prefix, int line) const {
+        std::vector<std::string> names;
+        const std::string parent = prefix.empty() ? "" : prefix + ".";
+        for (const auto& k : board_keys()) {
+            if (k.key.substr(0, parent.size()) != parent) continue;
+            std::string rest(k.key.substr(parent.size()));
+            rest = rest.substr(0, rest.find('.'));
+            if (std::find(names.begin(), names.end(), rest) == names.end()) names.push_back(rest);
         }
+        std::string known;
+        for (const auto& n : names) known += " " + n + (&n == &names.back() ? "" : ",");
+        throw BoardError(where, line, key,
+                         "unknown key (known " +
+                             (prefix.empty() ? std::string("sections") : "keys in " + prefix) + ":" + known +
+                             ")");
+    }
+
+    static bool is_section(const std::string& key) {
+        const std::string under = key + ".";
+        for (const auto& k : board_keys())
+            if (k.key.substr(0, under.size()) == under) return true;
+        return false;
+    }
+
+    // Flattens the tree into dotted keys; refuses unknown keys with the known ones under the same prefix.
+    void read(const internal::YamlNode& node, const std::string& prefix) {
+        using N = internal::YamlNode::Kind;
+        for (std::size_t i = 0; i < node.entries.size(); ++i) {
+            const auto& [name, child] = node.entries[i];
+            const int line = node.key_lines[i];
+            const std::string key = prefix.empty() ? name : prefix + "." + name;
+            const KeySpec* s = find_board_key(key);
+            if (!s) {
+                const bool empty = child.kind == N::scalar && child.scalar.kind == internal::YamlScalar::Kind::null;
+                if (is_section(key) && child.kind == N::map) {
+                    read(child, key);
+                    continue;
+                }
+                if (is_section(key) && empty) continue;  // a section with every key commented out
+                if (is_section(key)) throw BoardError(where, line, key, "must be a section (a map of keys)");
+                unknown(key, prefix, line);
+            }
+            if (auto seen = lines.find(key); seen != lines.end())
+                throw BoardError(where, line, key,
+                                 "set twice (first at line " + std::to_string(seen->second) +
+                                     "); each key may appear once");
+            lines[key] = line;
+            set_leaf(*s, key, child, line);
+        }
+    }
+
+    void set_leaf(const KeySpec& s, const std::string& key, const internal::YamlNode& child, int line) {
+        using N = internal::YamlNode::Kind;
         std::vector<std::string> items;
         bool is_list = false;
-        auto scalar_text = [&](const cv::FileNode& n) -> std::string {
-            if (n.isString()) {
-                const std::string t = static_cast<std::string>(n);
-                // cv::FileStorage keeps a trailing "# comment" as part of an unquoted value.
-                if (t.find(" #") != std::string::npos || t.find("\t#") != std::string::npos)
-                    throw BoardError(
-                        where, key,
-                        "'" + t +
-                            "' looks like a value with a trailing comment; put comments on their own line");
-                return t;
-            }
-            if (n.isInt()) return std::to_string(static_cast<int>(n));
-            if (n.isReal()) return number_text(static_cast<double>(n));
-            if (n.empty() || n.isNone()) return "";
-            throw BoardError(where, key,
-                             "expected " + allowed(*s) + ", found a " + (n.isMap() ? "map" : "list"));
+        auto scalar_text = [&](const internal::YamlNode& n) {
+            if (n.kind != N::scalar)
+                throw BoardError(where, n.line, key,
+                                 "expected " + allowed(s) + ", found a " + (n.kind == N::map ? "map" : "list"));
+            return item_text(n.scalar, s.type);
         };
-        if (child.isSeq()) {
+        if (child.kind == N::list) {
             is_list = true;
-            for (auto e = child.begin(); e != child.end(); ++e) items.push_back(scalar_text(*e));
+            for (const auto& e : child.items) items.push_back(scalar_text(e));
         } else {
             items.push_back(scalar_text(child));
-            if (s->type == T::strings) {
+            if (s.type == T::strings) {
                 is_list = true;
                 if (items.front().empty()) items.clear();
             }
         }
         if (items.empty() && !is_list) items.push_back("");
-        config.set_value(key, parse_value(*s, items, is_list, where, lookup, base_dir));
+        config.set_value(key, parse_value(s, items, is_list, where, lookup, base_dir, line));
     }
-}
+};
 
 }  // namespace
 
@@ -589,15 +627,10 @@ BoardConfig load_board(const std::filesystem::path& file, const std::vector<std:
     if (std::filesystem::is_directory(file, ec))
         throw BoardError(where, "", "is a directory, not a board file");
     BoardConfig config(file);
-    try {
-        cv::FileStorage fs(file.string(), cv::FileStorage::READ | cv::FileStorage::FORMAT_YAML);
-        if (!fs.isOpened()) throw BoardError(where, "", "cannot open or parse as YAML");
-        const cv::FileNode root = fs.root();
-        if (!root.isMap()) throw BoardError(where, "", "the top level must be a map of sections");
-        read_node(root, "", where, lookup, file.parent_path(), config);
-    } catch (const cv::Exception& e) {
-        throw BoardError(where, "", "YAML parse error: " + e.msg);
-    }
+    const internal::YamlNode root = internal::read_yaml_file(file);
+    if (root.kind != internal::YamlNode::Kind::map)
+        throw BoardError(where, root.line, "", "the top level must be a map of sections");
+    TreeReader{where, lookup, file.parent_path(), config, {}}.read(root, "");
     for (const auto& o : overrides) {
         const auto eq = o.find('=');
         if (eq == std::string::npos || eq == 0)

@@ -192,8 +192,8 @@ TEST(BoardFiles, BrokenBoardsAreRefused) {
     expect(refusal(std::string(kMinimal) + "calibration:\n  fc: [1, 2, 3]\n"), "calibration.fc",
            "3 numbers given; expected a list of 2 numbers");
     expect(refusal(std::string(kMinimal) + "camera2: [\n"), "", "YAML parse error");
-    expect(refusal(replace(kMinimal, "path: /m.fcm", "path: /m.fcm   # the model")), "model.path",
-           "trailing comment");
+    // A trailing comment is a comment (cv::FileStorage kept it as part of the value).
+    EXPECT_EQ(refusal(replace(kMinimal, "path: /m.fcm", "path: /m.fcm   # the model")), "");
 }
 
 TEST(BoardFiles, MissingFile) {

@@ -27,6 +27,16 @@ pkg_check_modules(LIBCAMERA REQUIRED IMPORTED_TARGET libcamera)
 pkg_check_modules(LIBTURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(LIBSYSTEMD REQUIRED IMPORTED_TARGET libsystemd)
 
+# yaml-cpp: board files. Debian 12's libyaml-cpp-dev is not multiarch-installable beside the native one,
+# so the cross build takes the (architecture-independent) headers from the native -dev package and the
+# arm64 runtime library libyaml-cpp0.7 by its soname.
+find_path(FACECAP_YAML_CPP_INCLUDE_DIR yaml-cpp/yaml.h REQUIRED)
+find_library(FACECAP_YAML_CPP_LIB NAMES yaml-cpp libyaml-cpp.so.0.8 libyaml-cpp.so.0.7 REQUIRED)
+add_library(facecap_yaml_cpp INTERFACE)
+target_include_directories(facecap_yaml_cpp SYSTEM INTERFACE ${FACECAP_YAML_CPP_INCLUDE_DIR})
+target_link_libraries(facecap_yaml_cpp INTERFACE ${FACECAP_YAML_CPP_LIB})
+add_library(facecap::yaml_cpp ALIAS facecap_yaml_cpp)
+
 # zlib: CRC-32 of model bundles.
 find_package(ZLIB REQUIRED)
 

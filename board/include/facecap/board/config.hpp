@@ -1,4 +1,4 @@
-// Board files: one YAML per board, read with cv::FileStorage, every key checked against one table.
+// Board files: one YAML per board (yaml-cpp, read as PyYAML reads it), every key checked against one table.
 #pragma once
 
 #include <cstdint>
@@ -15,22 +15,31 @@
 
 namespace facecap::board {
 
-// A bad board file or override. what() is "<file>: <key>: <problem>" (key or file may be absent).
+// A bad board file or override. what() is "<file>:<line>: <key>: <problem>" (line, key or file may be
+// absent).
 class BoardError : public std::runtime_error {
   public:
     BoardError(const std::string& file, const std::string& key, const std::string& problem)
-        : std::runtime_error(format(file, key, problem)), file_(file), key_(key), problem_(problem) {}
+        : BoardError(file, 0, key, problem) {}
+    BoardError(const std::string& file, int line, const std::string& key, const std::string& problem)
+        : std::runtime_error(format(file, line, key, problem)),
+          file_(file),
+          key_(key),
+          problem_(problem),
+          line_(line) {}
     const std::string& file() const { return file_; }
     const std::string& key() const { return key_; }
     const std::string& problem() const { return problem_; }
+    int line() const { return line_; }  // 1-based; 0 when not known (defaults, --set)
 
   private:
-    static std::string format(const std::string& f, const std::string& k, const std::string& p) {
-        std::string s = f.empty() ? "" : f + ": ";
+    static std::string format(const std::string& f, int line, const std::string& k, const std::string& p) {
+        std::string s = f.empty() ? "" : f + (line > 0 ? ":" + std::to_string(line) : "") + ": ";
         if (!k.empty()) s += k + ": ";
         return s + p;
     }
     std::string file_, key_, problem_;
+    int line_ = 0;
 };
 
 enum class KeyType {
