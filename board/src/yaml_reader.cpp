@@ -27,7 +27,8 @@ const std::string kTagNull = "tag:yaml.org,2002:null";
 
 // PyYAML's implicit resolvers (yaml/resolver.py), YAML 1.1.
 const std::regex& bool_re() {
-    static const std::regex r("^(yes|Yes|YES|no|No|NO|true|True|TRUE|false|False|FALSE|on|On|ON|off|Off|OFF)$");
+    static const std::regex r(
+        "^(yes|Yes|YES|no|No|NO|true|True|TRUE|false|False|FALSE|on|On|ON|off|Off|OFF)$");
     return r;
 }
 const std::regex& int_re() {
@@ -42,7 +43,9 @@ const std::regex& float_re() {
         "[-+]?[0-9][0-9_]*(:[0-5]?[0-9])+\\.[0-9_]*|[-+]?\\.(inf|Inf|INF)|\\.(nan|NaN|NAN))$");
     return r;
 }
-bool is_null_text(const std::string& s) { return s.empty() || s == "~" || s == "null" || s == "Null" || s == "NULL"; }
+bool is_null_text(const std::string& s) {
+    return s.empty() || s == "~" || s == "null" || s == "Null" || s == "NULL";
+}
 
 std::string without_underscores(const std::string& s) {
     std::string out;
@@ -70,8 +73,9 @@ std::optional<std::int64_t> yaml11_int(const std::string& text) {
     auto digits = [&](const std::string& d, int base) {
         if (d.empty()) return false;
         for (char c : d) {
-            const int x = std::isdigit(static_cast<unsigned char>(c)) ? c - '0'
-                                                                        : std::tolower(static_cast<unsigned char>(c)) - 'a' + 10;
+            const int x = std::isdigit(static_cast<unsigned char>(c))
+                              ? c - '0'
+                              : std::tolower(static_cast<unsigned char>(c)) - 'a' + 10;
             if (x < 0 || x >= base) return false;
             value = value * base + x;
         }
@@ -98,7 +102,8 @@ std::optional<std::int64_t> yaml11_int(const std::string& text) {
     } else {
         ok = digits(v, 10);
     }
-    if (!ok || value > static_cast<long double>(std::numeric_limits<std::int64_t>::max())) return std::nullopt;
+    if (!ok || value > static_cast<long double>(std::numeric_limits<std::int64_t>::max()))
+        return std::nullopt;
     return sign * static_cast<std::int64_t>(value);
 }
 
@@ -155,8 +160,8 @@ struct Reader {
         }
         if ((plain || tag == kTagBool) && std::regex_match(s.source, bool_re())) {
             const char c = s.source[0];
-            s.boolean = c == 'y' || c == 'Y' || c == 't' || c == 'T' || s.source == "on" || s.source == "On" ||
-                        s.source == "ON";
+            s.boolean = c == 'y' || c == 'Y' || c == 't' || c == 'T' || s.source == "on" ||
+                        s.source == "On" || s.source == "ON";
             return as(YamlScalar::Kind::boolean);
         }
         if ((plain || tag == kTagFloat) && std::regex_match(s.source, float_re())) {
@@ -176,8 +181,10 @@ struct Reader {
     }
 
     YamlNode convert(const YAML::Node& n, const std::string& path, int depth) {
-        if (++nodes > kMaxNodes) fail(n.Mark(), path, "more than " + std::to_string(kMaxNodes) + " values (aliases expanded)");
-        if (depth > kMaxDepth) fail(n.Mark(), path, "nested more than " + std::to_string(kMaxDepth) + " levels deep");
+        if (++nodes > kMaxNodes)
+            fail(n.Mark(), path, "more than " + std::to_string(kMaxNodes) + " values (aliases expanded)");
+        if (depth > kMaxDepth)
+            fail(n.Mark(), path, "nested more than " + std::to_string(kMaxDepth) + " levels deep");
         YamlNode out;
         out.line = n.Mark().is_null() ? 0 : n.Mark().line + 1;
         if (n.IsSequence()) {
@@ -203,7 +210,8 @@ struct Reader {
         for (auto it = n.begin(); it != n.end(); ++it) {
             const YAML::Node k = it->first;
             const YAML::Node value = it->second;
-            if (!k.IsScalar() && !k.IsNull()) fail(k.Mark(), path, "a key must be plain text, not a list or map");
+            if (!k.IsScalar() && !k.IsNull())
+                fail(k.Mark(), path, "a key must be plain text, not a list or map");
             const std::string name = k.IsNull() ? "" : k.Scalar();
             if (name == "<<" && k.Tag() == "?") {
                 merges.push_back(value);
@@ -252,11 +260,14 @@ YamlNode read_yaml_text(const std::string& input, const std::string& where) {
     try {
         docs = YAML::LoadAll(text);
     } catch (const YAML::Exception& e) {
-        r.fail(e.mark, "", "YAML parse error: " + e.msg + (e.mark.is_null() ? "" : " (column " + std::to_string(e.mark.column + 1) + ")"));
+        r.fail(e.mark, "",
+               "YAML parse error: " + e.msg +
+                   (e.mark.is_null() ? "" : " (column " + std::to_string(e.mark.column + 1) + ")"));
     }
     if (docs.empty()) throw BoardError(where, "", "is empty; a board file is a map of sections");
     if (docs.size() > 1)
-        r.fail(docs[1].Mark(), "", "holds " + std::to_string(docs.size()) + " YAML documents; a board file is one");
+        r.fail(docs[1].Mark(), "",
+               "holds " + std::to_string(docs.size()) + " YAML documents; a board file is one");
     try {
         return r.convert(docs.front(), "", 0);
     } catch (const YAML::Exception& e) {

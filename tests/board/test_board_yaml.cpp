@@ -63,12 +63,14 @@ std::string unescape(const std::string& s) {
     return out;
 }
 
-bool have_pyyaml() { return std::system("/usr/bin/python3 -c 'import yaml' 2>/dev/null") == 0; }
+bool have_pyyaml() {
+    return std::system("/usr/bin/python3 -c 'import yaml' 2>/dev/null") == 0;
+}
 
 // PyYAML's leaves of `file` (key -> scalar or list items).
 std::map<std::string, std::vector<Leaf>> pyyaml_leaves(const fs::path& file) {
-    const std::string cmd = "/usr/bin/python3 " FACECAP_SOURCE_DIR "/tests/board/pyyaml_leaves.py '" +
-                            file.string() + "'";
+    const std::string cmd =
+        "/usr/bin/python3 " FACECAP_SOURCE_DIR "/tests/board/pyyaml_leaves.py '" + file.string() + "'";
     FILE* p = ::popen(cmd.c_str(), "r");
     std::map<std::string, std::vector<Leaf>> out;
     if (!p) return out;
@@ -150,7 +152,8 @@ struct Form {
 std::vector<Form> forms() {
     return {
         {"block list at the key's indent",
-         kCamera + kRest + "calibration:\n  kc:\n  - -0.3681\n  - 1.5805\n  fc:\n    - 1018.874\n    - 1120.137\n",
+         kCamera + kRest +
+             "calibration:\n  kc:\n  - -0.3681\n  - 1.5805\n  fc:\n    - 1018.874\n    - 1120.137\n",
          {{"calibration.kc", "[-0.3681, 1.5805]"}, {"calibration.fc", "[1018.874, 1120.137]"}}},
         {"unquoted networks",
          kCamera + kRest + "control:\n  modbus:\n    allow: [127.0.0.0/8, 10.0.0.0/8]\n",
@@ -159,10 +162,12 @@ std::vector<Form> forms() {
          kCamera + kRest + "control:\n  modbus:\n    bind: 0.0.0.0\n    allow:\n    - 192.168.0.0/16\n",
          {{"control.modbus.allow", "[192.168.0.0/16]"}, {"control.modbus.bind", "0.0.0.0"}}},
         {"unquoted script with ': ' free colons",
-         kCamera + "gpio:\n  backend: sim\n  sim:\n    script: start@frame:0, stop@end\nmodel:\n  path: /m.fcm\n",
+         kCamera +
+             "gpio:\n  backend: sim\n  sim:\n    script: start@frame:0, stop@end\nmodel:\n  path: /m.fcm\n",
          {{"gpio.sim.script", "start@frame:0, stop@end"}}},
         {"script folded over two lines",
-         kCamera + "gpio:\n  backend: sim\n  sim:\n    script: start@frame:0,\n      stop@end\nmodel:\n  path: /m.fcm\n",
+         kCamera + "gpio:\n  backend: sim\n  sim:\n    script: start@frame:0,\n      stop@end\nmodel:\n  "
+                   "path: /m.fcm\n",
          {{"gpio.sim.script", "start@frame:0, stop@end"}}},
         {"UTF-8 byte-order mark", "\xEF\xBB\xBF" + kCamera + kRest, {{"camera.width", "720"}}},
         {"CRLF line ends",
@@ -174,29 +179,32 @@ std::vector<Form> forms() {
          {{"model.path", "/m.fcm"}}},
         {"anchor and alias",
          kCamera + kRest +
-             "downstream:\n  udp:\n    enabled: true\n    host: &studio 192.168.1.10\n  modbus:\n    host: *studio\n",
+             "downstream:\n  udp:\n    enabled: true\n    host: &studio 192.168.1.10\n  modbus:\n    host: "
+             "*studio\n",
          {{"downstream.modbus.host", "192.168.1.10"}, {"downstream.udp.host", "192.168.1.10"}}},
         {"merge key",
-         kCamera +
-             "gpio:\n  backend: gpiod\n  chip_lines: 58\n  button: &pin\n    line: 17\n    active_low: false\n"
-             "  led:\n    <<: *pin\n    line: 27\nmodel:\n  path: /m.fcm\n",
+         kCamera + "gpio:\n  backend: gpiod\n  chip_lines: 58\n  button: &pin\n    line: 17\n    active_low: "
+                   "false\n"
+                   "  led:\n    <<: *pin\n    line: 27\nmodel:\n  path: /m.fcm\n",
          {{"gpio.led.line", "27"}, {"gpio.led.active_low", "false"}}},
         {"flow maps",
          "camera: {backend: sim, width: 720, height: 576, fps: 25, sim: {path: /frames}}\n"
          "gpio: {backend: sim}\nmodel: {path: /m.fcm}\n",
          {{"camera.fps", "25"}}},
-        {"trailing comments", kCamera + kRest + "record:\n  frames: jpeg   # every frame\nunit:\n  id: rig-7 # name\n",
+        {"trailing comments",
+         kCamera + kRest + "record:\n  frames: jpeg   # every frame\nunit:\n  id: rig-7 # name\n",
          {{"record.frames", "jpeg"}, {"unit.id", "rig-7"}}},
         {"quoting and block scalars",
-         kCamera + kRest + "unit:\n  id: >-\n    rig\n    seven\ntracker:\n  init: 'it''s \"mean\"'\n"
-                             "downstream:\n  udp:\n    host: \"10.0.0.\\x31\"\n",
+         kCamera + kRest +
+             "unit:\n  id: >-\n    rig\n    seven\ntracker:\n  init: 'it''s \"mean\"'\n"
+             "downstream:\n  udp:\n    host: \"10.0.0.\\x31\"\n",
          {{"unit.id", "rig seven"}, {"tracker.init", "it's \"mean\""}, {"downstream.udp.host", "10.0.0.1"}}},
         {"YAML 1.1 integers and floats",
          "camera:\n  backend: sim\n  width: 0x2D0\n  height: 01100\n  fps: 2_5.0\n  buffers: +6\n  sim:\n"
          "    path: /frames\n"
          "model:\n  path: /m.fcm\ngpio:\n  backend: sim\n  button:\n    long_press_ms: 33:20\n"
-                 "    debounce_ms: 0\ntracker:\n"
-                     "  lost_residual: 1.5e+3\n  au_limit: .5\n",
+         "    debounce_ms: 0\ntracker:\n"
+         "  lost_residual: 1.5e+3\n  au_limit: .5\n",
          {{"camera.width", "720"},
           {"camera.height", "576"},
           {"camera.fps", "25"},
@@ -205,15 +213,20 @@ std::vector<Form> forms() {
           {"tracker.lost_residual", "1500"},
           {"tracker.au_limit", "0.5"}}},
         {"YAML 1.1 booleans",
-         kCamera + kRest + "calibration:\n  enabled: Off\ndownstream:\n  udp:\n    enabled: NO\n"
-                           "  modbus:\n    enabled: off\n",
+         kCamera + kRest +
+             "calibration:\n  enabled: Off\ndownstream:\n  udp:\n    enabled: NO\n"
+             "  modbus:\n    enabled: off\n",
          {{"calibration.enabled", "false"}, {"downstream.udp.enabled", "false"}}},
         {"empty values and null",
-         kCamera + "model:\n  path: /m.fcm\nunit:\n  id: ~\ngpio:\n  backend: sim\n  sim:\n    script:\nrecord:\n",
+         kCamera +
+             "model:\n  path: /m.fcm\nunit:\n  id: ~\ngpio:\n  backend: sim\n  sim:\n    script:\nrecord:\n",
          {{"unit.id", ""}, {"gpio.sim.script", ""}}},
-        {"explicit tags", kCamera + kRest + "unit:\n  id: !!str 0x10\ncontrol:\n  modbus:\n    port: !!int \"1503\"\n",
+        {"explicit tags",
+         kCamera + kRest + "unit:\n  id: !!str 0x10\ncontrol:\n  modbus:\n    port: !!int \"1503\"\n",
          {{"unit.id", "0x10"}, {"control.modbus.port", "1503"}}},
-        {"directive and document markers", "%YAML 1.1\n---\n" + kCamera + kRest + "...\n", {{"camera.height", "576"}}},
+        {"directive and document markers",
+         "%YAML 1.1\n---\n" + kCamera + kRest + "...\n",
+         {{"camera.height", "576"}}},
         {"explicit key indicator", kCamera + kRest + "? unit\n: {id: rig-9}\n", {{"unit.id", "rig-9"}}},
     };
 }
@@ -242,7 +255,8 @@ TEST(BoardYaml, EveryFormReadsAsPyYamlReadsIt) {
 }
 
 TEST(BoardYaml, OpenCvHeaderStillLoads) {
-    const fs::path f = write(temp_dir(), "cv.yaml", "%YAML:1.0\n---\n" + kCamera + kRest + "unit:\n  id: x\n  bad: 1\n");
+    const fs::path f =
+        write(temp_dir(), "cv.yaml", "%YAML:1.0\n---\n" + kCamera + kRest + "unit:\n  id: x\n  bad: 1\n");
     try {
         board::load_board(f, {}, kNoVariables);
         FAIL();
@@ -257,7 +271,8 @@ TEST(BoardYaml, OpenCvHeaderStillLoads) {
 // issue 22 defect 9: a key or section given twice was accepted silently (the last won).
 TEST(BoardYaml, DuplicateKeysAndSectionsAreRefused) {
     auto refusal = [](const std::string& text) -> std::string {
-        const fs::path f = write(temp_dir(), "d.yaml", text);
+        // With the OpenCV header, so that cv::FileStorage (the reader before yaml-cpp) read these files too.
+        const fs::path f = write(temp_dir(), "d.yaml", "%YAML:1.0\n---\n" + text);
         try {
             board::load_board(f, {}, kNoVariables);
         } catch (const BoardError& e) {
@@ -267,13 +282,13 @@ TEST(BoardYaml, DuplicateKeysAndSectionsAreRefused) {
         return "accepted";
     };
     EXPECT_EQ(refusal(kCamera + kRest + "camera:\n  fps: 30\n"),
-              ":12: camera: duplicate key (first at line 1); each key may appear once");
+              ":14: camera: duplicate key (first at line 3); each key may appear once");
     EXPECT_EQ(refusal(kCamera + "  fps: 30\n" + kRest),
-              ":8: camera.fps: duplicate key (first at line 5); each key may appear once");
+              ":10: camera.fps: duplicate key (first at line 7); each key may appear once");
     EXPECT_EQ(refusal(kCamera + kRest + "camera.fps: 30\n"),
-              ":12: camera.fps: set twice (first at line 5); each key may appear once");
+              ":14: camera.fps: set twice (first at line 7); each key may appear once");
     EXPECT_EQ(refusal(kCamera + kRest + "unit: {id: a, id: b}\n"),
-              ":12: unit.id: duplicate key (first at line 12); each key may appear once");
+              ":14: unit.id: duplicate key (first at line 14); each key may appear once");
 }
 
 TEST(BoardYaml, ErrorsNameFileLineAndKey) {
