@@ -15,7 +15,7 @@ TRIXIE_PACKAGES=(
   libgpiod-dev libmodbus-dev libturbojpeg0-dev libsystemd-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
   libyaml-cpp-dev liblo-dev liblo-tools libcpp-httplib-dev nlohmann-json3-dev
-  python3 python3-pymodbus python3-serial mbpoll socat
+  python3 python3-pymodbus python3-serial python3-yaml mbpoll socat
   dpkg-dev debhelper fakeroot udev systemd
 )
 
