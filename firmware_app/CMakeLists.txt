@@ -59,7 +59,7 @@ set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE ${FACECAP_DEB_ARCH})
 set(CPACK_DEBIAN_PACKAGE_SECTION "video")
 # The runtime libraries of Debian 12 (bookworm) that the binaries link (same names on arm64 and amd64).
 set(CPACK_DEBIAN_PACKAGE_DEPENDS
-    "libc6 (>= 2.34), libstdc++6 (>= 12), libgcc-s1, libopencv-core406, libopencv-imgproc406, libmodbus5, libgpiod2, libcamera0.0.3, libturbojpeg0, libsystemd0, zlib1g")
+    "libc6 (>= 2.34), libstdc++6 (>= 12), libgcc-s1, libopencv-core406, libopencv-imgproc406, libmodbus5, libgpiod2, libcamera0.0.3, libturbojpeg0, libsystemd0, zlib1g, libyaml-cpp0.7")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
     "${CMAKE_CURRENT_SOURCE_DIR}/packaging/postinst;${CMAKE_CURRENT_SOURCE_DIR}/packaging/postrm;${CMAKE_CURRENT_SOURCE_DIR}/packaging/conffiles")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION TRUE)

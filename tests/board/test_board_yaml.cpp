@@ -316,11 +316,12 @@ TEST(BoardYaml, ErrorsNameFileLineAndKey) {
                 loop.find("expected text, found a map") != std::string::npos)
         << loop;
     std::string laughs = kCamera + kRest + "x0: &a0 [1, 1, 1, 1, 1, 1, 1, 1, 1, 1]\n";
-    for (int i = 1; i < 9; ++i)
-        laughs += "x" + std::to_string(i) + ": &a" + std::to_string(i) + " [" + std::string("*a") +
-                  std::to_string(i - 1) + ", *a" + std::to_string(i - 1) + ", *a" + std::to_string(i - 1) +
-                  ", *a" + std::to_string(i - 1) + ", *a" + std::to_string(i - 1) + ", *a" +
-                  std::to_string(i - 1) + ", *a" + std::to_string(i - 1) + ", *a" + std::to_string(i - 1) +
-                  ", *a" + std::to_string(i - 1) + ", *a" + std::to_string(i - 1) + "]\n";
+    for (int i = 1; i < 9; ++i) {
+        const std::string prev = "*a" + std::to_string(i - 1);
+        std::string line = "x";
+        line.append(std::to_string(i)).append(": &a").append(std::to_string(i)).append(" [").append(prev);
+        for (int k = 1; k < 10; ++k) line.append(", ").append(prev);
+        laughs.append(line).append("]\n");
+    }
     EXPECT_NE(refusal(laughs).find("more than 10000 values"), std::string::npos);
 }

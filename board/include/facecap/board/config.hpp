@@ -34,9 +34,14 @@ class BoardError : public std::runtime_error {
 
   private:
     static std::string format(const std::string& f, int line, const std::string& k, const std::string& p) {
-        std::string s = f.empty() ? "" : f + (line > 0 ? ":" + std::to_string(line) : "") + ": ";
-        if (!k.empty()) s += k + ": ";
-        return s + p;
+        std::string s;  // appended piece by piece (GCC 12's -Wrestrict misfires on ":" + std::string&&)
+        if (!f.empty()) {
+            s.append(f);
+            if (line > 0) s.append(":").append(std::to_string(line));
+            s.append(": ");
+        }
+        if (!k.empty()) s.append(k).append(": ");
+        return s.append(p);
     }
     std::string file_, key_, problem_;
     int line_ = 0;
