@@ -301,6 +301,27 @@ TEST(SessionRecovery, DamagedHeaderAloneKeepsEveryRow) {
     }
 }
 
+// Found by fuzz_recovery (issue 22): damaged complete lines after the last valid row stayed in frames.csv
+// (only a cut-off last line was cut away), so the recovered file was not clean.
+TEST(SessionRecovery, DamagedCompleteLinesAfterTheLastRowAreCutAway) {
+    OpenSessionTemplate t;
+    const std::string csv = slurp(t.dir / "frames.csv");
+    ScratchDir work("tail");
+    const fs::path root = work.path() / "r";
+    const fs::path dir = root / t.id;
+    fs::create_directories(root);
+    fs::copy(t.dir, dir, fs::copy_options::recursive);
+    spit(dir / "frames.csv", csv + "300,x,0,0,1,2,3\n\xff\xfe garbage\n" + row_text(test_row(301)).substr(0, 20) + "\n");
+    auto recovered = recover_sessions(root);
+    ASSERT_EQ(recovered.size(), 1u);
+    EXPECT_TRUE(recovered[0].ok);
+    EXPECT_EQ(recovered[0].rows_kept, 300u);
+    EXPECT_EQ(recovered[0].lines_dropped, 3u);
+    expect_recovered_prefix(recovered[0], 300);
+    EXPECT_EQ(slurp(dir / "frames.csv"), csv);
+    EXPECT_TRUE(recover_sessions(root).empty());
+}
+
 TEST(SessionRecovery, MissingFilesAndLeftoversAreRepaired) {
     OpenSessionTemplate t;
     ScratchDir work("missing");

@@ -192,9 +192,10 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
     if (!scan.header_ok && manifest.find("au_names")) au_names = manifest_aus;
     if (scan.file_found && (!scan.header_ok || scan.damage_before_end)) {
         if (!rewrite_rows(io, rows_path, au_names, notes)) out.ok = false;
-    } else if (scan.file_found && scan.tail_bytes > 0) {
+    } else if (scan.file_found && scan.bytes_dropped > 0) {
+        // Only damage after the last valid row (a cut-off line, damaged complete lines): cut it away.
         if (const int err = internal::truncate_file(io, rows_path, scan.valid_end); err == 0) {
-            notes.push_back("cut frames.csv back to its last complete row (byte " +
+            notes.push_back("cut frames.csv back to its last valid row (byte " +
                             std::to_string(scan.valid_end) + ")");
         } else {
             out.ok = false;
