@@ -7,6 +7,13 @@
 
 namespace facecap::session::internal {
 
+YamlNode::YamlNode() = default;
+YamlNode::YamlNode(const YamlNode&) = default;
+YamlNode::YamlNode(YamlNode&&) noexcept = default;
+YamlNode& YamlNode::operator=(const YamlNode&) = default;
+YamlNode& YamlNode::operator=(YamlNode&&) noexcept = default;
+YamlNode::~YamlNode() = default;
+
 YamlNode YamlNode::str(std::string s) {
     YamlNode n;
     n.value = std::move(s);

@@ -17,6 +17,14 @@ struct YamlNode {
     std::vector<std::pair<std::string, YamlNode>> map;
     std::vector<std::string> list;
 
+    // Out of line: `map` holds pairs of this type, complete only after the class (clang insists).
+    YamlNode();
+    YamlNode(const YamlNode&);
+    YamlNode(YamlNode&&) noexcept;
+    YamlNode& operator=(const YamlNode&);
+    YamlNode& operator=(YamlNode&&) noexcept;
+    ~YamlNode();
+
     static YamlNode str(std::string s);
     static YamlNode plain(std::string s);  // numbers, words (open, closed, true)
     static YamlNode integer(std::int64_t v);
