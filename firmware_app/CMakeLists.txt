@@ -10,7 +10,11 @@ add_library(facecapd_core STATIC
   src/frame_writers.cpp
   src/model_store.cpp
   src/pipeline.cpp
+  src/daemon_config.cpp
+  src/transports.cpp
+  src/commands.cpp
   src/daemon.cpp
+  src/log.cpp
   src/notify.cpp
 )
 target_include_directories(facecapd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)

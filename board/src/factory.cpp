@@ -116,7 +116,6 @@ hal::GpioOptions gpio_options(const BoardConfig& board, hal::Clock& clock) {
     o.led_active_low = board.boolean("gpio.led.active_low");
     o.consumer = "facecap:" + board.text("unit.id");
     o.sim_script = board.text("gpio.sim.script");
-    o.sim_socket = board.text_or("gpio.sim.socket", "");
     return o;
 }
 

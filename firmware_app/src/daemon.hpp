@@ -1,69 +1,83 @@
-// facecapd's set-up and main loop: board and model from the command line, the pipeline, Modbus control,
-// the control socket, systemd notification, signals and the end of a host-sim run.
+// facecapd's composition root: the Daemon builds every object of a run in dependency order, runs the main
+// loop (signals, status, watchdog, the end of a host-sim run) and takes it all down in reverse order.
 #pragma once
 
-#include <cstdint>
-#include <filesystem>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
-#include <vector>
 
-#include "facecap/board/config.hpp"
+#include "commands.hpp"
+#include "controller.hpp"
+#include "daemon_config.hpp"
+#include "facecap/downstream/control_server.hpp"
+#include "facecap/hal/camera.hpp"
+#include "facecap/hal/clock.hpp"
+#include "facecap/hal/control_socket.hpp"
 #include "facecap/hal/gpio.hpp"
+#include "model_store.hpp"
+#include "pipeline.hpp"
 #include "tracking_stage.hpp"
+#include "transports.hpp"
 
 namespace facecap::daemon {
 
-// The command line (main.cpp parses it with CLI11).
-struct DaemonArgs {
-    std::filesystem::path board_file;
-    std::vector<std::string> overrides;             // --set KEY=VALUE
-    std::optional<std::filesystem::path> sessions;  // --sessions DIR (else sessions.dir)
-    bool check_config = false;
-    bool virtual_time = false;  // the sim devices run on a virtual clock (tests): no frame is ever dropped
-    std::optional<std::string> init;  // --init: tracker start of each take (else tracker.init)
-    std::optional<std::uint64_t> min_free_mib;  // --min-free-mib (else sessions.min_free_mib)
-    std::size_t frame_queue = 16;     // frames waiting for the tracker before the oldest is dropped
-};
-
-// A configuration problem; what() names the file, the key and the problem.
-class ConfigError : public std::runtime_error {
+// A device, transport or server that cannot be opened; what() names the part and the reason.
+class StartupError : public std::runtime_error {
   public:
     using std::runtime_error::runtime_error;
 };
 
-// The board file and command line turned into what the daemon needs.
-struct DaemonConfig {
-    board::BoardConfig board;
-    std::filesystem::path sessions_root;
-    std::filesystem::path model_path;
-    std::string unit;           // unit.id as in the board file
-    std::string session_unit;   // unit.id made a valid session unit name ([A-Za-z0-9_], '-' -> '_')
-    std::uint16_t unit_id = 0;  // packets and status registers: the number unit.id ends with, else 0
-    TrackingOptions tracking;
-    std::string record_frames = "none";
-    std::uint64_t min_free_mib = 64;          // a take needs this much free disk space
-    std::filesystem::path models_dir;         // models.dir: <actor>.fcm bundles offered for selection
-    std::int64_t long_press_ns = 2'000'000'000;  // gpio.button.long_press_ms
-    bool sim_camera = false, sim_gpio = false;
-    bool finite_source = false;  // a non-looping sim camera: its end of stream ends a host-sim run
-    bool replay = false;         // asfast sim or virtual time: lossless queue, latency from arrival
-    std::vector<hal::ScriptedPress> script;
-    std::optional<std::filesystem::path> points_dir;  // ground truth <camera.sim.path>/../points
-};
+class Daemon {
+  public:
+    // Builds the clock, devices, transports, controller, pipeline, model catalog, Modbus control server and
+    // control socket, in that order, and recovers sessions left open. `model` is the start-up model (built
+    // by run_daemon, which reports its problems as configuration errors). Throws StartupError.
+    Daemon(DaemonConfig config, std::unique_ptr<ModelSlot> model);
+    // shutdown(), then the members go in reverse order of construction.
+    ~Daemon();
+    Daemon(const Daemon&) = delete;
+    Daemon& operator=(const Daemon&) = delete;
 
-// Loads and validates the board file with the overrides. Throws ConfigError (board errors keep their
-// "<file>: <key>: <problem>" text).
-DaemonConfig resolve_config(const DaemonArgs& args);
+    // Starts the pipeline and runs until SIGINT/SIGTERM (the open take is closed first) or the end of a
+    // host-sim run. Returns the exit code (0; 2 for a host-sim run that ended in the error state). Throws
+    // StartupError when the camera cannot start.
+    int run();
+    // Stops the command sources first (control socket, then Modbus control), then the pipeline, then the
+    // transports. Idempotent.
+    void shutdown();
+
+  private:
+    struct Loop;  // the main loop's timers and flags
+    void log_start() const;
+    void open_devices();
+    void build_pipeline();
+    void open_models();
+    void open_control();
+    bool tick(Loop& loop, int signal);
+    bool host_sim_done(int& exit_code) const;
+
+    // Declared in dependency order: each member uses only those above it, so destruction is the reverse.
+    DaemonConfig cfg_;
+    std::unique_ptr<ModelSlot> slot_;
+    hal::SystemClock system_clock_;
+    std::unique_ptr<hal::VirtualClock> virtual_clock_;  // --virtual-time
+    hal::Clock* clock_ = nullptr;                       // one of the two above
+    std::unique_ptr<hal::Camera> camera_;
+    std::unique_ptr<hal::Gpio> gpio_;
+    hal::CameraConfig cam_;
+    Transports transports_;
+    std::unique_ptr<Controller> controller_;
+    std::unique_ptr<LandmarkErrorMeasure> error_;  // host-sim with ground truth only
+    std::unique_ptr<Pipeline> pipeline_;
+    std::unique_ptr<ModelCatalog> models_;
+    std::unique_ptr<ModbusControl> modbus_handler_;
+    std::unique_ptr<downstream::ControlServer> control_server_;  // control.modbus.enabled
+    std::unique_ptr<hal::ControlSocket> socket_;                 // gpio.sim.socket; stopped first
+};
 
 // Runs facecapd; returns the process exit code (0 ok, 1 configuration or start-up error, 2 a host-sim run
 // that ended in the error state). Expects SIGINT/SIGTERM to be blocked in every thread (main does that).
 int run_daemon(const DaemonArgs& args);
-
-// "host-sim" -> "host_sim"; empty or too long names are cut/filled so the session library accepts them.
-std::string session_unit_name(const std::string& unit_id);
-// The number a unit id ends with ("rpi4-3" -> 3), or 0; clamped to 65535.
-std::uint16_t numeric_unit_id(const std::string& unit_id);
 
 }  // namespace facecap::daemon

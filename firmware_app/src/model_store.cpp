@@ -8,6 +8,7 @@
 #include <fstream>
 #include <system_error>
 
+#include "facecap/downstream/control_server.hpp"
 #include "facecap/downstream/packet.hpp"
 
 namespace facecap::daemon {
@@ -190,6 +191,65 @@ std::string ModelSlot::model_path() const {
 std::vector<std::pair<std::string, std::string>> ModelSlot::model_info() const {
     std::lock_guard lock(mu_);
     return current_->info;
+}
+
+ModelCatalog::ModelCatalog(fs::path dir, ModelEntry startup, ModelSlot& slot)
+    : dir_(std::move(dir)), startup_(std::move(startup)), slot_(slot) {}
+
+std::vector<std::string> ModelCatalog::refresh() {
+    std::vector<std::string> notes;
+    std::vector<ModelEntry> found = list_models(dir_, notes, downstream::status_reg::kMaxModels);
+    std::error_code ec;
+    bool startup_listed = false;
+    for (const auto& m : found)
+        if (fs::equivalent(m.path, startup_.path, ec)) startup_listed = true;
+    if (!startup_listed) {
+        found.erase(std::remove_if(found.begin(), found.end(),
+                                   [&](const ModelEntry& m) { return m.name == startup_.name; }),
+                    found.end());
+        found.insert(found.begin(), startup_);
+        if (found.size() > static_cast<std::size_t>(downstream::status_reg::kMaxModels)) found.pop_back();
+    }
+    std::lock_guard lock(mu_);
+    entries_ = std::move(found);
+    std::vector<std::string> fresh;
+    for (auto& n : notes)
+        if (seen_notes_.insert(n).second) fresh.push_back(n);
+    return fresh;
+}
+
+std::vector<ModelEntry> ModelCatalog::entries() const {
+    std::lock_guard lock(mu_);
+    return entries_;
+}
+
+std::vector<std::string> ModelCatalog::names() const {
+    std::vector<std::string> out;
+    for (const auto& e : entries()) out.push_back(e.name);
+    return out;
+}
+
+int ModelCatalog::active_index() const {
+    const std::string active = slot_.active_name();
+    const auto e = entries();
+    for (std::size_t i = 0; i < e.size(); ++i)
+        if (e[i].name == active) return static_cast<int>(i);
+    return -1;
+}
+
+std::string ModelCatalog::select(const std::string& name) {
+    if (std::string why = model_name_problem(name); !why.empty()) return why;
+    refresh();
+    for (const auto& e : entries())
+        if (e.name == name) return slot_.select(e.name, e.path);
+    return "no model '" + name + "' in " + dir_.string() + " (see `models`)";
+}
+
+std::string ModelCatalog::select_index(int index) {
+    const auto e = entries();
+    if (index < 0 || static_cast<std::size_t>(index) >= e.size())
+        return "model index " + std::to_string(index) + " is not offered";
+    return slot_.select(e[static_cast<std::size_t>(index)].name, e[static_cast<std::size_t>(index)].path);
 }
 
 }  // namespace facecap::daemon

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <memory>
 #include <mutex>
+#include <set>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -80,6 +81,32 @@ class ModelSlot final : public FrameProcessor {
     std::shared_ptr<Loaded> current_;  // written by begin_take (tracking thread), read under mu_ elsewhere
     std::shared_ptr<Loaded> pending_;
     std::shared_ptr<Loaded> startup_;  // kept alive for the error measure
+};
+
+// The models offered for selection: the start-up model plus <models.dir>/*.fcm (at most the Modbus
+// register table's kMaxModels), rescanned on request; a selection goes to the ModelSlot. Thread-safe.
+class ModelCatalog {
+  public:
+    ModelCatalog(std::filesystem::path dir, ModelEntry startup, ModelSlot& slot);
+
+    // Rescans the folder; returns the notes (files not offered) that are new since the last scan.
+    std::vector<std::string> refresh();
+    std::vector<ModelEntry> entries() const;
+    std::vector<std::string> names() const;
+    int active_index() const;  // of the slot's active model, -1 when it is not offered
+    std::string active_name() const { return slot_.active_name(); }
+    // "" on success; else the reason (bad name, unknown model, a bundle that does not load).
+    std::string select(const std::string& name);
+    std::string select_index(int index);
+    const std::filesystem::path& dir() const { return dir_; }
+
+  private:
+    std::filesystem::path dir_;
+    ModelEntry startup_;
+    ModelSlot& slot_;
+    mutable std::mutex mu_;
+    std::vector<ModelEntry> entries_;
+    std::set<std::string> seen_notes_;
 };
 
 }  // namespace facecap::daemon

@@ -1,8 +1,7 @@
-// The sim GPIO: presses from a scripted timeline (frame n, time t, end of stream), a control socket and
-// injected raw edges, debounced and timed on the Clock.
+// The sim GPIO: presses from a scripted timeline (frame n, time t, end of stream), presses made by the
+// application (a control socket) and injected raw edges, debounced and timed on the Clock.
 #include <algorithm>
 
-#include "facecap/hal/control_socket.hpp"
 #include "facecap/hal/internal/backends.hpp"
 #include "facecap/hal/internal/gpio_base.hpp"
 #include "facecap/hal/sim_gpio.hpp"
@@ -22,47 +21,7 @@ class SimGpioImpl final : public SimGpio {
         fired_.assign(script_.size(), false);
         t0_ = clock_->monotonic_ns();
         led_since_ = t0_;
-        if (!o.sim_socket.empty()) {
-            try {
-                socket_ = std::make_unique<ControlSocket>(o.sim_socket);
-            } catch (const ControlSocketError& e) {
-                throw GpioError(std::string("sim gpio: ") + e.what());
-            }
-            socket_->add_command("press", [this](std::string_view) {
-                std::lock_guard lock(mu_);
-                const Nanos now = clock_->monotonic_ns();
-                events_.push(ButtonEvent::Kind::press, now, "socket");
-                events_.push(ButtonEvent::Kind::release, now, "socket");
-                return std::string("ok");
-            });
-            // `hold SECONDS`: the button goes down now and up SECONDS later on the Clock (a long press).
-            socket_->add_command("hold", [this](std::string_view a) {
-                std::string v(a);
-                while (!v.empty() && v.back() == ' ') v.pop_back();
-                while (!v.empty() && v.front() == ' ') v.erase(v.begin());
-                double seconds = -1;
-                std::size_t used = 0;
-                try {
-                    seconds = std::stod(v, &used);
-                } catch (const std::exception&) {
-                    used = 0;
-                }
-                if (v.empty() || used != v.size() || !(seconds >= 0) || seconds > 3600)
-                    return std::string("error hold: expected SECONDS (0..3600), got '") + v + "'";
-                std::lock_guard lock(mu_);
-                const Nanos now = clock_->monotonic_ns();
-                events_.push(ButtonEvent::Kind::press, now, "socket");
-                releases_.push_back({now + static_cast<Nanos>(std::llround(seconds * 1e9)), "socket"});
-                return std::string("ok");
-            });
-            socket_->add_command("status", [this](std::string_view) {
-                return "led=" + std::string(led_state_name(led())) +
-                       " presses=" + std::to_string(events_.presses());
-            });
-        }
     }
-
-    ~SimGpioImpl() override { socket_.reset(); }  // stop the socket thread before the members it uses go
 
     std::string_view backend() const override { return "sim"; }
 
@@ -106,7 +65,19 @@ class SimGpioImpl final : public SimGpio {
             if (!fired_[i] && script_[i].when == ScriptedPress::When::end) fire(i);
     }
 
-    ControlSocket* control_socket() override { return socket_.get(); }
+    void press(const std::string& origin) override {
+        std::lock_guard lock(mu_);
+        const Nanos now = clock_->monotonic_ns();
+        events_.push(ButtonEvent::Kind::press, now, origin);
+        events_.push(ButtonEvent::Kind::release, now, origin);
+    }
+
+    void hold(Nanos hold_ns, const std::string& origin) override {
+        std::lock_guard lock(mu_);
+        const Nanos now = clock_->monotonic_ns();
+        events_.push(ButtonEvent::Kind::press, now, origin);
+        releases_.push_back({now + hold_ns, origin});
+    }
 
     void inject_edge(bool pressed) override {
         std::lock_guard lock(mu_);
@@ -173,7 +144,6 @@ class SimGpioImpl final : public SimGpio {
     Nanos led_since_ = 0;
     internal::GpioBase events_;
     std::vector<std::pair<Nanos, std::string>> releases_;  // scheduled releases of held presses
-    std::unique_ptr<ControlSocket> socket_;
 };
 
 }  // namespace

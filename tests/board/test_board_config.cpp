@@ -7,7 +7,7 @@
 
 #include "facecap/board/config.hpp"
 #include "facecap/board/factory.hpp"
-#include "facecap/hal/control_socket.hpp"
+#include "facecap/hal/sim_gpio.hpp"
 #include "facecap/hal/image_io.hpp"
 #include "test_data.hpp"
 
@@ -251,15 +251,13 @@ TEST(BoardFiles, EntriesRoundTripThroughSet) {
 
 TEST(BoardFactory, HostSimCameraAndGpioRunATake) {
     FACECAP_REQUIRE_DATA("talking_face/images/franck_00000.jpg");
-    const fs::path dir = temp_dir();
-    const fs::path sock = dir / "ctl.sock";
-    const auto b = board::load_board(board::board_files_dir() / "host-sim.yaml",
-                                     {"gpio.sim.socket=" + sock.string()}, data_lookup());
+    const auto b = board::load_board(board::board_files_dir() / "host-sim.yaml", {}, data_lookup());
     hal::VirtualClock clock;
     auto camera = board::make_camera(b, clock);
     auto gpio = board::make_gpio(b, clock);
     EXPECT_EQ(camera->config().width, 720);
-    EXPECT_EQ(hal::control_socket_request(sock, "status"), "led=off presses=0");
+    EXPECT_EQ(gpio->led(), hal::LedState::off);
+    EXPECT_EQ(gpio->press_count(), 0u);
     camera->start();
     hal::Frame f;
     std::vector<std::string> presses;
@@ -284,8 +282,10 @@ TEST(BoardFactory, HostSimCameraAndGpioRunATake) {
     EXPECT_EQ(frames, n);
     EXPECT_EQ(presses, (std::vector<std::string>{"script:start@1", "script:stop@" + std::to_string(n)}));
     EXPECT_EQ(clock.monotonic_ns(), std::llround((n - 1) * 1e9 / 25));
-    // A person presses through the socket.
-    EXPECT_EQ(hal::control_socket_request(sock, "press"), "ok");
+    // A person presses (the daemon's control socket does this on the sim board).
+    auto* sim = dynamic_cast<hal::SimGpio*>(gpio.get());
+    ASSERT_NE(sim, nullptr);
+    sim->press("socket");
     auto e = gpio->poll_event();
     ASSERT_TRUE(e);
     EXPECT_EQ(e->origin, "socket");

@@ -258,3 +258,18 @@ TEST(FacecapdConfig, TrackerKeysReachTheTracker) {
             << e.what();
     }
 }
+
+// The control socket's `hold SECONDS` (the sim button held down, a long press).
+TEST(FacecapdCommands, HoldSecondsAreChecked) {
+    EXPECT_EQ(parse_hold_seconds("2.5"), 2'500'000'000);
+    EXPECT_EQ(parse_hold_seconds("  0 "), 0);
+    EXPECT_EQ(parse_hold_seconds("3600"), 3'600'000'000'000);
+    for (const char* bad : {"soon", "", "-1", "3601", "2.5s", "nan"}) {
+        try {
+            parse_hold_seconds(bad);
+            ADD_FAILURE() << "accepted '" << bad << "'";
+        } catch (const std::invalid_argument& e) {
+            EXPECT_EQ(std::string(e.what()), "error hold: expected SECONDS (0..3600), got '" + std::string(bad) + "'");
+        }
+    }
+}

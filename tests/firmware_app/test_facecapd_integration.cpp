@@ -683,3 +683,40 @@ TEST_F(Facecapd, ModelStoreListsSelectsRefusesAndTheManifestNamesTheModel) {
     EXPECT_NE(m.find("crc32: \"" + file_crc(models / "ana.fcm") + "\""), std::string::npos) << m;
     EXPECT_GT(number(summary_of(dirs[0]), "frames_tracked"), 0);
 }
+
+// Hardening issue, defect 12: the control socket's thread calls the controller, pipeline and model catalog.
+// Commands keep arriving while SIGTERM takes the daemon down: the socket must stop before any of them is
+// destroyed (under ASan a late command was a use after scope or free). Three shutdowns, two clients each.
+TEST_F(Facecapd, ControlSocketCommandsRacingShutdownUseNoDestroyedObject) {
+    const fs::path sock = tmp_.file("control.sock");
+    for (int run = 0; run < 3; ++run) {
+        const fs::path log = tmp_.file("stderr" + std::to_string(run) + ".log");
+        test::ChildProcess daemon(args(tmp_.file("sessions"), subset("first10"),
+                                       {"--set", "gpio.sim.script=", "--set", "camera.sim.loop=true"}),
+                                  log.string());
+        ASSERT_TRUE(wait_state(sock, "state=")) << test::slurp(log);
+        std::atomic<bool> done{false};
+        std::atomic<std::uint64_t> answered{0};
+        auto client = [&](const std::string& command) {
+            while (!done) {
+                try {
+                    if (!hal_reply(sock, command).empty()) ++answered;
+                } catch (const std::exception&) {  // the socket is gone, or going
+                }
+            }
+        };
+        std::thread state_client(client, "state"), models_client(client, "models");
+        while (answered < 20) std::this_thread::sleep_for(1ms);
+        daemon.signal(SIGTERM);
+        const auto code = daemon.wait(60s);
+        done = true;
+        state_client.join();
+        models_client.join();
+        const std::string out = test::slurp(log);
+        ASSERT_EQ(code, std::optional<int>(0)) << out;
+        EXPECT_EQ(out.find("AddressSanitizer"), std::string::npos) << out;
+        EXPECT_EQ(out.find("runtime error"), std::string::npos) << out;
+        EXPECT_NE(out.find("stopped after"), std::string::npos) << out;
+        EXPECT_FALSE(fs::exists(sock)) << "the socket file outlived the daemon";
+    }
+}

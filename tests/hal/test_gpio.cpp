@@ -1,5 +1,5 @@
-// GPIO: debouncing, LED patterns, the sim timeline (frame n, time t, end of stream), the control
-// socket, and the gpiod backend's errors when no chip is present.
+// GPIO: debouncing, LED patterns, the sim timeline (frame n, time t, end of stream, presses from the
+// application), the control socket, and the gpiod backend's errors when no chip is present.
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -146,28 +146,30 @@ TEST(SimGpio, HeldScriptedPressIsReleasedAfterItsHoldTime) {
     EXPECT_EQ(gpio->press_count(), 1u);
 }
 
-TEST(SimGpio, ControlSocketHold) {
-    const auto dir = facecap::test::fresh_temp_dir();
-    const auto sock = dir / "ctl.sock";
+TEST(SimGpio, HoldAndPressFromTheApplication) {
     VirtualClock clock(0, 0, true);
     GpioOptions o;
     o.clock = &clock;
-    o.sim_socket = sock.string();
-    auto gpio = create_gpio("sim", o);
-    EXPECT_EQ(control_socket_request(sock, "hold 2.5"), "ok");
+    auto gpio = make_sim_gpio(o);
+    gpio->hold(2500 * ms, "socket");
     auto e = gpio->poll_event();
     ASSERT_TRUE(e);
     EXPECT_EQ(e->kind, ButtonEvent::Kind::press);
+    EXPECT_EQ(e->origin, "socket");
     EXPECT_FALSE(gpio->poll_event());
     // wait_event sleeps on the (auto-advancing) clock to the release.
     e = gpio->wait_event(10'000 * ms);
     ASSERT_TRUE(e);
     EXPECT_EQ(e->kind, ButtonEvent::Kind::release);
     EXPECT_EQ(e->time_ns, 2500 * ms);
-    EXPECT_EQ(control_socket_request(sock, "hold soon").rfind("error hold:", 0), 0u);
-    EXPECT_EQ(control_socket_request(sock, "press"), "ok");
+    gpio->press("socket");
     EXPECT_EQ(gpio->poll_event()->kind, ButtonEvent::Kind::press);
-    EXPECT_EQ(gpio->poll_event()->kind, ButtonEvent::Kind::release);
+    e = gpio->poll_event();
+    ASSERT_TRUE(e);
+    EXPECT_EQ(e->kind, ButtonEvent::Kind::release);
+    EXPECT_EQ(e->time_ns, 2500 * ms);
+    EXPECT_EQ(e->presses, 2u);
+    EXPECT_EQ(gpio->press_count(), 2u);
 }
 
 TEST(SimGpio, StartAtFirstFrameStopAfterLast) {
@@ -251,31 +253,16 @@ TEST(SimGpio, BouncingInjectedEdgesGiveOnePress) {
     EXPECT_EQ(gpio->press_count(), 1u);
 }
 
-TEST(SimGpio, ControlSocketPressAndStatus) {
+TEST(ControlSocket, CommandsHelpAndRemoval) {
     const auto dir = facecap::test::fresh_temp_dir();
     const auto sock = dir / "ctl.sock";
-    VirtualClock clock;
-    GpioOptions o;
-    o.clock = &clock;
-    o.sim_socket = sock.string();
-    auto gpio = create_gpio("sim", o);
-    gpio->set_led(LedState::idle);
-    EXPECT_EQ(control_socket_request(sock, "status"), "led=idle presses=0");
-    EXPECT_EQ(control_socket_request(sock, "press"), "ok");
-    // The reply is sent after the press is queued, so the application sees it now.
-    auto e = gpio->poll_event();
-    ASSERT_TRUE(e);
-    EXPECT_EQ(e->origin, "socket");
-    gpio->set_led(LedState::tracking);
-    EXPECT_EQ(control_socket_request(sock, "status"), "led=tracking presses=1");
-    EXPECT_EQ(control_socket_request(sock, "jump"), "error unknown command 'jump' (try help)");
-    // The application adds its own commands.
-    ASSERT_NE(gpio->control_socket(), nullptr);
-    gpio->control_socket()->add_command(
-        "start-training", [](std::string_view args) { return "training " + std::string(args); });
+    auto s = std::make_unique<ControlSocket>(sock);
+    s->add_command("start-training", [](std::string_view args) { return "training " + std::string(args); });
     EXPECT_EQ(control_socket_request(sock, "start-training  take 3"), "training take 3");
-    EXPECT_EQ(control_socket_request(sock, "help"), "commands: help hold press start-training status");
-    gpio.reset();
+    EXPECT_EQ(control_socket_request(sock, "jump"), "error unknown command 'jump' (try help)");
+    s->add_command("status", [](std::string_view) { return std::string("fine"); });
+    EXPECT_EQ(control_socket_request(sock, "help"), "commands: help start-training status");
+    s.reset();
     EXPECT_FALSE(std::filesystem::exists(sock));
     EXPECT_THROW(control_socket_request(sock, "status"), ControlSocketError);
 }

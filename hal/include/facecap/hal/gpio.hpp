@@ -15,8 +15,6 @@
 
 namespace facecap::hal {
 
-class ControlSocket;
-
 // A GPIO chip or line that cannot be opened or requested; what() names the chip, line and reason.
 class GpioError : public std::runtime_error {
   public:
@@ -71,7 +69,6 @@ struct GpioOptions {
     bool led_active_low = false;
     std::string consumer = "facecap";
     std::string sim_script;  // sim: timeline, e.g. "start@frame:0, stop@end"
-    std::string sim_socket;  // sim: control socket path ("" = none)
 };
 
 class Gpio {
@@ -88,8 +85,6 @@ class Gpio {
     // Hooks the application calls from its capture loop; the sim script uses them, devices ignore them.
     virtual void on_frame(std::uint64_t /*sequence*/) {}
     virtual void on_end_of_stream() {}
-    // The control socket when this Gpio has one (sim with a socket path): add commands to it.
-    virtual ControlSocket* control_socket() { return nullptr; }
 };
 
 // A step of the sim GPIO's timeline.
