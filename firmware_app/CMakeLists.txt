@@ -10,6 +10,7 @@ add_library(facecapd_core STATIC
   src/frame_writers.cpp
   src/model_store.cpp
   src/pipeline.cpp
+  src/tracking_worker.cpp
   src/daemon_config.cpp
   src/transports.cpp
   src/commands.cpp

@@ -1,8 +1,6 @@
 // Pipeline: the capture, tracking and recording threads of facecapd.
 #include "pipeline.hpp"
 
-#include <time.h>
-
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -17,12 +15,6 @@ namespace facecap::daemon {
 namespace {
 
 constexpr auto kPoll = std::chrono::milliseconds(100);
-
-std::int64_t steady_ns() {
-    timespec ts{};
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
 
 template <class... Ts>
 struct Overloaded : Ts... {
@@ -99,22 +91,12 @@ void Pipeline::stop() {
     camera_.stop();
 }
 
-std::vector<TransportTally> Pipeline::tally() const {
-    std::vector<TransportTally> t;
-    for (const auto& s : senders_) {
-        const downstream::SenderStats st = s.sender->stats();
-        t.push_back({st.offered, st.sent, st.lost, st.decimated});
-    }
-    return t;
-}
-
 downstream::StatusSnapshot Pipeline::status() const {
-    std::lock_guard lock(status_mu_);
-    return status_;
+    return status_.read();
 }
 
 std::optional<session::Summary> Pipeline::last_summary() const {
-    std::lock_guard lock(status_mu_);
+    std::lock_guard lock(summary_mu_);
     return last_summary_;
 }
 
@@ -160,36 +142,31 @@ void Pipeline::poll_gpio() {
     }
 }
 
-void Pipeline::apply_pending(bool& active, std::uint64_t& camera_dropped, std::uint64_t& unrecorded_base) {
+void Pipeline::apply_pending(Capture& c) {
     for (PendingAction& a : controller_.take_pending()) {
         if (a.kind == PendingAction::Kind::Begin) {
-            active = true;
-            camera_dropped = 0;
-            unrecorded_base = frames_.stats().unrecorded;
+            c.active = true;
+            c.camera_dropped = 0;
+            c.unrecorded_base = frames_.stats().unrecorded;
             frames_.push_marker(std::move(a.begin));
         } else {
-            active = false;
+            c.active = false;
             SessionEnd end;
             end.reason = std::move(a.reason);
-            end.camera_dropped = camera_dropped;
-            end.unrecorded = frames_.stats().unrecorded - unrecorded_base;
+            end.camera_dropped = c.camera_dropped;
+            end.unrecorded = frames_.stats().unrecorded - c.unrecorded_base;
             frames_.push_marker(std::move(end));
         }
     }
 }
 
 void Pipeline::capture_loop() {
-    bool active = false;
-    std::uint64_t camera_dropped = 0, unrecorded_base = 0;
-    std::uint64_t errors = 0;
-    bool ended = false;
-    std::int64_t next_restart = 0;
-    LumaPool pool;
+    Capture c;
     while (!stop_capture_) {
         ++hb_capture_;
         poll_gpio();
-        apply_pending(active, camera_dropped, unrecorded_base);
-        if (ended) {
+        apply_pending(c);
+        if (c.ended) {
             // A finite source is over: keep serving the button (the sim script's clock-timed presses too).
             if (auto e = gpio_.wait_event(std::chrono::nanoseconds(kPoll).count())) button_event(*e);
             check_long_press();
@@ -198,82 +175,86 @@ void Pipeline::capture_loop() {
         hal::Frame frame;
         const hal::CaptureStatus st = camera_.next(frame, std::chrono::nanoseconds(kPoll).count());
         switch (st) {
-            case hal::CaptureStatus::ok: {
-                const std::int64_t arrival = steady_ns();
-                gpio_.on_frame(frame.sequence);
-                poll_gpio();  // a press scripted for this frame applies to this frame
-                apply_pending(active, camera_dropped, unrecorded_base);
-                if (!active) break;  // idle: frames are neither tracked nor recorded
-                camera_dropped += frame.dropped_before;
-                CapturedFrame f;
-                f.seq = frame.sequence;
-                f.mono_ns = frame.monotonic_ns;
-                f.real_ns = frame.realtime_ns;
-                f.latency_start_ns = opt_.latency_from_arrival ? arrival : frame.monotonic_ns;
-                f.stem = std::move(frame.source);
-                if (frame.buffer) {
-                    // A view on a device buffer: copy it so the buffer returns to the camera now.
-                    f.luma = pool.copy(frame.luma);
-                    frame.release();
-                } else {
-                    f.luma = frame.luma;  // the frame owns its image (sim, converted formats)
-                }
-                frames_.push_frame(std::move(f));
+            case hal::CaptureStatus::ok:
+                capture_frame(c, frame);
                 break;
-            }
             case hal::CaptureStatus::timeout:
                 break;
             case hal::CaptureStatus::end_of_stream:
-                ended = true;
+                c.ended = true;
                 camera_ended_ = true;
                 log("camera: end of stream");
                 gpio_.on_end_of_stream();
                 poll_gpio();
-                apply_pending(active, camera_dropped, unrecorded_base);
+                apply_pending(c);
                 controller_.notify();
                 break;
-            case hal::CaptureStatus::error:
-                // One bad frame (the stream goes on); say so now and then, not 60 times a second.
-                if (errors++ % 100 == 0)
-                    log("camera: " + camera_.last_error() + " (" + std::to_string(errors) +
-                        " errors so far)");
+            default:
+                capture_problem(c, st);
                 break;
-            case hal::CaptureStatus::disconnected:
-            case hal::CaptureStatus::not_started: {
-                const std::int64_t now = steady_ns();
-                if (now >= next_restart) {
-                    if (controller_.state() != session::SessionState::Error)
-                        controller_.fault("camera " + std::string(hal::capture_status_name(st)) + ": " +
-                                          camera_.last_error());
-                    next_restart = now + 1'000'000'000;
-                    camera_.stop();
-                    try {
-                        camera_.start();
-                        log("camera: restarted");
-                    } catch (const std::exception& e) {
-                        log(std::string("camera: restart failed: ") + e.what());
-                    }
-                } else {
-                    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-                }
-                break;
-            }
         }
     }
     // Whatever the controller still asked for goes into the stream (the shutdown stop in particular).
-    apply_pending(active, camera_dropped, unrecorded_base);
+    apply_pending(c);
+}
+
+void Pipeline::capture_frame(Capture& c, hal::Frame& frame) {
+    const std::int64_t arrival = wall_.monotonic_ns();
+    gpio_.on_frame(frame.sequence);
+    poll_gpio();  // a press scripted for this frame applies to this frame
+    apply_pending(c);
+    if (!c.active) return;  // idle: frames are neither tracked nor recorded
+    c.camera_dropped += frame.dropped_before;
+    CapturedFrame f;
+    f.seq = frame.sequence;
+    f.mono_ns = frame.monotonic_ns;
+    f.real_ns = frame.realtime_ns;
+    f.latency_start_ns = opt_.latency_from_arrival ? arrival : frame.monotonic_ns;
+    f.stem = std::move(frame.source);
+    if (frame.buffer) {
+        // A view on a device buffer: copy it so the buffer returns to the camera now.
+        f.luma = c.pool.copy(frame.luma);
+        frame.release();
+    } else {
+        f.luma = frame.luma;  // the frame owns its image (sim, converted formats)
+    }
+    frames_.push_frame(std::move(f));
+}
+
+// A bad frame (the stream goes on), or a camera gone: fault once, restart every second.
+void Pipeline::capture_problem(Capture& c, hal::CaptureStatus st) {
+    if (st == hal::CaptureStatus::error) {
+        // Say so now and then, not 60 times a second.
+        if (c.errors++ % 100 == 0)
+            log("camera: " + camera_.last_error() + " (" + std::to_string(c.errors) + " errors so far)");
+        return;
+    }
+    const std::int64_t now = wall_.monotonic_ns();
+    if (now < c.next_restart) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        return;
+    }
+    if (controller_.state() != session::SessionState::Error)
+        controller_.fault("camera " + std::string(hal::capture_status_name(st)) + ": " + camera_.last_error());
+    c.next_restart = now + 1'000'000'000;
+    camera_.stop();
+    try {
+        camera_.start();
+        log("camera: restarted");
+    } catch (const std::exception& e) {
+        log(std::string("camera: restart failed: ") + e.what());
+    }
 }
 
 // ---- tracking thread ----
 
 void Pipeline::tracking_loop() {
-    bool in_take = false, note_pending = false, training = false;
-    std::uint32_t session_number = 0;
-    session::LatencyStats latency;
-    std::uint64_t tracked = 0, dropped = 0, frames = 0;
-    std::int64_t first_mono = 0, last_mono = 0;
-    std::int64_t next_quantiles = 0;
-    std::array<std::uint8_t, downstream::kPacketSize> image{};
+    TrackingWorkerOptions wo;
+    wo.unit_id = opt_.unit_id;
+    wo.record_images = static_cast<bool>(opt_.frame_writer);
+    wo.luma_in_flight = opt_.luma_in_flight;
+    wo.training_luma_in_flight = opt_.training_luma_in_flight;
+    TrackingWorker worker(wo, processor_, senders_, records_, status_, luma_in_flight_, images_skipped_);
     for (;;) {
         ++hb_tracking_;
         std::optional<PipelineItem> item = frames_.pop(kPoll);
@@ -282,134 +263,9 @@ void Pipeline::tracking_loop() {
             continue;
         }
         std::visit(Overloaded{
-                       [&](SessionBegin& b) {
-                           training = b.training;
-                           // A training take does not track: the processor (and a newly selected model)
-                           // waits for the next tracking take.
-                           if (!training) processor_.begin_take();
-                           b.au_names = processor_.au_names();
-                           b.model_path = processor_.model_path();
-                           b.model_info = processor_.model_info();
-                           in_take = true;
-                           note_pending = true;
-                           session_number = b.number;
-                           latency.clear();
-                           tracked = dropped = frames = 0;
-                           b.transports = tally();
-                           {
-                               std::lock_guard lock(status_mu_);
-                               status_.running = true;
-                               status_.take_kind = training ? 1 : 0;
-                               status_.session_id = b.number;
-                               status_.frames_tracked = status_.frames_dropped = 0;
-                               status_.fps = status_.latency_p50_ms = status_.latency_p99_ms = 0;
-                           }
-                           records_.push(std::move(b));
-                       },
-                       [&](SessionEnd& e) {
-                           in_take = false;
-                           e.transports = tally();
-                           {
-                               std::lock_guard lock(status_mu_);
-                               status_.running = false;
-                               status_.latency_p50_ms = static_cast<float>(latency.p50_ms());
-                               status_.latency_p99_ms = static_cast<float>(latency.p99_ms());
-                           }
-                           records_.push(std::move(e));
-                       },
-                       [&](CapturedFrame& f) {
-                           if (!in_take) return;  // cannot happen: frames only follow a Begin
-                           RecordRow r;
-                           r.row.seq = f.seq;
-                           r.row.mono_ns = f.mono_ns;
-                           r.row.real_ns = f.real_ns;
-                           r.row.stem = f.stem;
-                           if (training) {
-                               // Recorded losslessly, not tracked, nothing sent downstream.
-                               r.row.state = static_cast<std::uint8_t>(f.dropped ? session::FrameState::Dropped
-                                                                                 : session::FrameState::NotTracked);
-                               if (f.dropped) {
-                                   ++dropped;
-                               } else if (luma_in_flight_ < opt_.training_luma_in_flight) {
-                                   r.luma = f.luma.clone();
-                                   ++luma_in_flight_;
-                               } else {
-                                   ++images_skipped_;
-                               }
-                               f.drop_image();
-                               if (frames == 0) first_mono = f.mono_ns;
-                               last_mono = f.mono_ns;
-                               ++frames;
-                               {
-                                   std::lock_guard lock(status_mu_);
-                                   status_.frame_state = r.row.state;
-                                   status_.frames_dropped = dropped;
-                                   if (frames > 1 && last_mono > first_mono)
-                                       status_.fps =
-                                           static_cast<float>(static_cast<double>(frames - 1) * 1e9 /
-                                                              static_cast<double>(last_mono - first_mono));
-                               }
-                               records_.push(std::move(r));
-                               return;
-                           }
-                           downstream::ParamPacket packet;
-                           packet.unit_id = opt_.unit_id;
-                           packet.session_id = session_number;
-                           packet.frame_seq = f.seq;
-                           packet.mono_ns = f.mono_ns;
-                           packet.real_ns = f.real_ns;
-                           const bool was_dropped = f.dropped;
-                           if (was_dropped) {
-                               r.row.state = static_cast<std::uint8_t>(session::FrameState::Dropped);
-                               processor_.fill_dropped(packet);
-                               ++dropped;
-                           } else {
-                               processor_.track(f.luma, r.row, r.params, packet);
-                               if (note_pending) {
-                                   r.event = processor_.init_note();
-                                   note_pending = false;
-                               }
-                               if (r.row.state == static_cast<std::uint8_t>(session::FrameState::Tracking))
-                                   ++tracked;
-                               if (opt_.frame_writer && luma_in_flight_ < opt_.luma_in_flight) {
-                                   r.luma = f.luma.clone();
-                                   ++luma_in_flight_;
-                               } else if (opt_.frame_writer) {
-                                   ++images_skipped_;
-                               }
-                           }
-                           f.drop_image();  // the pooled image is free again before the packet is sent
-                           downstream::encode_into(packet, image);
-                           for (const auto& s : senders_) s.sender->offer_encoded(image);
-                           const std::int64_t done = steady_ns();
-                           // Dropped frames' packets are not latency samples (they measure the queue).
-                           if (!was_dropped) {
-                               const std::int64_t lat = done - f.latency_start_ns;
-                               r.row.done_ns = f.mono_ns + lat;
-                               latency.add_ns(lat);
-                           }
-                           if (frames == 0) first_mono = f.mono_ns;
-                           last_mono = f.mono_ns;
-                           ++frames;
-                           {
-                               std::lock_guard lock(status_mu_);
-                               status_.frame_state = r.row.state;
-                               status_.frames_tracked = tracked;
-                               status_.frames_dropped = dropped;
-                               if (!was_dropped) status_.last_residual = r.row.residual;
-                               if (frames > 1 && last_mono > first_mono)
-                                   status_.fps =
-                                       static_cast<float>(static_cast<double>(frames - 1) * 1e9 /
-                                                          static_cast<double>(last_mono - first_mono));
-                               // Quantiles scan the histogram: once a second is plenty for the registers.
-                               if (done >= next_quantiles) {
-                                   status_.latency_p50_ms = static_cast<float>(latency.p50_ms());
-                                   status_.latency_p99_ms = static_cast<float>(latency.p99_ms());
-                                   next_quantiles = done + 1'000'000'000;
-                               }
-                           }
-                           records_.push(std::move(r));
-                       },
+                       [&](SessionBegin& b) { worker.on_begin(b); },
+                       [&](SessionEnd& e) { worker.on_end(e); },
+                       [&](CapturedFrame& f) { worker.on_frame(f); },
                    },
                    *item);
     }
@@ -419,9 +275,9 @@ void Pipeline::tracking_loop() {
 
 void Pipeline::update_transport_counters(bool final, const std::vector<TransportTally>& end_tally) {
     if (!recorder_) return;
-    const std::vector<TransportTally> now = tally();
+    const std::vector<TransportTally> now = tally(senders_);
     for (std::size_t i = 0; i < senders_.size() && i < now.size(); ++i) {
-        const TransportTally b = i < begin_.transports.size() ? begin_.transports[i] : TransportTally{};
+        const TransportTally b = i < take_->transports.size() ? take_->transports[i] : TransportTally{};
         std::uint64_t sent = now[i].sent - b.sent, lost = now[i].lost - b.lost;
         if (final && i < end_tally.size()) {
             // Everything this take offered is sent, decimated or (when it never went out) lost.
@@ -440,16 +296,17 @@ void Pipeline::update_transport_counters(bool final, const std::vector<Transport
     }
 }
 
-void Pipeline::open_take(const SessionBegin& begin) {
-    begin_ = begin;
+void Pipeline::open_take(std::shared_ptr<const TakeStart> take) {
+    take_ = std::move(take);
+    const SessionBegin& begin = take_->marker;
     fault_reported_ = false;
     images_skipped_ = 0;
     if (error_) error_->begin_take();
     session::SessionInfo info = opt_.info;
     info.take = begin.take;
-    if (!begin.au_names.empty()) info.au_names = begin.au_names;
-    if (!begin.model_path.empty()) info.model = begin.model_path;
-    info.model_info = begin.model_info;
+    if (!take_->au_names.empty()) info.au_names = take_->au_names;
+    if (!take_->model_path.empty()) info.model = take_->model_path;
+    info.model_info = take_->model_info;
     info.kind = begin.training ? "training" : "track";
     training_writer_.reset();
     info.start_mono_ns = begin.start_mono_ns;
@@ -472,10 +329,7 @@ void Pipeline::open_take(const SessionBegin& begin) {
         return;
     }
     const std::uint64_t free = recorder_->free_bytes_at_start();
-    {
-        std::lock_guard lock(status_mu_);
-        status_.free_disk_bytes = free;
-    }
+    status_.write([free](downstream::StatusSnapshot& st) { st.free_disk_bytes = free; });
     recorder_->event("free disk space before the take: " + std::to_string(free) + " bytes (" +
                      std::to_string(free / (1024 * 1024)) + " MiB)");
     if (!begin.expected_id.empty() && recorder_->id() != begin.expected_id)
@@ -487,20 +341,21 @@ void Pipeline::open_take(const SessionBegin& begin) {
         std::to_string(free / (1024 * 1024)) + " MiB)");
 }
 
-void Pipeline::close_take(const SessionEnd& end) {
+void Pipeline::close_take(const TakeEnd& take_end) {
+    const SessionEnd& end = take_end.marker;
     if (!recorder_) {
         controller_.stop_complete("");
         return;
     }
     // Give the senders up to 1.5 s to deliver the take's last packets before the counters are final.
-    const std::int64_t deadline = steady_ns() + 1'500'000'000;
+    const std::int64_t deadline = wall_.monotonic_ns() + 1'500'000'000;
     for (;;) {
         bool idle = true;
         for (const auto& s : senders_) idle = idle && s.sender->stats().queued == 0;
-        if (idle || steady_ns() >= deadline) break;
+        if (idle || wall_.monotonic_ns() >= deadline) break;
         std::this_thread::sleep_for(std::chrono::milliseconds(5));
     }
-    update_transport_counters(true, end.transports);
+    update_transport_counters(true, take_end.transports);
     recorder_->event("stop: " + end.reason);
     if (end.camera_dropped)
         recorder_->event("camera lost " + std::to_string(end.camera_dropped) + " frames before capture");
@@ -514,7 +369,7 @@ void Pipeline::close_take(const SessionEnd& end) {
     if (end.unrecorded)
         recorder_->event(std::to_string(end.unrecorded) + " dropped frames got no row (queue limit)");
     std::vector<std::pair<std::string, double>> extra;
-    if (error_ && !begin_.training)
+    if (error_ && !take_->marker.training)
         for (auto& kv : error_->summary()) extra.push_back(kv);
     extra.emplace_back("camera_dropped", static_cast<double>(end.camera_dropped));
     extra.emplace_back("frame_queue_capacity", static_cast<double>(opt_.frame_queue_capacity));
@@ -536,11 +391,43 @@ void Pipeline::close_take(const SessionEnd& end) {
     if (!s.error.empty()) line += ", error: " + s.error;
     log(line + " -> " + (dir / "summary.json").string());
     {
-        std::lock_guard lock(status_mu_);
+        std::lock_guard lock(summary_mu_);
         last_summary_ = s;
     }
     ++takes_closed_;
     controller_.stop_complete(id);
+}
+
+// The transports' counters in the open take (every second) and the free disk space (every 5 s).
+void Pipeline::refresh_disk_and_counters(std::int64_t now, std::int64_t& next_counters, std::int64_t& next_disk) {
+    if (recorder_ && now >= next_counters) {
+        update_transport_counters(false, {});
+        next_counters = now + 1'000'000'000;
+    }
+    if (now < next_disk) return;
+    next_disk = now + 5'000'000'000LL;
+    try {
+        const std::uint64_t free = session::free_disk_bytes(opt_.sessions_root);
+        status_.write([free](downstream::StatusSnapshot& st) { st.free_disk_bytes = free; });
+    } catch (const std::exception&) {
+        // The root may not exist before the first take.
+    }
+}
+
+void Pipeline::record(RecordRow& r) {
+    if (!r.luma.empty()) --luma_in_flight_;
+    if (error_ && take_ && !take_->marker.training) error_->add(r.row.stem, r.params);
+    if (!recorder_) return;
+    if (!r.event.empty()) recorder_->event(r.event);
+    recorder_->append(r.row);
+    if (!r.luma.empty())
+        recorder_->append_luma(r.row.seq, r.row.mono_ns, r.row.real_ns, r.luma.data, r.luma.cols, r.luma.rows,
+                               static_cast<int>(r.luma.step));
+    if (recorder_->failed() && !fault_reported_) {
+        fault_reported_ = true;
+        log("session " + recorder_->id() + ": recording failed: " + recorder_->error());
+        controller_.fault("recording failed: " + recorder_->error());
+    }
 }
 
 void Pipeline::recording_loop() {
@@ -548,52 +435,23 @@ void Pipeline::recording_loop() {
     for (;;) {
         ++hb_recording_;
         std::optional<RecordItem> item = records_.pop(kPoll);
-        const std::int64_t now = steady_ns();
-        if (recorder_ && now >= next_counters) {
-            update_transport_counters(false, {});
-            next_counters = now + 1'000'000'000;
-        }
-        if (now >= next_disk) {
-            next_disk = now + 5'000'000'000LL;
-            try {
-                const std::uint64_t free = session::free_disk_bytes(opt_.sessions_root);
-                std::lock_guard lock(status_mu_);
-                status_.free_disk_bytes = free;
-            } catch (const std::exception&) {
-                // The root may not exist before the first take.
-            }
-        }
+        refresh_disk_and_counters(wall_.monotonic_ns(), next_counters, next_disk);
         if (!item) {
             if (records_.drained()) break;
             if (recorder_) recorder_->sync_if_due(clock_.monotonic_ns());
             continue;
         }
-        std::visit(
-            Overloaded{
-                [&](SessionBegin& b) {
-                    if (recorder_) close_take(SessionEnd{"a new take started", b.transports, 0, 0});
-                    open_take(b);
-                },
-                [&](SessionEnd& e) { close_take(e); },
-                [&](RecordRow& r) {
-                    if (!r.luma.empty()) --luma_in_flight_;
-                    if (error_ && !begin_.training) error_->add(r.row.stem, r.params);
-                    if (!recorder_) return;
-                    if (!r.event.empty()) recorder_->event(r.event);
-                    recorder_->append(r.row);
-                    if (!r.luma.empty())
-                        recorder_->append_luma(r.row.seq, r.row.mono_ns, r.row.real_ns, r.luma.data, r.luma.cols,
-                                               r.luma.rows, static_cast<int>(r.luma.step));
-                    if (recorder_->failed() && !fault_reported_) {
-                        fault_reported_ = true;
-                        log("session " + recorder_->id() + ": recording failed: " + recorder_->error());
-                        controller_.fault("recording failed: " + recorder_->error());
-                    }
-                },
-            },
-            *item);
+        std::visit(Overloaded{
+                       [&](std::shared_ptr<const TakeStart>& t) {
+                           if (recorder_) close_take(TakeEnd{{"a new take started", 0, 0}, t->transports});
+                           open_take(std::move(t));
+                       },
+                       [&](TakeEnd& e) { close_take(e); },
+                       [&](RecordRow& r) { record(r); },
+                   },
+                   *item);
     }
-    if (recorder_) close_take(SessionEnd{"facecapd stopped", tally(), 0, 0});
+    if (recorder_) close_take(TakeEnd{{"facecapd stopped", 0, 0}, tally(senders_)});
 }
 
 }  // namespace facecap::daemon

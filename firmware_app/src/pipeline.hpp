@@ -25,6 +25,7 @@
 #include "frame_queue.hpp"
 #include "frame_writers.hpp"
 #include "tracking_stage.hpp"
+#include "tracking_worker.hpp"
 
 namespace facecap::daemon {
 
@@ -51,11 +52,6 @@ struct PipelineOptions {
     std::function<void(const std::string&)> log;                          // stderr / journal
     // More summary.json keys at close (e.g. resident memory).
     std::function<std::vector<std::pair<std::string, double>>()> extra_summary;
-};
-
-struct SenderRef {
-    std::string name;  // summary.json key: modbus_tcp, modbus_rtu, udp
-    downstream::SenderThread* sender = nullptr;
 };
 
 class Pipeline {
@@ -85,19 +81,31 @@ class Pipeline {
     FrameQueue::Stats frame_queue_stats() const { return frames_.stats(); }
 
   private:
+    // The capture thread's state between frames.
+    struct Capture {
+        bool active = false;  // a take is open: frames go to the queue
+        std::uint64_t camera_dropped = 0, unrecorded_base = 0;
+        std::uint64_t errors = 0;
+        bool ended = false;  // a finite source reached its end
+        std::int64_t next_restart = 0;
+        LumaPool pool;
+    };
     void capture_loop();
+    void capture_frame(Capture& c, hal::Frame& frame);
+    void capture_problem(Capture& c, hal::CaptureStatus st);
     void tracking_loop();
     void recording_loop();
     void poll_gpio();
     void button_event(const hal::ButtonEvent& e);
     void check_long_press();
-    void apply_pending(bool& active, std::uint64_t& camera_dropped, std::uint64_t& unrecorded_base);
-    std::vector<TransportTally> tally() const;
+    void apply_pending(Capture& c);
     void log(const std::string& line) const;
 
     // Recording thread helpers.
-    void open_take(const SessionBegin& begin);
-    void close_take(const SessionEnd& end);
+    void record(RecordRow& r);
+    void refresh_disk_and_counters(std::int64_t now, std::int64_t& next_counters, std::int64_t& next_disk);
+    void open_take(std::shared_ptr<const TakeStart> take);
+    void close_take(const TakeEnd& end);
     void update_transport_counters(bool final, const std::vector<TransportTally>& end_tally);
 
     PipelineOptions opt_;
@@ -125,13 +133,14 @@ class Pipeline {
     std::int64_t press_time_ = 0;
     std::string press_origin_;
 
-    mutable std::mutex status_mu_;
-    downstream::StatusSnapshot status_;
+    hal::SystemClock wall_;  // real time (latency, timeouts), whatever clock the devices run on
+    StatusBoard status_;
+    mutable std::mutex summary_mu_;
     std::optional<session::Summary> last_summary_;
 
     // Recording thread state.
     std::optional<session::SessionRecorder> recorder_;
-    SessionBegin begin_;
+    std::shared_ptr<const TakeStart> take_;  // of the open take
     std::shared_ptr<TrainingFrameWriter> training_writer_;
     bool fault_reported_ = false;
     std::atomic<std::uint64_t> images_skipped_{0};

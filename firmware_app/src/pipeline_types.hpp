@@ -39,27 +39,38 @@ struct TransportTally {
     std::uint64_t offered = 0, sent = 0, lost = 0, decimated = 0;
 };
 
-// Start of a take, in stream order: every frame after it belongs to the take.
+// Start of a take, in stream order: every frame after it belongs to the take. Made by the capture thread,
+// never changed after.
 struct SessionBegin {
     std::uint32_t number = 0;  // the session id's counter: packets and status registers carry it
     std::string expected_id;   // the id the recorder is expected to choose (checked and logged)
     session::TakeMetadata take;
     bool training = false;  // a training take: frames are recorded losslessly, not tracked, nothing is sent
-    // Filled by the tracking thread once the processor began the take: the model it tracks with.
-    std::vector<std::string> au_names;
-    std::string model_path;
-    std::vector<std::pair<std::string, std::string>> model_info;
     std::int64_t start_mono_ns = 0;
     std::int64_t start_real_ns = 0;
-    std::vector<TransportTally> transports;  // filled by the tracking thread, one per sender
 };
 
 // End of the take: the recorder closes when it reaches the recording thread.
 struct SessionEnd {
     std::string reason;
-    std::vector<TransportTally> transports;  // filled by the tracking thread after the take's last packet
-    std::uint64_t camera_dropped = 0;        // frames the camera lost before the capture thread got them
-    std::uint64_t unrecorded = 0;            // dropped placeholders discarded by the frame queue
+    std::uint64_t camera_dropped = 0;  // frames the camera lost before the capture thread got them
+    std::uint64_t unrecorded = 0;      // dropped placeholders discarded by the frame queue
+};
+
+// A take as the tracking thread began it, for the recording thread: made once, then read only.
+struct TakeStart {
+    SessionBegin marker;
+    // The model the processor tracks the take with.
+    std::vector<std::string> au_names;
+    std::string model_path;
+    std::vector<std::pair<std::string, std::string>> model_info;
+    std::vector<TransportTally> transports;  // one per sender, before the take's first packet
+};
+
+// The end of a take as the tracking thread saw it, after the take's last packet.
+struct TakeEnd {
+    SessionEnd marker;
+    std::vector<TransportTally> transports;
 };
 
 using PipelineItem = std::variant<CapturedFrame, SessionBegin, SessionEnd>;
@@ -73,6 +84,6 @@ struct RecordRow {
     std::string event;  // an events.log line to write before the row (e.g. the initialisation)
 };
 
-using RecordItem = std::variant<RecordRow, SessionBegin, SessionEnd>;
+using RecordItem = std::variant<RecordRow, std::shared_ptr<const TakeStart>, TakeEnd>;
 
 }  // namespace facecap::daemon

@@ -100,7 +100,8 @@ void TrackingStage::track(const cv::Mat& luma, session::FrameRow& row, std::vect
         tracker_->reset(initial_params(luma));
         need_init_ = false;
     }
-    const ft::TrackResult r = tracker_->track(luma);
+    tracker_->track(luma, result_);  // the allocation-free entry point: result_ is reused every frame
+    const ft::TrackResult& r = result_;
     std::uint8_t state = static_cast<std::uint8_t>(r.state);
     if (options_.lost_residual && r.residual > *options_.lost_residual)
         state = static_cast<std::uint8_t>(session::FrameState::Lost);

@@ -85,6 +85,7 @@ class TrackingStage final : public FrameProcessor {
     const tracker::ModelBundle& bundle_;
     TrackingOptions options_;
     std::unique_ptr<tracker::Tracker> tracker_;
+    tracker::TrackResult result_;  // the last frame's, reused (Tracker::track without allocation)
     tracker::LiveSmoother smoother_;
     std::optional<tracker::FaceParams> gsa_init_;
     bool need_init_ = true;

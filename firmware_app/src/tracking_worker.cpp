@@ -1,0 +1,183 @@
+// The tracking thread's work: frames tracked (or passed on untracked in a training take), packets sent, rows
+// recorded, the take's statistics published.
+#include "tracking_worker.hpp"
+
+namespace facecap::daemon {
+
+namespace {
+
+constexpr std::int64_t kSecond = 1'000'000'000;
+
+bool is(const session::FrameRow& row, session::FrameState s) {
+    return row.state == static_cast<std::uint8_t>(s);
+}
+
+
+}  // namespace
+
+std::vector<TransportTally> tally(const std::vector<SenderRef>& senders) {
+    std::vector<TransportTally> t;
+    for (const auto& s : senders) {
+        const downstream::SenderStats st = s.sender->stats();
+        t.push_back({st.offered, st.sent, st.lost, st.decimated});
+    }
+    return t;
+}
+
+// ---- TakeStatistics ----
+
+void TakeStatistics::begin(const TakeStart& take, StatusBoard& board) {
+    training_ = take.marker.training;
+    latency_.clear();
+    tracked_ = dropped_ = frames_ = 0;
+    first_mono_ = last_mono_ = 0;
+    residual_.reset();
+    board.write([&](downstream::StatusSnapshot& s) {
+        s.running = true;
+        s.take_kind = training_ ? 1 : 0;
+        s.session_id = take.marker.number;
+        s.frames_tracked = s.frames_dropped = 0;
+        s.fps = s.latency_p50_ms = s.latency_p99_ms = 0;
+    });
+}
+
+void TakeStatistics::add(const session::FrameRow& row, std::optional<std::int64_t> latency_ns) {
+    state_ = row.state;
+    if (is(row, session::FrameState::Dropped)) ++dropped_;
+    if (is(row, session::FrameState::Tracking)) ++tracked_;
+    if (latency_ns) {
+        latency_.add_ns(*latency_ns);
+        residual_ = row.residual;
+    }
+    if (frames_ == 0) first_mono_ = row.mono_ns;
+    last_mono_ = row.mono_ns;
+    ++frames_;
+}
+
+void TakeStatistics::publish(StatusBoard& board, std::int64_t now_ns) {
+    const bool quantiles = !training_ && now_ns >= next_quantiles_;
+    if (quantiles) next_quantiles_ = now_ns + kSecond;
+    board.write([&](downstream::StatusSnapshot& s) {
+        s.frame_state = state_;
+        s.frames_tracked = tracked_;
+        s.frames_dropped = dropped_;
+        if (residual_) s.last_residual = *residual_;
+        if (frames_ > 1 && last_mono_ > first_mono_)
+            s.fps = static_cast<float>(static_cast<double>(frames_ - 1) * 1e9 /
+                                       static_cast<double>(last_mono_ - first_mono_));
+        if (quantiles) {
+            s.latency_p50_ms = static_cast<float>(latency_.p50_ms());
+            s.latency_p99_ms = static_cast<float>(latency_.p99_ms());
+        }
+    });
+}
+
+void TakeStatistics::publish_end(StatusBoard& board) const {
+    board.write([&](downstream::StatusSnapshot& s) {
+        s.running = false;
+        s.latency_p50_ms = static_cast<float>(latency_.p50_ms());
+        s.latency_p99_ms = static_cast<float>(latency_.p99_ms());
+    });
+}
+
+// ---- TrackingWorker ----
+
+TrackingWorker::TrackingWorker(TrackingWorkerOptions options, FrameProcessor& processor,
+                               const std::vector<SenderRef>& senders, BoundedQueue<RecordItem>& records,
+                               StatusBoard& status, std::atomic<std::size_t>& luma_in_flight,
+                               std::atomic<std::uint64_t>& images_skipped)
+    : opt_(options),
+      processor_(processor),
+      senders_(senders),
+      records_(records),
+      status_(status),
+      luma_in_flight_(luma_in_flight),
+      images_skipped_(images_skipped) {}
+
+void TrackingWorker::on_begin(const SessionBegin& begin) {
+    auto take = std::make_shared<TakeStart>();
+    take->marker = begin;
+    // A training take does not track: the processor (and a newly selected model) waits for the next
+    // tracking take.
+    if (!begin.training) processor_.begin_take();
+    take->au_names = processor_.au_names();
+    take->model_path = processor_.model_path();
+    take->model_info = processor_.model_info();
+    take->transports = tally(senders_);
+    take_ = take;
+    note_pending_ = true;
+    stats_.begin(*take_, status_);
+    records_.push(std::shared_ptr<const TakeStart>(std::move(take)));
+}
+
+void TrackingWorker::on_end(const SessionEnd& end) {
+    take_.reset();
+    stats_.publish_end(status_);
+    records_.push(TakeEnd{end, tally(senders_)});
+}
+
+void TrackingWorker::on_frame(CapturedFrame& f) {
+    if (!take_) return;  // cannot happen: frames only follow a Begin
+    RecordRow r;
+    r.row.seq = f.seq;
+    r.row.mono_ns = f.mono_ns;
+    r.row.real_ns = f.real_ns;
+    r.row.stem = f.stem;
+    std::optional<std::int64_t> latency;
+    if (take_->marker.training)
+        training_frame(f, r);
+    else
+        latency = tracking_frame(f, r);
+    stats_.add(r.row, latency);
+    stats_.publish(status_, clock_.monotonic_ns());
+    records_.push(std::move(r));
+}
+
+void TrackingWorker::keep_image(const cv::Mat& luma, RecordRow& r, std::size_t limit) {
+    if (luma_in_flight_ < limit) {
+        r.luma = luma.clone();
+        ++luma_in_flight_;
+    } else {
+        ++images_skipped_;
+    }
+}
+
+// Recorded losslessly, not tracked, nothing sent downstream.
+void TrackingWorker::training_frame(CapturedFrame& f, RecordRow& r) {
+    r.row.state = static_cast<std::uint8_t>(f.dropped ? session::FrameState::Dropped : session::FrameState::NotTracked);
+    if (!f.dropped) keep_image(f.luma, r, opt_.training_luma_in_flight);
+    f.drop_image();
+}
+
+// Tracks (or, for a frame dropped in the queue, repeats the last values), sends the packet; returns the
+// latency of a tracked frame.
+std::optional<std::int64_t> TrackingWorker::tracking_frame(CapturedFrame& f, RecordRow& r) {
+    downstream::ParamPacket packet;
+    packet.unit_id = opt_.unit_id;
+    packet.session_id = take_->marker.number;
+    packet.frame_seq = f.seq;
+    packet.mono_ns = f.mono_ns;
+    packet.real_ns = f.real_ns;
+    const bool was_dropped = f.dropped;
+    if (was_dropped) {
+        r.row.state = static_cast<std::uint8_t>(session::FrameState::Dropped);
+        processor_.fill_dropped(packet);
+    } else {
+        processor_.track(f.luma, r.row, r.params, packet);
+        if (note_pending_) {
+            r.event = processor_.init_note();
+            note_pending_ = false;
+        }
+        if (opt_.record_images) keep_image(f.luma, r, opt_.luma_in_flight);
+    }
+    f.drop_image();  // the pooled image is free again before the packet is sent
+    downstream::encode_into(packet, image_);
+    for (const auto& s : senders_) s.sender->offer_encoded(image_);
+    // Dropped frames' packets are not latency samples (they measure the queue).
+    if (was_dropped) return std::nullopt;
+    const std::int64_t latency = clock_.monotonic_ns() - f.latency_start_ns;
+    r.row.done_ns = f.mono_ns + latency;
+    return latency;
+}
+
+}  // namespace facecap::daemon
