@@ -107,7 +107,7 @@ TEST(FacecapdFrameQueue, SessionMarkersAreNeverDropped) {
     b.number = 7;
     ASSERT_TRUE(q.push_marker(b));
     for (std::uint64_t i = 0; i < 3; ++i) ASSERT_TRUE(q.push_frame(frame(i)));
-    ASSERT_TRUE(q.push_marker(SessionEnd{"stop", {}, 0, 0}));
+    ASSERT_TRUE(q.push_marker(SessionEnd{"stop", 0, 0}));
     auto first = q.pop(0ms);
     ASSERT_TRUE(first && std::holds_alternative<SessionBegin>(*first));
     EXPECT_EQ(std::get<SessionBegin>(*first).number, 7u);
