@@ -57,8 +57,9 @@ bool parse_ratio(const std::string& v, int& num, int& den) {
            r2.ptr == v.data() + v.size();
 }
 
-// Reads up to and excluding '\n'; false at EOF before any byte. Throws when longer than kMaxLine.
-bool read_line(std::FILE* f, std::string& line, const std::string& name, const char* what) {
+// Reads up to and excluding '\n'; false at EOF before any byte. Throws when longer than kMaxLine. At EOF
+// after some bytes: false with `cut` set when given, else throws.
+bool read_line(std::FILE* f, std::string& line, const std::string& name, const char* what, std::string* cut = nullptr) {
     line.clear();
     int c = 0;
     while ((c = std::fgetc(f)) != EOF && c != '\n') {
@@ -67,6 +68,10 @@ bool read_line(std::FILE* f, std::string& line, const std::string& name, const c
             throw ImageError(name, std::string(what) + " line too long (not a Y4M file?)");
     }
     if (c == EOF && line.empty()) return false;
+    if (c == EOF && cut) {
+        *cut = std::string(what) + " line has no newline";
+        return false;
+    }
     if (c == EOF) throw ImageError(name, std::string("truncated Y4M: ") + what + " line has no newline");
     return true;
 }
@@ -176,8 +181,12 @@ Y4mReader::~Y4mReader() {
 
 bool Y4mReader::read(cv::Mat& luma) {
     const std::string name = path_.string();
-    std::string line;
-    if (!read_line(file_, line, name, "FRAME")) return false;
+    if (!cut_.empty()) return false;
+    std::string line, cut;
+    if (!read_line(file_, line, name, "FRAME", &cut)) {
+        if (!cut.empty()) cut_ = "frame " + std::to_string(frames_read_) + " is cut (" + cut + ")";
+        return false;
+    }
     if (line.compare(0, 5, "FRAME") != 0 || (line.size() > 5 && line[5] != ' '))
         throw ImageError(name, "bad Y4M frame marker after frame " + std::to_string(frames_read_) +
                                    " (expected FRAME, got '" + line.substr(0, 16) + "')");
@@ -185,24 +194,24 @@ bool Y4mReader::read(cv::Mat& luma) {
         !luma.isContinuous())
         luma.create(header_.height, header_.width, CV_8UC1);
     const std::size_t pixels = static_cast<std::size_t>(header_.width) * header_.height;
-    auto truncated = [&] {
-        return ImageError(name, "truncated Y4M: frame " + std::to_string(frames_read_) +
-                                    " is incomplete (need " + std::to_string(header_.frame_bytes()) +
-                                    " bytes)");
-    };
+    std::size_t got = 0;
     if (header_.bit_depth == 8) {
-        if (std::fread(luma.data, 1, pixels, file_) != pixels) throw truncated();
+        got = std::fread(luma.data, 1, pixels, file_);
     } else {
         std::vector<std::uint8_t> wide(pixels * 2);
-        if (std::fread(wide.data(), 1, wide.size(), file_) != wide.size()) throw truncated();
+        got = std::fread(wide.data(), 1, wide.size(), file_);
         const int shift = header_.bit_depth - 8;
-        for (std::size_t i = 0; i < pixels; ++i) {  // little-endian samples
+        for (std::size_t i = 0; got == wide.size() && i < pixels; ++i) {  // little-endian samples
             const unsigned v = unsigned{wide[2 * i]} | (unsigned{wide[2 * i + 1]} << 8);
             luma.data[i] = static_cast<std::uint8_t>(std::min(255u, v >> shift));
         }
     }
-    if (!scratch_.empty() && std::fread(scratch_.data(), 1, scratch_.size(), file_) != scratch_.size())
-        throw truncated();
+    if (got == header_.luma_bytes() && !scratch_.empty()) got += std::fread(scratch_.data(), 1, scratch_.size(), file_);
+    if (got != header_.frame_bytes()) {
+        cut_ = "frame " + std::to_string(frames_read_) + " is cut (" + std::to_string(got) + " of " +
+               std::to_string(header_.frame_bytes()) + " bytes)";
+        return false;
+    }
     ++frames_read_;
     return true;
 }
@@ -211,6 +220,7 @@ void Y4mReader::rewind() {
     if (fseeko(file_, static_cast<off_t>(first_frame_offset_), SEEK_SET) != 0)
         throw ImageError(path_.string(), std::string("cannot seek: ") + std::strerror(errno));
     frames_read_ = 0;
+    cut_.clear();
 }
 
 // ---- Writer --------------------------------------------------------------------------------------

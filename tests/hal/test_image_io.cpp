@@ -331,7 +331,24 @@ TEST(Y4m, TruncatedAndBadStreams) {
         Y4mReader r(dir / "t.y4m");
         cv::Mat f;
         ASSERT_TRUE(r.read(f));
-        expect_image_error([&] { r.read(f); }, dir / "t.y4m", "truncated Y4M: frame 1");
+        EXPECT_EQ(f.at<std::uint8_t>(1, 3), '8');
+        EXPECT_FALSE(r.read(f));  // the cut frame ends the stream; the complete one was kept
+        EXPECT_EQ(r.cut(), "frame 1 is cut (4 of 8 bytes)");
+        EXPECT_EQ(r.frames_read(), 1u);
+        EXPECT_FALSE(r.read(f));
+        r.rewind();  // the complete frame reads again after a rewind
+        EXPECT_TRUE(r.cut().empty());
+        ASSERT_TRUE(r.read(f));
+        EXPECT_FALSE(r.read(f));
+        EXPECT_FALSE(r.cut().empty());
+    }
+    write_bytes(dir / "m.y4m", "YUV4MPEG2 W4 H2 Cmono\nFRAME\n12345678FRA");  // cut inside the marker
+    {
+        Y4mReader r(dir / "m.y4m");
+        cv::Mat f;
+        ASSERT_TRUE(r.read(f));
+        EXPECT_FALSE(r.read(f));
+        EXPECT_EQ(r.cut(), "frame 1 is cut (FRAME line has no newline)");
     }
     write_bytes(dir / "b.y4m", "YUV4MPEG2 W4 H2 Cmono\nFRAME\n12345678FRAMX\n12345678");
     {
@@ -344,7 +361,8 @@ TEST(Y4m, TruncatedAndBadStreams) {
     {
         Y4mReader r(dir / "c.y4m");
         cv::Mat f;
-        expect_image_error([&] { r.read(f); }, dir / "c.y4m", "truncated Y4M");
+        EXPECT_FALSE(r.read(f));
+        EXPECT_EQ(r.cut(), "frame 0 is cut (8 of 12 bytes)");
     }
     expect_image_error([&] { Y4mReader r(dir / "none.y4m"); }, dir / "none.y4m", "file not found");
     write_bytes(dir / "j.y4m", "\xFF\xD8\xFF\xE0 not y4m\n");

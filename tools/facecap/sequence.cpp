@@ -2,6 +2,7 @@
 #include "sequence.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <fstream>
 #include <map>
 #include <set>
@@ -80,6 +81,9 @@ Sequence Sequence::open(const fs::path& path, const FrameSelection& frames, cons
             it.y4m_index = i;
             all.push_back(it);
         }
+        if (!reader.cut().empty())
+            std::fprintf(stderr, "facecap: %s: %s; keeping the %zu complete frames before it\n", path.c_str(),
+                         reader.cut().c_str(), all.size());
     } else if (fs::is_directory(path)) {
         const bool split = fs::is_directory(path / "images");
         const fs::path img_dir = split ? path / "images" : path;

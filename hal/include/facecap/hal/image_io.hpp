@@ -105,9 +105,12 @@ class Y4mReader {
     Y4mReader& operator=(const Y4mReader&) = delete;
 
     const Y4mHeader& header() const { return header_; }
-    // Next frame's luma into `luma` (CV_8UC1, reused when it has the size). False at a clean end of
-    // stream; throws ImageError on a truncated frame or a bad FRAME line.
+    // Next frame's luma into `luma` (CV_8UC1, reused when it has the size). False at the end of the
+    // stream: a clean end, or a cut last frame (a recording stopped mid-frame), then cut() says so and the
+    // complete frames before it stay readable. Throws ImageError on a bad FRAME line.
     bool read(cv::Mat& luma);
+    // Empty, or what was cut ("frame 12 is cut (4 of 8 bytes)") once read() has met a cut frame.
+    const std::string& cut() const { return cut_; }
     // Back to the first frame (for looping).
     void rewind();
     // Frames read since the start or the last rewind.
@@ -121,6 +124,7 @@ class Y4mReader {
     std::int64_t first_frame_offset_ = 0;
     std::uint64_t frames_read_ = 0;
     std::vector<std::uint8_t> scratch_;
+    std::string cut_;
 };
 
 // Writes 8-bit luma frames as Y4M, either "mono" or "420jpeg" (chroma planes filled with neutral 128).
