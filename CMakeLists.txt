@@ -35,6 +35,7 @@ add_subdirectory(hal)
 add_subdirectory(board)
 add_subdirectory(firmware_app)
 add_subdirectory(tools)
+include(toolchain/cmake/FacecapManPages.cmake)
 
 if(FACECAP_BUILD_TESTS)
   enable_testing()

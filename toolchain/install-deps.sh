@@ -10,7 +10,7 @@ NATIVE=(
   libmodbus-dev libgpiod-dev libcamera-dev libturbojpeg0-dev libsystemd-dev zlib1g-dev
   g++-aarch64-linux-gnu qemu-user-static
   mbpoll python3-pymodbus python3-serial python3-serial-asyncio socat valgrind dpkg-dev file
-  libcpp-httplib-dev nlohmann-json3-dev chromium
+  libcpp-httplib-dev nlohmann-json3-dev chromium help2man man-db
 )
 ARM64=(
   libopencv-core-dev:arm64 libopencv-imgproc-dev:arm64

@@ -3,17 +3,23 @@ add_executable(facecap
   facecap/main.cpp
   facecap/sequence.cpp
   facecap/outputs.cpp
+  facecap/progress.cpp
   facecap/person_file.cpp
   facecap/cmd_adapt.cpp
   facecap/cmd_train.cpp
   facecap/cmd_markers.cpp
   facecap/cmd_track.cpp
   facecap/cmd_eval.cpp
+  facecap/cmd_plot.cpp
+  facecap/svg_plot.cpp
+  facecap/track_plot.cpp
   facecap/cmd_pick.cpp
   facecap/cmd_enrol.cpp
 )
-target_link_libraries(facecap PRIVATE facecap::tracker facecap::hal CLI11::CLI11)
-target_compile_definitions(facecap PRIVATE FACECAP_DEFAULT_DATA="${FACECAP_DATA}")
+# nlohmann-json (header only) writes the JSON outputs (eval) in every build, the cross build included.
+find_package(nlohmann_json 3 CONFIG REQUIRED)
+target_link_libraries(facecap PRIVATE facecap::tracker facecap::hal CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(facecap PRIVATE FACECAP_DEFAULT_DATA="${FACECAP_DATA}" FACECAP_VERSION="${PROJECT_VERSION}")
 facecap_warnings(facecap)
 
 # Build artefact (issue 10): the generic multi-person model <build>/models/generic_imm.fcm, trained by this
@@ -52,7 +58,6 @@ endif()
 # them the rest of the tool builds and the command is absent.
 if(NOT CMAKE_CROSSCOMPILING)
   pkg_check_modules(CPPHTTPLIB QUIET IMPORTED_TARGET cpp-httplib)
-  find_package(nlohmann_json 3 CONFIG QUIET)
 endif()
 if(CPPHTTPLIB_FOUND AND nlohmann_json_FOUND)
   set(_studio_dir ${CMAKE_CURRENT_SOURCE_DIR}/facecap/studio)
@@ -66,7 +71,7 @@ if(CPPHTTPLIB_FOUND AND nlohmann_json_FOUND)
     COMMENT "Embedding the studio page")
   target_sources(facecap PRIVATE facecap/cmd_studio.cpp facecap/studio_session.cpp
                                  ${CMAKE_CURRENT_BINARY_DIR}/studio_assets.cpp)
-  target_link_libraries(facecap PRIVATE PkgConfig::CPPHTTPLIB nlohmann_json::nlohmann_json)
+  target_link_libraries(facecap PRIVATE PkgConfig::CPPHTTPLIB)
   target_compile_definitions(facecap PRIVATE FACECAP_HAVE_STUDIO=1)
   set(FACECAP_HAVE_STUDIO ON PARENT_SCOPE)
   set(FACECAP_HAVE_STUDIO ON CACHE INTERNAL "facecap studio is built")

@@ -11,3 +11,19 @@ if(FACECAP_GENERIC_MODEL)
   set_tests_properties(tools.pick_enrol PROPERTIES LABELS "data" ENVIRONMENT "FACECAP_DATA=${FACECAP_DATA}"
                        SKIP_REGULAR_EXPRESSION "SKIPPED:" FAIL_REGULAR_EXPRESSION "FAIL:")
 endif()
+# Man pages (help2man) and bash completion of both programs (issue 21); needs the man targets built.
+if(FACECAP_HELP2MAN AND NOT CMAKE_CROSSCOMPILING)
+  add_test(NAME tools.man_completion
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_man_completion.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
+                   ${CMAKE_CURRENT_BINARY_DIR}/man_work)
+  set_tests_properties(tools.man_completion PROPERTIES LABELS "unit" FAIL_REGULAR_EXPRESSION "FAIL:")
+endif()
+# The picture test of the plots that tools.cli_end_to_end writes (eval --svg, plot --track): headless chromium.
+if(NOT CMAKE_CROSSCOMPILING)
+  set_tests_properties(tools.cli_end_to_end PROPERTIES FIXTURES_SETUP tools_cli_plots)
+  add_test(NAME tools.plot_picture
+           COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/plot_picture.test.mjs ${CMAKE_CURRENT_BINARY_DIR}/plot_work
+                   ${CMAKE_CURRENT_BINARY_DIR}/cli_work/plots/eval.svg ${CMAKE_CURRENT_BINARY_DIR}/cli_work/plots/plot.svg)
+  set_tests_properties(tools.plot_picture PROPERTIES LABELS "data" FIXTURES_REQUIRED tools_cli_plots
+                       SKIP_REGULAR_EXPRESSION "SKIPPED:" FAIL_REGULAR_EXPRESSION "FAIL:" TIMEOUT 300)
+endif()

@@ -68,11 +68,11 @@ PY
 ! grep -Eq "^frames_000(03|07|11)$" "$work/session_picks.txt" || fail "a flat frame was picked: $(cat "$work/session_picks.txt")"
 grep -q "3 blurred" "$work/session_pick.err" || fail "flat frames not counted as blurred: $(cat "$work/session_pick.err")"
 
-# Bad input: a clear message naming the path, exit code 2.
+# Bad input: a clear message naming the path, exit code 1 (a runtime error; docs/architecture.md "Exit codes").
 expect_error() {  # PATTERN COMMAND...
   local pat="$1"; shift
   set +e; "$@" > /dev/null 2> "$work/bad.err"; local rc=$?; set -e
-  [ $rc -eq 2 ] && grep -q "$pat" "$work/bad.err" || fail "expected exit 2 and '$pat', got $rc: $(cat "$work/bad.err")"
+  [ $rc -eq 1 ] && grep -q "$pat" "$work/bad.err" || fail "expected exit 1 and '$pat', got $rc: $(cat "$work/bad.err")"
 }
 mkdir -p "$work/empty_session"
 expect_error "empty_session: no training take" "$bin" pick --session "$work/empty_session" --count 5

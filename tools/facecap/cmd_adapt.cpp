@@ -12,6 +12,7 @@
 #include "facecap/tracker/error_measure.hpp"
 #include "facecap/tracker/gsa.hpp"
 #include "outputs.hpp"
+#include "progress.hpp"
 #include "person_file.hpp"
 #include "sequence.hpp"
 
@@ -64,12 +65,15 @@ int run(const Options& o) {
     std::vector<ft::Landmarks> lms;
     std::vector<cv::Mat> images;
     std::map<std::string, std::vector<std::size_t>> persons;
+    Progress reading("adapt: reading", "images", seq.items().size(), Progress::stderr_is_tty());
     for (const auto& it : seq.items()) {
         cv::Mat img = seq.load_image(it);
         lms.push_back(seq.load_landmarks(it, markup, img.size()));
         if (!o.no_overlays) images.push_back(img);
         persons[o.person == "one" ? std::string("all") : person_of(it.stem)].push_back(lms.size() - 1);
+        reading.step();
     }
+    reading.finish();
     std::fprintf(stderr, "adapt: %zu images, %zu person(s), AUs %s\n", lms.size(), persons.size(),
                  opt.aus.to_string(model).c_str());
 
@@ -94,6 +98,7 @@ int run(const Options& o) {
     std::FILE* report = open_for_write(fs::path(o.out) / "report.csv");
     std::fprintf(report, "image,person,error,energy_px2,rx,ry,rz,scale,tx,ty\n");
     std::vector<ft::FrameScore> scores;
+    Progress writing("adapt: writing", "images", lms.size(), Progress::stderr_is_tty());
     for (std::size_t i = 0; i < lms.size(); ++i) {
         const auto& it = seq.items()[i];
         const ft::PersonShape& shape = person_file.persons[person_of_image[i]];
@@ -106,7 +111,11 @@ int run(const Options& o) {
         std::fprintf(report, "%s,%s,%.5f,%.1f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", it.stem.c_str(), person_of_image[i].c_str(),
                      scores.back().error, fits[i].energy, p.rx, p.ry, p.rz, p.scale, p.tx, p.ty);
         if (!o.no_overlays) draw_overlay(fs::path(o.out) / "overlays" / (it.stem + ".jpg"), images[i], model, v, lms[i]);
+        csv.flush();
+        std::fflush(report);
+        writing.step();
     }
+    writing.finish();
     std::fclose(report);
     const ft::ErrorSummary sum = ft::summarize(scores);
     std::printf("adapt: %d images, fit error mean %.4f median %.4f p90 %.4f max %.4f (points.yaml measure)\n", sum.frames,

@@ -11,6 +11,7 @@
 #include "facecap/tracker/gsa.hpp"
 #include "outputs.hpp"
 #include "person_file.hpp"
+#include "progress.hpp"
 #include "sequence.hpp"
 
 namespace facecap::tools {
@@ -25,13 +26,6 @@ struct Options {
     double max_relative = 60;
 };
 
-std::string now_utc() {
-    const std::time_t t = std::time(nullptr);
-    char buf[32];
-    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&t));
-    return buf;
-}
-
 int run(const Options& o) {
     const auto t0 = std::chrono::steady_clock::now();
     const ft::ModelBundle generic = ft::load_bundle(o.generic);
@@ -39,6 +33,7 @@ int run(const Options& o) {
         Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames),
                        o.list.empty() ? std::nullopt : std::optional<fs::path>(o.list));
     std::vector<ft::EnrolFrame> frames;
+    Progress reading("enrol: reading", "frames", seq.items().size(), Progress::stderr_is_tty());
     for (const auto& item : seq.items()) {
         try {
             frames.push_back({item.stem, seq.load_image(item)});
@@ -46,7 +41,9 @@ int run(const Options& o) {
             std::fprintf(stderr, "enrol: %s: %s: frame not fitted (unreadable)\n", item.stem.c_str(),
                          e.what());
         }
+        reading.step();
     }
+    reading.finish();
     if (frames.empty()) throw std::runtime_error(o.sequence + ": no readable frame in the selection");
 
     ft::EnrolOptions opt;
@@ -56,7 +53,7 @@ int run(const Options& o) {
     opt.first.kind = o.kind == "fixed" ? ft::TrackerKind::Fixed : ft::TrackerKind::Float;
     opt.bundle.name =
         o.name.empty() ? (o.model.empty() ? "actor" : fs::path(o.model).stem().string()) : o.name;
-    opt.bundle.created = now_utc();
+    opt.bundle.created = creation_date();
     opt.progress = [](const std::string& line) { std::fprintf(stderr, "enrol: %s\n", line.c_str()); };
     const ft::EnrolResult res = ft::enrol(generic, frames, opt);
 

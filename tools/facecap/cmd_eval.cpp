@@ -1,14 +1,18 @@
 // `facecap eval`: scores a tracking output against the ground truth (points.yaml measure); JSON and SVG plots.
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <map>
 #include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "commands.hpp"
 #include "facecap/tracker/error_measure.hpp"
 #include "facecap/tracker/smoothing.hpp"
 #include "outputs.hpp"
 #include "sequence.hpp"
+#include "track_plot.hpp"
 
 namespace facecap::tools {
 namespace fs = std::filesystem;
@@ -18,6 +22,7 @@ namespace {
 
 struct Options {
     std::string sequence, track, json, svg, frames, list, markup;
+    double fps = 25;
 };
 
 std::vector<std::string> split(const std::string& line) {
@@ -64,24 +69,53 @@ std::map<std::string, Eigen::Matrix2Xd> read_vertices(const fs::path& path) {
     return out;
 }
 
-void svg_plot(std::FILE* f, double x0, double y0, double w, double h, const std::string& title,
-              const std::vector<std::vector<double>>& series, const std::vector<const char*>& colours) {
-    double lo = 1e300, hi = -1e300;
-    std::size_t n = 0;
-    for (const auto& s : series) {
-        n = std::max(n, s.size());
-        for (double v : s) lo = std::min(lo, v), hi = std::max(hi, v);
+// The summary, the stems without a fit and the per-frame error (null for a frame without one).
+void write_json(const std::string& path, const ft::ErrorSummary& s, const std::vector<std::string>& stems,
+                const std::vector<ft::FrameScore>& scores, const std::vector<std::string>& missing) {
+    nlohmann::ordered_json j = {{"frames", s.frames}, {"missing", s.missing}, {"mean", s.mean},
+                                {"median", s.median}, {"p90", s.p90},         {"max", s.max},
+                                {"over05", s.over05}, {"over08", s.over08},   {"over10", s.over10},
+                                {"missing_frames", missing}};
+    nlohmann::ordered_json per_frame = nlohmann::ordered_json::object();
+    for (std::size_t i = 0; i < scores.size(); ++i)
+        per_frame[stems[i]] = scores[i].fitted ? nlohmann::ordered_json(scores[i].error) : nlohmann::ordered_json();
+    j["per_frame"] = std::move(per_frame);
+    const std::string text = j.dump(2) + "\n";
+    std::FILE* f = open_for_write(path);
+    const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+    if (std::fclose(f) != 0 || !ok) throw std::runtime_error(path + ": write failed");
+}
+
+// Parameters before and after the offline moving average (thesis figures 5.2-5.4), residual, state, view and
+// the error with the points.yaml thresholds, over time.
+void write_eval_svg(const Options& o, const std::vector<std::string>& stems, const std::vector<ft::FrameScore>& scores) {
+    const TrackTable t = read_track_table(fs::path(o.track) / "params.csv");
+    const std::size_t n = t.stems.size(), dims = t.names.size();
+    std::vector<Eigen::VectorXd> p(n, Eigen::VectorXd::Zero(static_cast<Eigen::Index>(dims)));
+    std::vector<bool> valid(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        valid[i] = std::isfinite(t.params[0][i]) && t.states[i] != "lost";
+        for (std::size_t k = 0; k < dims && std::isfinite(t.params[0][i]); ++k)
+            p[i][static_cast<Eigen::Index>(k)] = t.params[k][i];
     }
-    if (!(hi > lo)) hi = lo + 1;
-    std::fprintf(f, "<rect x='%g' y='%g' width='%g' height='%g' fill='none' stroke='#999'/>\n", x0, y0, w, h);
-    std::fprintf(f, "<text x='%g' y='%g' font-size='12'>%s  [%.4g, %.4g]</text>\n", x0 + 4, y0 + 13, title.c_str(), lo, hi);
-    for (std::size_t k = 0; k < series.size(); ++k) {
-        std::fprintf(f, "<polyline fill='none' stroke='%s' stroke-width='1' points='", colours[k % colours.size()]);
-        for (std::size_t i = 0; i < series[k].size(); ++i)
-            std::fprintf(f, "%.1f,%.1f ", x0 + w * static_cast<double>(i) / std::max<std::size_t>(n - 1, 1),
-                         y0 + h - h * (series[k][i] - lo) / (hi - lo));
-        std::fprintf(f, "'/>\n");
-    }
+    const auto sm = ft::smooth_offline(p, ft::default_spans(static_cast<int>(dims)), valid);
+    std::vector<std::vector<double>> smoothed(dims, std::vector<double>(n));
+    for (std::size_t i = 0; i < n; ++i)
+        for (std::size_t k = 0; k < dims; ++k)
+            smoothed[k][i] = valid[i] ? sm[i][static_cast<Eigen::Index>(k)] : std::nan("");
+    std::vector<PlotPanel> panels = track_panels(t, smoothed);
+    std::map<std::string, double> error_of;
+    for (std::size_t i = 0; i < stems.size(); ++i)
+        if (scores[i].fitted) error_of[stems[i]] = scores[i].error;
+    PlotPanel error{"error", "points.yaml measure, unit-less", {}, {{0.05, "0.05"}, {0.08, "0.08"}, {0.10, "0.10"}}, {}};
+    std::vector<double> e;
+    for (const auto& stem : t.stems) e.push_back(error_of.count(stem) ? error_of[stem] : std::nan(""));
+    error.series.push_back({"", "#06c", e});
+    panels.insert(panels.begin(), std::move(error));
+    PlotLayout layout;
+    layout.fps = o.fps;
+    layout.title = "facecap eval: " + fs::path(o.track).filename().string();
+    write_svg_plot(o.svg, layout, panels);
 }
 
 int run(const Options& o) {
@@ -104,55 +138,11 @@ int run(const Options& o) {
     }
     if (scores.empty()) throw std::runtime_error(o.sequence + ": no frame with ground truth in the selection");
     const ft::ErrorSummary s = ft::summarize(scores);
-    std::FILE* j = open_for_write(o.json);
-    std::fprintf(j, "{\n  \"frames\": %d,\n  \"missing\": %d,\n  \"mean\": %.6f,\n  \"median\": %.6f,\n  \"p90\": %.6f,\n"
-                    "  \"max\": %.6f,\n  \"over05\": %d,\n  \"over08\": %d,\n  \"over10\": %d,\n  \"missing_frames\": [",
-                 s.frames, s.missing, s.mean, s.median, s.p90, s.max, s.over05, s.over08, s.over10);
-    for (std::size_t i = 0; i < missing.size(); ++i) std::fprintf(j, "%s\"%s\"", i ? ", " : "", missing[i].c_str());
-    std::fprintf(j, "],\n  \"per_frame\": {");
-    for (std::size_t i = 0; i < scores.size(); ++i)
-        std::fprintf(j, "%s\"%s\": %s", i ? ", " : "", stems[i].c_str(),
-                     scores[i].fitted ? std::to_string(scores[i].error).c_str() : "null");
-    std::fprintf(j, "}\n}\n");
-    std::fclose(j);
+    write_json(o.json, s, stems, scores, missing);
     std::printf("eval: %d frames, %d missing, mean %.4f median %.4f p90 %.4f max %.4f, over 0.05/0.08/0.10: %d/%d/%d\n", s.frames,
                 s.missing, s.mean, s.median, s.p90, s.max, s.over05, s.over08, s.over10);
 
-    if (!o.svg.empty()) {
-        // Parameters before and after the offline moving average (thesis figures 5.2-5.4), and the error.
-        std::ifstream pf(fs::path(o.track) / "params.csv");
-        std::string line;
-        std::getline(pf, line);
-        const auto header = split(line);
-        std::vector<Eigen::VectorXd> p;
-        std::vector<bool> valid;
-        const int first = 3, last = static_cast<int>(header.size()) - 2;  // rx .. last AU
-        while (std::getline(pf, line)) {
-            const auto f = split(line);
-            Eigen::VectorXd v = Eigen::VectorXd::Zero(last - first);
-            const bool ok = f.size() == header.size() && !f[3].empty();
-            if (ok)
-                for (int k = first; k < last; ++k) v[k - first] = std::stod(f[static_cast<std::size_t>(k)]);
-            p.push_back(v);
-            valid.push_back(ok && f[1] != "lost");
-        }
-        const auto sm = ft::smooth_offline(p, ft::default_spans(last - first), valid);
-        const int plots = last - first + 1;
-        std::FILE* g = open_for_write(o.svg);
-        std::fprintf(g, "<svg xmlns='http://www.w3.org/2000/svg' width='900' height='%d' font-family='sans-serif'>\n",
-                     plots * 110 + 10);
-        for (int k = 0; k < last - first; ++k) {
-            std::vector<double> raw, smooth;
-            for (std::size_t i = 0; i < p.size(); ++i) raw.push_back(p[i][k]), smooth.push_back(sm[i][k]);
-            svg_plot(g, 10, 10 + 110.0 * k, 880, 100, header[static_cast<std::size_t>(first + k)] + " (grey: tracked, red: moving average)",
-                     {raw, smooth}, {"#aaa", "#c00"});
-        }
-        std::vector<double> err;
-        for (const auto& sc : scores) err.push_back(sc.fitted ? sc.error : 0.0);
-        svg_plot(g, 10, 10 + 110.0 * (plots - 1), 880, 100, "error (points.yaml measure)", {err}, {"#06c"});
-        std::fprintf(g, "</svg>\n");
-        std::fclose(g);
-    }
+    if (!o.svg.empty()) write_eval_svg(o, stems, scores);
     return s.missing == 0 ? 0 : 1;
 }
 
@@ -164,7 +154,8 @@ void register_eval(CLI::App& app, std::function<int()>& action) {
     c->add_option("--sequence", o->sequence, "DIR with images/ and points/ (the ground truth)")->required();
     c->add_option("--track", o->track, "folder written by `facecap track`")->required();
     c->add_option("--json", o->json, "JSON summary to write")->required();
-    c->add_option("--svg", o->svg, "SVG plots of the parameters and the error");
+    c->add_option("--svg", o->svg, "SVG plots of the error, the parameters, residual, state and view over time");
+    c->add_option("--fps", o->fps, "frame rate of the time axis (default 25, the Talking Face's)")->check(CLI::PositiveNumber);
     c->add_option("--frames", o->frames, "START:STOP:STEP");
     c->add_option("--list", o->list, "file of stems");
     c->add_option("--markup", o->markup, "markup of the ground truth files");

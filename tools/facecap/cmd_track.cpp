@@ -1,6 +1,7 @@
 // `facecap track`: runs the tracker over a recorded sequence; writes vertices.csv, params.csv and GSA files.
 #include <chrono>
 #include <cstdio>
+#include <optional>
 
 #include "commands.hpp"
 #include "facecap/hal/image_io.hpp"
@@ -10,6 +11,7 @@
 #include "facecap/tracker/smoothing.hpp"
 #include "facecap/tracker/tracker.hpp"
 #include "outputs.hpp"
+#include "progress.hpp"
 #include "sequence.hpp"
 
 namespace facecap::tools {
@@ -60,6 +62,62 @@ ft::FaceParams initial_params(const Options& o, const ft::ModelBundle& b, const 
     throw std::invalid_argument("--init must be gsa:FILE, landmarks or auto");
 }
 
+// vertices.csv, params.csv and the GSA files, a row at a time and flushed, so an interrupted run keeps its rows.
+class TrackOutputs {
+public:
+    TrackOutputs(const Options& o, const ft::ModelBundle& b, const std::optional<ft::PinholeCamera>& camera)
+        : o_(o), b_(b), shaped_(b.model, b.base(), b.selection),
+          vcsv_(fs::path(o.out) / "vertices.csv", b.model.vertex_count()),
+          pc_(open_for_write(fs::path(o.out) / "params.csv")) {
+        if (camera) shaped_.set_camera(*camera);  // vertices as the tracker projects them
+        std::fprintf(pc_, "image,state,view,rx,ry,rz,scale,tx,ty");
+        for (int i : b.selection.indices())
+            std::fprintf(pc_, ",%s", b.model.animation_units[static_cast<std::size_t>(i)].key.c_str());
+        std::fprintf(pc_, ",residual,iterations\n");
+        std::fflush(pc_);
+    }
+    ~TrackOutputs() { std::fclose(pc_); }
+    TrackOutputs(const TrackOutputs&) = delete;
+    TrackOutputs& operator=(const TrackOutputs&) = delete;
+
+    // A frame; `p` is its (possibly smoothed) parameter vector when fitted.
+    void write(const Row& r, const Eigen::VectorXd& p) {
+        if (!r.fitted) {
+            vcsv_.row(r.stem, nullptr);
+            std::fprintf(pc_, "%s,error,,,,,,,", r.stem.c_str());
+            for (int k = 0; k < b_.selection.size(); ++k) std::fputc(',', pc_);
+            std::fprintf(pc_, ",,\n");
+        } else {
+            const ft::FaceParams fp = ft::FaceParams::from_vector(p);
+            const Eigen::Matrix2Xd v = shaped_.project(fp);
+            vcsv_.row(r.stem, &v);
+            std::fprintf(pc_, "%s,%s,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f", r.stem.c_str(), ft::to_string(r.result.state),
+                         r.result.view, fp.pose.rx, fp.pose.ry, fp.pose.rz, fp.pose.scale, fp.pose.tx, fp.pose.ty);
+            for (double a : fp.alpha) std::fprintf(pc_, ",%.6f", a);
+            std::fprintf(pc_, ",%.9g,%d\n", r.result.residual, r.result.iterations);
+            if (o_.gsa)
+                ft::write_gsa(fs::path(o_.out) / "gsa" / (r.stem + ".gsa"),
+                              ft::to_gsa(b_.model, fp.pose, b_.shape.sigma,
+                                         ft::expand_alpha(b_.model, b_.selection, fp.alpha)));
+        }
+        vcsv_.flush();
+        if (std::fflush(pc_) != 0) throw std::runtime_error(o_.out + "/params.csv: write failed (disk full?)");
+    }
+
+private:
+    const Options& o_;
+    const ft::ModelBundle& b_;
+    ft::ShapedModel shaped_;
+    VerticesCsv vcsv_;
+    std::FILE* pc_;
+};
+
+Eigen::VectorXd row_vector(const Row& r, int dims) {
+    return r.fitted ? r.result.params.to_vector() : Eigen::VectorXd::Zero(dims);
+}
+
+bool row_valid(const Row& r) { return r.fitted && r.result.state != ft::TrackState::Lost; }
+
 int run(const Options& o) {
     const ft::ModelBundle b = ft::load_bundle(o.model);
     const Sequence seq = Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames),
@@ -73,10 +131,17 @@ int run(const Options& o) {
     fs::create_directories(o.out);
     if (o.gsa) fs::create_directories(fs::path(o.out) / "gsa");
 
-    std::vector<Row> rows;
+    // Rows are written as they are tracked, except with --smooth offline (a centred average needs them all).
+    const int dims = ft::FaceParams::kPoseDims + b.selection.size();
+    const bool offline = o.smooth == "offline";
+    std::optional<ft::LiveSmoother> live;
+    if (o.smooth == "live") live.emplace(ft::default_spans(dims));
+    TrackOutputs out(o, b, config.camera);
+    std::vector<Row> rows;  // kept for --smooth offline only
     bool started = false;
     double track_seconds = 0;
-    int tracked = 0;
+    int tracked = 0, skipped = 0;
+    Progress progress("track", "frames", seq.items().size(), Progress::stderr_is_tty());
     for (const auto& item : seq.items()) {
         Row row;
         row.stem = item.stem;
@@ -84,68 +149,37 @@ int run(const Options& o) {
         try {
             frame = seq.load_image(item);
         } catch (const hal::ImageError& e) {
-            std::fprintf(stderr, "track: %s: %s: frame skipped\n", item.stem.c_str(), e.what());
-            rows.push_back(row);
-            continue;
+            std::fprintf(stderr, "%strack: %s: %s: frame skipped\n", progress.tty() ? "\n" : "", item.stem.c_str(),
+                         e.what());
+            ++skipped;
         }
-        if (!started) {
-            tracker->reset(initial_params(o, b, seq, *tracker, frame));
-            started = true;
+        if (!frame.empty()) {
+            if (!started) {
+                tracker->reset(initial_params(o, b, seq, *tracker, frame));
+                started = true;
+            }
+            const auto t0 = std::chrono::steady_clock::now();
+            row.result = tracker->track(frame);
+            track_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            ++tracked;
+            row.fitted = true;
         }
-        const auto t0 = std::chrono::steady_clock::now();
-        row.result = tracker->track(frame);
-        track_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        ++tracked;
-        row.fitted = true;
-        rows.push_back(row);
+        Eigen::VectorXd p = row_vector(row, dims);
+        if (live && row_valid(row)) p = live->push(p);
+        if (offline) rows.push_back(row);
+        else out.write(row, p);
+        progress.step();
     }
-
-    // Post-processing.
-    const int dims = ft::FaceParams::kPoseDims + b.selection.size();
-    std::vector<Eigen::VectorXd> p;
-    std::vector<bool> valid;
-    for (const auto& r : rows) {
-        p.push_back(r.fitted ? r.result.params.to_vector() : Eigen::VectorXd::Zero(dims));
-        valid.push_back(r.fitted && r.result.state != ft::TrackState::Lost);
-    }
-    if (o.smooth == "offline") {
+    progress.finish();
+    if (offline) {
+        std::vector<Eigen::VectorXd> p;
+        std::vector<bool> valid;
+        for (const auto& r : rows) p.push_back(row_vector(r, dims)), valid.push_back(row_valid(r));
         p = ft::smooth_offline(p, ft::default_spans(dims), valid);
-    } else if (o.smooth == "live") {
-        ft::LiveSmoother ls(ft::default_spans(dims));
-        for (std::size_t i = 0; i < p.size(); ++i)
-            if (valid[i]) p[i] = ls.push(p[i]);
+        for (std::size_t i = 0; i < rows.size(); ++i) out.write(rows[i], p[i]);
     }
-
-    ft::ShapedModel shaped(b.model, b.base(), b.selection);
-    if (config.camera) shaped.set_camera(*config.camera);  // vertices as the tracker projects them
-    VerticesCsv vcsv(fs::path(o.out) / "vertices.csv", b.model.vertex_count());
-    std::FILE* pc = open_for_write(fs::path(o.out) / "params.csv");
-    std::fprintf(pc, "image,state,view,rx,ry,rz,scale,tx,ty");
-    for (int i : b.selection.indices()) std::fprintf(pc, ",%s", b.model.animation_units[static_cast<std::size_t>(i)].key.c_str());
-    std::fprintf(pc, ",residual,iterations\n");
-    for (std::size_t i = 0; i < rows.size(); ++i) {
-        const Row& r = rows[i];
-        if (!r.fitted) {
-            vcsv.row(r.stem, nullptr);
-            std::fprintf(pc, "%s,error,,,,,,,", r.stem.c_str());
-            for (int k = 0; k < b.selection.size(); ++k) std::fputc(',', pc);
-            std::fprintf(pc, ",,\n");
-            continue;
-        }
-        const ft::FaceParams fp = ft::FaceParams::from_vector(p[i]);
-        const Eigen::Matrix2Xd v = shaped.project(fp);
-        vcsv.row(r.stem, &v);
-        std::fprintf(pc, "%s,%s,%d,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f", r.stem.c_str(), ft::to_string(r.result.state), r.result.view,
-                     fp.pose.rx, fp.pose.ry, fp.pose.rz, fp.pose.scale, fp.pose.tx, fp.pose.ty);
-        for (double a : fp.alpha) std::fprintf(pc, ",%.6f", a);
-        std::fprintf(pc, ",%.9g,%d\n", r.result.residual, r.result.iterations);
-        if (o.gsa)
-            ft::write_gsa(fs::path(o.out) / "gsa" / (r.stem + ".gsa"),
-                          ft::to_gsa(b.model, fp.pose, b.shape.sigma, ft::expand_alpha(b.model, b.selection, fp.alpha)));
-    }
-    std::fclose(pc);
-    std::printf("track: %d frames (%zu skipped), %s tracker, %.1f frames/s (%.3f ms per frame, tracking only)\n", tracked,
-                rows.size() - static_cast<std::size_t>(tracked), ft::to_string(kind), tracked / std::max(track_seconds, 1e-9),
+    std::printf("track: %d frames (%d skipped), %s tracker, %.1f frames/s (%.3f ms per frame, tracking only)\n", tracked,
+                skipped, ft::to_string(kind), tracked / std::max(track_seconds, 1e-9),
                 1000 * track_seconds / std::max(tracked, 1));
     return 0;
 }

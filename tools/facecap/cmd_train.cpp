@@ -1,7 +1,6 @@
 // `facecap train`: texture models and update matrices per view from adapted training images -> model bundle.
 #include <chrono>
 #include <cstdio>
-#include <ctime>
 #include <fstream>
 #include <sstream>
 
@@ -9,7 +8,9 @@
 #include "facecap/tracker/bundle.hpp"
 #include "facecap/tracker/gsa.hpp"
 #include "facecap/tracker/training.hpp"
+#include "outputs.hpp"
 #include "person_file.hpp"
+#include "progress.hpp"
 #include "sequence.hpp"
 
 namespace facecap::tools {
@@ -35,14 +36,6 @@ std::vector<double> parse_views(const std::string& s) {
     return v;
 }
 
-std::string utc_date(fs::file_time_type t) {
-    const auto sys = std::chrono::time_point_cast<std::chrono::system_clock::duration>(std::chrono::file_clock::to_sys(t));
-    const std::time_t tt = std::chrono::system_clock::to_time_t(sys);
-    char buf[32];
-    std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", std::gmtime(&tt));
-    return buf;
-}
-
 int run(const Options& o) {
     const auto t0 = std::chrono::steady_clock::now();
     std::string wfm_text;
@@ -60,11 +53,10 @@ int run(const Options& o) {
     const Sequence seq = Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames),
                                         o.list.empty() ? std::nullopt : std::optional<fs::path>(o.list));
     std::vector<ft::TrainingSample> samples;
-    fs::file_time_type newest{};
+    Progress reading("train: reading", "images", seq.items().size(), Progress::stderr_is_tty());
     for (const auto& it : seq.items()) {
         const fs::path gsa_path = fs::path(o.fits) / (it.stem + ".gsa");
         const ft::Gsa gsa = ft::read_gsa(gsa_path);
-        newest = std::max(newest, fs::last_write_time(gsa_path));
         ft::Pose pose;
         std::vector<double> sigma, alpha_full;
         ft::from_gsa(model, gsa, gsa_path.string(), pose, sigma, alpha_full);
@@ -79,7 +71,9 @@ int run(const Options& o) {
         s.params.pose = pose;
         s.params.alpha = ft::select_alpha(selection, alpha_full);
         samples.push_back(std::move(s));
+        reading.step();
     }
+    reading.finish();
     // One person: its shape. Several (a generic model): the mean shape.
     ft::PersonShape shape;
     shape.sigma.assign(model.shape_units.size(), 0.0);
@@ -92,7 +86,7 @@ int run(const Options& o) {
 
     ft::BundleOptions bopt;
     bopt.name = o.name.empty() ? fs::path(o.out).stem().string() : o.name;
-    bopt.created = utc_date(newest);
+    bopt.created = creation_date();
     bopt.views = parse_views(o.views);
     bopt.face.component_sensitive = o.components;
     bopt.face.fill_eye_openings = o.fill_eyes;

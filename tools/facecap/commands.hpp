@@ -15,6 +15,7 @@ void register_train(CLI::App& app, std::function<int()>& action);
 void register_markers(CLI::App& app, std::function<int()>& action);
 void register_track(CLI::App& app, std::function<int()>& action);
 void register_eval(CLI::App& app, std::function<int()>& action);
+void register_plot(CLI::App& app, std::function<int()>& action);
 // Only when built with cpp-httplib (FACECAP_HAVE_STUDIO).
 void register_studio(CLI::App& app, std::function<int()>& action);
 void register_pick(CLI::App& app, std::function<int()>& action);

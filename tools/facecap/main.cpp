@@ -6,6 +6,7 @@
 #include <opencv2/core.hpp>
 
 #include "commands.hpp"
+#include "facecap/hal/exit_code.hpp"
 #include "facecap/hal/image_io.hpp"
 #include "facecap/tracker/candide_model.hpp"
 #include "facecap/tracker/error.hpp"
@@ -55,6 +56,7 @@ int main(int argc, char** argv) {
     namespace t = facecap::tools;
     CLI::App app{"facecap: CANDIDE-3 facial tracking tools"};
     app.require_subcommand(1);
+    app.set_version_flag("--version", "facecap " FACECAP_VERSION);
     std::function<int()> action;
     t::register_model(app, action);
     t::register_adapt(app, action);
@@ -62,12 +64,17 @@ int main(int argc, char** argv) {
     t::register_markers(app, action);
     t::register_track(app, action);
     t::register_eval(app, action);
+    t::register_plot(app, action);
 #ifdef FACECAP_HAVE_STUDIO
     t::register_studio(app, action);
 #endif
     t::register_pick(app, action);
     t::register_enrol(app, action);
-    CLI11_PARSE(app, argc, argv);
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {  // help and --version are "errors" with code 0
+        return app.exit(e) == 0 ? facecap::kExitOk : facecap::kExitUsage;
+    }
     try {
         return action ? action() : 0;
     } catch (const facecap::tracker::InputError& e) {
@@ -79,5 +86,5 @@ int main(int argc, char** argv) {
     } catch (const std::exception& e) {
         std::cerr << "facecap: " << e.what() << "\n";
     }
-    return 2;
+    return facecap::kExitFailure;
 }

@@ -1,0 +1,38 @@
+# Man pages (help2man over each program's --help and --version, with the exit codes of tools/man/) and the bash
+# completion, installed with the programs (docs/daemon.md, "Packaging"). In a cross build help2man runs the
+# target's program under the emulator. Without help2man (toolchain/install-deps.sh installs it) the pages are
+# not built and the package carries none.
+find_program(FACECAP_HELP2MAN help2man)
+set(_man_dir ${CMAKE_BINARY_DIR}/man)
+set(_man_include ${CMAKE_SOURCE_DIR}/tools/man/exit-status.h2m)
+
+function(facecap_man_page target description)
+  set(_page ${_man_dir}/${target}.1)
+  set(_run ${_man_dir}/run-${target})
+  list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " _emulator)
+  file(GENERATE OUTPUT ${_run} CONTENT "#!/bin/sh\nexec ${_emulator} $<TARGET_FILE:${target}> \"$@\"\n"
+       FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+  add_custom_command(
+    OUTPUT ${_page}
+    COMMAND ${FACECAP_HELP2MAN} --no-info --no-discard-stderr
+            --name=${description} --include=${_man_include} --output=${_page} ${_run}
+    DEPENDS ${target} ${_man_include}
+    COMMENT "Man page ${target}.1 (help2man)"
+    VERBATIM)
+  add_custom_target(man_${target} ALL DEPENDS ${_page})
+  install(FILES ${_page} DESTINATION share/man/man1)
+endfunction()
+
+if(FACECAP_HELP2MAN)
+  file(MAKE_DIRECTORY ${_man_dir})
+  facecap_man_page(facecap "CANDIDE-3 facial tracking host tools (adapt, train, track, eval, pick, enrol, studio)")
+  facecap_man_page(facecapd "marker-less facial capture unit daemon")
+else()
+  message(STATUS "facecap: no help2man, the man pages are not built")
+endif()
+
+# One completion script for both programs, installed under each name (bash-completion loads by command name).
+foreach(_prog facecap facecapd)
+  install(FILES ${CMAKE_SOURCE_DIR}/tools/completion/facecap.bash DESTINATION share/bash-completion/completions
+          RENAME ${_prog})
+endforeach()
