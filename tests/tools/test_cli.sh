@@ -26,7 +26,7 @@ cmp -s "$work/a.fcm" "$work/b.fcm" || fail "training is not deterministic"
 created() { grep -a -o '20[0-9][0-9]-[01][0-9]-[0-3][0-9]T[0-9:]*Z' "$1" | head -1; }
 [ "$(created "$work/a.fcm")" = 2025-12-17T19:33:20Z ] || fail "created with SOURCE_DATE_EPOCH: $(created "$work/a.fcm")"
 day=$(date -u +%F)
-"$bin" train --sequence "$data/talking_face" --fits "$work/fit" --frames 0:500:50 --name tf --out "$work/c.fcm" > /dev/null 2>&1
+env -u SOURCE_DATE_EPOCH "$bin" train --sequence "$data/talking_face" --fits "$work/fit" --frames 0:500:50 --name tf --out "$work/c.fcm" > /dev/null 2>&1
 case "$(created "$work/c.fcm")" in "$day"T*|"$(date -u +%F)"T*) ;; *) fail "created without SOURCE_DATE_EPOCH: '$(created "$work/c.fcm")', today $day";; esac
 set +e
 SOURCE_DATE_EPOCH=yesterday "$bin" train --sequence "$data/talking_face" --fits "$work/fit" --frames 0:500:50 --out "$work/d.fcm" > /dev/null 2> "$work/sde.err"
