@@ -20,13 +20,12 @@ function(facecap_man_page target description)
     COMMENT "Man page ${target}.1 (help2man)"
     VERBATIM)
   add_custom_target(man_${target} ALL DEPENDS ${_page})
-  install(FILES ${_page} DESTINATION share/man/man1)
+  install(FILES ${_page} DESTINATION share/man/man1 COMPONENT man)
 endfunction()
 
 if(FACECAP_HELP2MAN)
   file(MAKE_DIRECTORY ${_man_dir})
   facecap_man_page(facecap "CANDIDE-3 facial tracking host tools (adapt, train, track, eval, pick, enrol, studio)")
-  facecap_man_page(facecapd "marker-less facial capture unit daemon")
 else()
   message(STATUS "facecap: no help2man, the man pages are not built")
 endif()
@@ -34,5 +33,5 @@ endif()
 # One completion script for both programs, installed under each name (bash-completion loads by command name).
 foreach(_prog facecap facecapd)
   install(FILES ${CMAKE_SOURCE_DIR}/tools/completion/facecap.bash DESTINATION share/bash-completion/completions
-          RENAME ${_prog})
+          RENAME ${_prog} COMPONENT man)
 endforeach()
