@@ -58,7 +58,7 @@ try {
       const img = new Image();
       img.src = 'data:image/png;base64,' + b64;
       await img.decode();
-      const c = document.createElement('canvas');
+      const c = document.createElementNS('http://www.w3.org/1999/xhtml', 'canvas');
       c.width = img.width; c.height = img.height;
       const g = c.getContext('2d');
       g.drawImage(img, 0, 0);
