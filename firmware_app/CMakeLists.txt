@@ -21,6 +21,7 @@ facecap_warnings(facecapd_core)
 
 add_executable(facecapd src/main.cpp)
 target_link_libraries(facecapd PRIVATE facecapd_core CLI11::CLI11)
+target_compile_definitions(facecapd PRIVATE FACECAP_VERSION="${PROJECT_VERSION}")
 facecap_warnings(facecapd)
 
 # ---- Installation and the Debian package (docs/daemon.md) ----

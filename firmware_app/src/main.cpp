@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "daemon.hpp"
+#include "facecap/hal/exit_code.hpp"
 
 int main(int argc, char** argv) {
     facecap::daemon::DaemonArgs args;
@@ -26,8 +27,12 @@ int main(int argc, char** argv) {
                    "frames waiting for the tracker before the oldest is dropped")
         ->default_val(16)
         ->check(CLI::Range(1, 1024));
-    app.set_version_flag("--version", "facecapd 0.1.0");
-    CLI11_PARSE(app, argc, argv);
+    app.set_version_flag("--version", "facecapd " FACECAP_VERSION);
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {  // help and --version are "errors" with code 0
+        return app.exit(e) == 0 ? facecap::kExitOk : facecap::kExitUsage;
+    }
 
     // SIGINT/SIGTERM are taken synchronously by the main loop (sigtimedwait): blocked here, before any
     // thread exists, so every thread inherits the mask. A peer closing a socket must not kill us.
@@ -42,6 +47,6 @@ int main(int argc, char** argv) {
         return facecap::daemon::run_daemon(args);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "facecapd: fatal: %s\n", e.what());
-        return 1;
+        return facecap::kExitFailure;
     }
 }

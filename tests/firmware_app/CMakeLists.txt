@@ -40,7 +40,7 @@ facecap_add_test(test_facecapd_pipeline
   LIBS facecapd_core
   LABELS "unit;qemu")
 facecap_add_test(test_facecapd_cli SOURCES test_facecapd_cli.cpp child_process.cpp LIBS facecap::hal LABELS "unit")
-target_compile_definitions(test_facecapd_cli PRIVATE FACECAP_FACECAPD="$<TARGET_FILE:facecapd>")
+target_compile_definitions(test_facecapd_cli PRIVATE FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_VERSION="${PROJECT_VERSION}")
 add_dependencies(test_facecapd_cli facecapd)
 # A model is trained once per build tree by the first test that needs it (about 2 s in release).
 facecap_add_test(test_facecapd_integration

@@ -41,10 +41,20 @@ test::CommandResult facecapd(const std::vector<std::string>& a) {
 
 }  // namespace
 
+// Exit codes (docs/architecture.md): 0 ok, 1 runtime error, 2 usage error.
 TEST(FacecapdCli, BoardFileIsRequired) {
     const auto r = facecapd({});
-    EXPECT_NE(r.exit_code, 0);
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.output.find("--board"), std::string::npos) << r.output;
+    EXPECT_EQ(facecapd({"--board"}).exit_code, 2);
+    EXPECT_EQ(facecapd({"--bogus"}).exit_code, 2);
+}
+
+TEST(FacecapdCli, VersionIsTheProjectVersion) {
+    const auto r = facecapd({"--version"});
+    EXPECT_EQ(r.exit_code, 0);
+    EXPECT_NE(r.output.find("facecapd " FACECAP_VERSION "\n"), std::string::npos) << r.output;
+    EXPECT_EQ(facecapd({"--help"}).exit_code, 0);
 }
 
 TEST(FacecapdCli, MissingBoardFileIsNamed) {
@@ -106,7 +116,7 @@ TEST(FacecapdCli, FlagsAreChecked) {
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.output.find("sessions.min_free_mib"), std::string::npos) << r.output;
     r = facecapd({"--board", b.path, "--frame-queue", "0"});
-    EXPECT_NE(r.exit_code, 0);
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.output.find("frame-queue"), std::string::npos) << r.output;
     // Virtual time only for the sim devices.
     r = facecapd({"--board", std::string(FACECAP_SOURCE_DIR) + "/board/boards/rpi4.yaml", "--virtual-time",
