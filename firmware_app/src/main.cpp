@@ -8,6 +8,7 @@
 
 #include "daemon.hpp"
 #include "facecap/hal/camera.hpp"
+#include "facecap/hal/exit_code.hpp"
 
 namespace {
 // `facecapd --list-cameras`: each camera's id, model and modes, libcamera's first, then V4L2 nodes.
@@ -25,7 +26,7 @@ int list_cameras() {
         }
     }
     if (n == 0) std::printf("No cameras available!\n");
-    return n == 0 ? 1 : 0;
+    return n == 0 ? facecap::kExitFailure : facecap::kExitOk;
 }
 }  // namespace
 
@@ -49,12 +50,16 @@ int main(int argc, char** argv) {
                    "frames waiting for the tracker before the oldest is dropped")
         ->default_val(16)
         ->check(CLI::Range(1, 1024));
-    app.set_version_flag("--version", "facecapd 0.1.0");
-    CLI11_PARSE(app, argc, argv);
+    app.set_version_flag("--version", "facecapd " FACECAP_VERSION);
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {  // help and --version are "errors" with code 0
+        return app.exit(e) == 0 ? facecap::kExitOk : facecap::kExitUsage;
+    }
     if (list) return list_cameras();
     if (args.board_file.empty()) {
         std::fprintf(stderr, "facecapd: --board is required (or --list-cameras)\n%s", app.help().c_str());
-        return 106;  // CLI11's RequiredError
+        return facecap::kExitUsage;
     }
 
     // SIGINT/SIGTERM are taken synchronously by the main loop (sigtimedwait): blocked here, before any
@@ -70,6 +75,6 @@ int main(int argc, char** argv) {
         return facecap::daemon::run_daemon(args);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "facecapd: fatal: %s\n", e.what());
-        return 1;
+        return facecap::kExitFailure;
     }
 }
