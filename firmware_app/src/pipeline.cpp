@@ -341,6 +341,17 @@ void Pipeline::open_take(std::shared_ptr<const TakeStart> take) {
         std::to_string(free / (1024 * 1024)) + " MiB)");
 }
 
+namespace {
+// A take ended by the recording thread itself (built member by member: GCC 12 at -O3 wrongly calls the
+// nested braced temporary's string maybe-uninitialized).
+TakeEnd ended_by(const char* reason, std::vector<TransportTally> transports) {
+    TakeEnd end;
+    end.marker.reason = reason;
+    end.transports = std::move(transports);
+    return end;
+}
+}  // namespace
+
 void Pipeline::close_take(const TakeEnd& take_end) {
     const SessionEnd& end = take_end.marker;
     if (!recorder_) {
@@ -443,7 +454,7 @@ void Pipeline::recording_loop() {
         }
         std::visit(Overloaded{
                        [&](std::shared_ptr<const TakeStart>& t) {
-                           if (recorder_) close_take(TakeEnd{{"a new take started", 0, 0}, t->transports});
+                           if (recorder_) close_take(ended_by("a new take started", t->transports));
                            open_take(std::move(t));
                        },
                        [&](TakeEnd& e) { close_take(e); },
@@ -451,7 +462,7 @@ void Pipeline::recording_loop() {
                    },
                    *item);
     }
-    if (recorder_) close_take(TakeEnd{{"facecapd stopped", 0, 0}, tally(senders_)});
+    if (recorder_) close_take(ended_by("facecapd stopped", tally(senders_)));
 }
 
 }  // namespace facecap::daemon
