@@ -111,3 +111,38 @@ TEST(Landmarks, EveryTruncationOfARealFileRefused) {
     for (std::size_t cut = 0; cut < close; cut += 3)
         EXPECT_THROW(ft::parse_pts(text.substr(0, cut), "cut.pts"), ft::InputError) << cut;
 }
+
+// Issue 22 defect 4: points far outside the image (100000 px, 1e300) or all coincident are refused with the
+// file and the point named, instead of an absurd or scale-0 fit.
+TEST(Landmarks, PointsOutsideTheImageOrCoincidentRefused) {
+    FACECAP_REQUIRE_DATA("talking_face/points/franck_00000.pts");
+    const ft::Landmarks real = ft::read_pts(data_dir() / "talking_face/points/franck_00000.pts");
+    EXPECT_NO_THROW(ft::check_landmarks(real, "f.pts", 720, 576));
+    auto refused = [](const ft::Landmarks& lm, const std::string& expect) {
+        try {
+            ft::check_landmarks(lm, "f.pts", 720, 576);
+            ADD_FAILURE() << "accepted, expected " << expect;
+        } catch (const ft::InputError& e) {
+            EXPECT_TRUE(std::regex_search(e.what(), std::regex(expect))) << e.what();
+        }
+    };
+    for (double v : {100000.0, 1e300, -1e300, -400.0, 1100.0}) {
+        ft::Landmarks lm = real;
+        lm.points[7].x() = v;
+        refused(lm, "^f\\.pts: point 7 \\(.*\\) lies far outside the 720x576 image");
+        lm = real;
+        lm.points[30].y() = v;
+        refused(lm, "^f\\.pts: point 30 .*far outside");
+    }
+    ft::Landmarks same = real;
+    for (auto& p : same.points) p = Eigen::Vector2d(300.0, 200.0);
+    refused(same, "^f\\.pts: the points are \\(nearly\\) coincident");
+    same.points[3].x() += 0.5;
+    refused(same, "coincident");
+    // Also through the parser: a file with a point at 1e300 parses (finite), the check refuses it.
+    std::string text = "version: 1\nn_points: 68\n{\n";
+    for (int i = 0; i < 68; ++i) text += i == 5 ? "1e300 10\n" : std::to_string(100 + i) + " " + std::to_string(50 + 2 * i) + "\n";
+    text += "}\n";
+    const ft::Landmarks parsed = ft::parse_pts(text, "p.pts");
+    EXPECT_THROW(ft::check_landmarks(parsed, "p.pts", 720, 576), ft::InputError);
+}

@@ -151,8 +151,10 @@ tracker::Landmarks Sequence::load_landmarks(const SequenceItem& item, std::optio
                                             const cv::Size& size) const {
     if (!item.landmarks) throw std::runtime_error(item.stem + ": no landmark file (.pts/.asf) next to the image");
     const std::string ext = lower(item.landmarks->extension().string());
-    if (ext == ".asf") return tracker::read_asf(*item.landmarks, size.width, size.height);
-    return tracker::read_pts(*item.landmarks, markup.value_or(tracker::Markup::Fgnet68));
+    tracker::Landmarks lm = ext == ".asf" ? tracker::read_asf(*item.landmarks, size.width, size.height)
+                                          : tracker::read_pts(*item.landmarks, markup.value_or(tracker::Markup::Fgnet68));
+    tracker::check_landmarks(lm, item.landmarks->string(), size.width, size.height);
+    return lm;
 }
 
 }  // namespace facecap::tools

@@ -1,6 +1,7 @@
 // Landmark file readers and the semantic point table (encoded from ../shared/eval/points.yaml).
 #include "facecap/tracker/landmarks.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -115,6 +116,26 @@ Landmarks parse_asf(std::string_view text, const std::string& source, int w, int
     internal::TextLine host = in.expect_line("the host image name");
     in.expect_fields(host, 1, "host image name");
     return lm;
+}
+
+void check_landmarks(const Landmarks& lm, const std::string& source, int w, int h) {
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (std::size_t i = 0; i < lm.points.size(); ++i) {
+        const Eigen::Vector2d& p = lm.points[i];
+        if (!(p.x() >= -0.5 * w && p.x() <= 1.5 * w && p.y() >= -0.5 * h && p.y() <= 1.5 * h)) {
+            char buf[160];
+            std::snprintf(buf, sizeof buf, "point %zu (%.6g, %.6g) lies far outside the %dx%d image", i, p.x(),
+                          p.y(), w, h);
+            throw InputError(source, 0, buf);
+        }
+        mean += p;
+    }
+    if (lm.points.empty()) throw InputError(source, 0, "has no points");
+    mean /= static_cast<double>(lm.points.size());
+    double spread = 0;
+    for (const auto& p : lm.points) spread += (p - mean).squaredNorm();
+    if (std::sqrt(spread / static_cast<double>(lm.points.size())) < 1.0)
+        throw InputError(source, 0, "the points are (nearly) coincident: no face size can be fitted");
 }
 
 Landmarks read_asf(const std::filesystem::path& path, int w, int h) {

@@ -29,6 +29,9 @@ void write_pts(const std::filesystem::path& path, const Landmarks& lm);
 // .asf (IMM): relative coordinates scaled by the image size (pixel = rel * size).
 Landmarks read_asf(const std::filesystem::path& path, int image_width, int image_height);
 Landmarks parse_asf(std::string_view text, const std::string& source, int image_width, int image_height);
+// The points must belong to an image of that size: each within half an image of its border, and spread
+// (RMS distance from their centroid at least 1 px, so a fit has a scale). Throws InputError naming the point.
+void check_landmarks(const Landmarks& lm, const std::string& source, int image_width, int image_height);
 
 // One semantic point of ../shared/eval/points.yaml: its index in each markup (-1 = none) and its
 // CANDIDE-3 vertex, or the mean of several vertices (pupils: the iris box corners).
