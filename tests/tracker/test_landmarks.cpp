@@ -6,6 +6,7 @@
 #include "facecap/tracker/error.hpp"
 #include "facecap/tracker/error_measure.hpp"
 #include "facecap/tracker/landmarks.hpp"
+#include "facecap/tracker/landmark_check.hpp"
 #include "test_data.hpp"
 
 namespace ft = facecap::tracker;

@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "facecap/hal/image_io.hpp"
+#include "facecap/tracker/landmark_check.hpp"
 
 namespace facecap::tools {
 namespace fs = std::filesystem;

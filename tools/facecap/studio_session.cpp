@@ -19,6 +19,7 @@
 #include "facecap/tracker/error.hpp"
 #include "facecap/tracker/gsa.hpp"
 #include "facecap/tracker/landmarks.hpp"
+#include "facecap/tracker/landmark_check.hpp"
 #include "facecap/tracker/training.hpp"
 #include "outputs.hpp"
 

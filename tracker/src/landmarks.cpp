@@ -8,6 +8,7 @@
 
 #include "facecap/tracker/error.hpp"
 #include "facecap/tracker/internal/line_reader.hpp"
+#include "facecap/tracker/landmark_check.hpp"
 
 namespace facecap::tracker {
 namespace {
