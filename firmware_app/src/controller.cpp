@@ -4,6 +4,7 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "facecap/session/internal/yaml_lite.hpp"
 #include "facecap/session/recorder.hpp"
 #include "facecap/session/session_id.hpp"
 
@@ -156,11 +157,35 @@ void Controller::stop_complete(const std::string& session_id) {
     handle_locked(SessionEvent::StopComplete, session_id.empty() ? "recorder" : "recorder " + session_id);
 }
 
+namespace {
+// scene="..." take="..." actor="..." with the client's text escaped (no raw newline, ESC or bad UTF-8).
+std::string quoted_take(const session::TakeMetadata& t) {
+    using session::internal::quote_string;
+    return "scene=" + quote_string(t.scene) + " take=" + quote_string(t.take) + " actor=" + quote_string(t.actor);
+}
+}  // namespace
+
+std::string printable_log_line(std::string_view line) {
+    std::string out;
+    out.reserve(line.size());
+    for (const char ch : line) {
+        const auto c = static_cast<unsigned char>(ch);
+        if (c < 0x20 || c == 0x7f) {
+            static const char hex[] = "0123456789abcdef";
+            out += "\\x";
+            out += hex[c >> 4];
+            out += hex[c & 15];
+        } else {
+            out += ch;
+        }
+    }
+    return out;
+}
+
 void Controller::set_take(const session::TakeMetadata& take, std::string_view origin) {
     std::lock_guard lock(mu_);
     machine_.set_take_metadata(take);
-    log("take metadata for the next take from " + std::string(origin) + ": scene=\"" + take.scene +
-        "\" take=\"" + take.take + "\" actor=\"" + take.actor + "\"");
+    log("take metadata for the next take from " + std::string(origin) + ": " + quoted_take(take));
 }
 
 session::TakeMetadata Controller::next_take() const {
@@ -211,8 +236,8 @@ std::string Controller::status_line() const {
     const auto& t = machine_.session_open() ? machine_.current_take() : machine_.next_take();
     std::string s = "state=" + std::string(session::to_string(machine_.state())) +
                     " open=" + (machine_.session_open() ? "1" : "0") +
-                    " kind=" + (training_ ? "training" : "track") + " session=" + session_id_ +
-                    " scene=\"" + t.scene + "\" take=\"" + t.take + "\" actor=\"" + t.actor + "\"";
+                    " kind=" + (training_ ? "training" : "track") + " session=" + session_id_ + " " +
+                    quoted_take(t);
     if (!last_error_.empty()) s += " error=\"" + last_error_ + "\"";
     return s;
 }

@@ -110,4 +110,8 @@ session::TakeMetadata parse_take_arguments(std::string_view args, const session:
 // the recorder is closed, shows steady like Tracking).
 hal::LedState led_state_for(session::LedPattern pattern);
 
+// A log line as it may go to stderr (the journal): control characters (newline, ESC, ...) escaped as \xNN,
+// so text from a client (a SCENE register, a control-socket command) cannot forge or colour lines.
+std::string printable_log_line(std::string_view line);
+
 }  // namespace facecap::daemon

@@ -273,3 +273,22 @@ TEST(FacecapdCommands, HoldSecondsAreChecked) {
         }
     }
 }
+
+// Issue 22 defect 8: take text from a client (SCENE register, control socket) with a newline, ESC or bad
+// UTF-8 never reaches the log or the status line raw; the final log sink escapes every control character.
+TEST(FacecapdController, ClientTextCannotForgeLogLines) {
+    Fixture f;
+    const std::string scene = "kitchen\nfacecapd: state=idle (forged)\x1b[31m\xff";
+    f.controller.set_take({scene, "7\r", "Ana\x7f"}, "modbus");
+    ASSERT_FALSE(f.log.empty());
+    for (const std::string& line : {f.log.back(), f.controller.status_line()}) {
+        for (const char ch : line) {
+            const auto c = static_cast<unsigned char>(ch);
+            EXPECT_TRUE(c >= 0x20 && c != 0x7f) << "raw control character " << int(c) << " in: " << line;
+        }
+        EXPECT_NE(line.find("kitchen\\nfacecapd: state=idle (forged)\\u001b[31m?\""), std::string::npos) << line;
+    }
+    EXPECT_EQ(f.controller.next_take().scene, scene);  // the session files keep the text (escaped there)
+    EXPECT_EQ(printable_log_line("a\nb\x1b[0mc\x7f\td"), "a\\x0ab\\x1b[0mc\\x7f\\x09d");
+    EXPECT_EQ(printable_log_line("plain UTF-8 \xc3\xa9"), "plain UTF-8 \xc3\xa9");
+}
