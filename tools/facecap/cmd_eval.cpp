@@ -25,22 +25,13 @@ struct Options {
     double fps = 25;
 };
 
-std::vector<std::string> split(const std::string& line) {
-    std::vector<std::string> f;
-    std::string cur;
-    std::stringstream ss(line);
-    while (std::getline(ss, cur, ',')) f.push_back(cur);
-    if (!line.empty() && line.back() == ',') f.emplace_back();
-    return f;
-}
-
 // stem -> vertices (2 x N); rows with empty fields are absent (a failed frame).
 std::map<std::string, Eigen::Matrix2Xd> read_vertices(const fs::path& path) {
     std::ifstream f(path);
     if (!f) throw std::runtime_error(path.string() + ": cannot open");
     std::string line;
     std::getline(f, line);
-    const std::vector<std::string> header = split(line);
+    const std::vector<std::string> header = split_csv(line);
     if (header.empty() || header[0] != "image" || header.size() % 2 != 1)
         throw std::runtime_error(path.string() + ":1: expected the header image,v0x,v0y,...");
     const int n = static_cast<int>(header.size() - 1) / 2;
@@ -48,7 +39,7 @@ std::map<std::string, Eigen::Matrix2Xd> read_vertices(const fs::path& path) {
     int ln = 1;
     while (std::getline(f, line)) {
         ++ln;
-        const auto fields = split(line);
+        const auto fields = split_csv(line);
         if (fields.empty()) continue;
         if (fields.size() != header.size())
             throw std::runtime_error(path.string() + ":" + std::to_string(ln) + ": " + std::to_string(fields.size()) +

@@ -8,9 +8,6 @@
 #include <stdexcept>
 
 namespace facecap::tools {
-namespace {
-
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 std::vector<std::string> split_csv(const std::string& line) {
     std::vector<std::string> f;
@@ -20,6 +17,10 @@ std::vector<std::string> split_csv(const std::string& line) {
     if (!line.empty() && line.back() == ',') f.emplace_back();
     return f;
 }
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double field(const std::string& s, const std::string& where) {
     if (s.empty()) return kNaN;

@@ -21,6 +21,8 @@ TrackTable read_track_table(const std::filesystem::path& params_csv);
 
 // The unit of a parameter column (docs/model.md): deg, px, px per model unit, or "" (unit-less AUs).
 std::string parameter_unit(const std::string& name);
+// The fields of one CSV line (a trailing comma gives a last empty field).
+std::vector<std::string> split_csv(const std::string& line);
 
 // Panels: every parameter (with `smoothed`, when not empty, drawn over it), then residual, state and view.
 std::vector<PlotPanel> track_panels(const TrackTable& t, const std::vector<std::vector<double>>& smoothed = {});
