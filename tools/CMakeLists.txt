@@ -1,10 +1,13 @@
 # tools: the host command line `facecap` (on CLI11).
+# What the commands share (sequences, outputs, person files), also linked by the studio's tests and fuzzers.
+add_library(facecap_tool_common STATIC facecap/sequence.cpp facecap/outputs.cpp facecap/person_file.cpp)
+target_include_directories(facecap_tool_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/facecap)
+target_link_libraries(facecap_tool_common PUBLIC facecap::tracker facecap::hal)
+facecap_warnings(facecap_tool_common)
+
 add_executable(facecap
   facecap/main.cpp
-  facecap/sequence.cpp
-  facecap/outputs.cpp
   facecap/progress.cpp
-  facecap/person_file.cpp
   facecap/cmd_adapt.cpp
   facecap/cmd_train.cpp
   facecap/cmd_markers.cpp
@@ -18,7 +21,7 @@ add_executable(facecap
 )
 # nlohmann-json (header only) writes the JSON outputs (eval) in every build, the cross build included.
 find_package(nlohmann_json 3 CONFIG REQUIRED)
-target_link_libraries(facecap PRIVATE facecap::tracker facecap::hal CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(facecap PRIVATE facecap_tool_common facecap::tracker facecap::hal CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(facecap PRIVATE FACECAP_DEFAULT_DATA="${FACECAP_DATA}" FACECAP_VERSION="${PROJECT_VERSION}")
 facecap_warnings(facecap)
 
@@ -69,9 +72,13 @@ if(CPPHTTPLIB_FOUND AND nlohmann_json_FOUND)
             "-DFILES=index.html\;studio.js\;studio.css" -P ${_studio_dir}/embed.cmake
     DEPENDS ${_studio_paths} ${_studio_dir}/embed.cmake
     COMMENT "Embedding the studio page")
-  target_sources(facecap PRIVATE facecap/cmd_studio.cpp facecap/studio_session.cpp
-                                 ${CMAKE_CURRENT_BINARY_DIR}/studio_assets.cpp)
-  target_link_libraries(facecap PRIVATE PkgConfig::CPPHTTPLIB)
+  # The studio's state and HTTP layer (no sockets): the command, tests/tools' API test and the fuzzer use it.
+  add_library(facecap_studio STATIC facecap/studio_session.cpp facecap/studio_http.cpp
+                                    ${CMAKE_CURRENT_BINARY_DIR}/studio_assets.cpp)
+  target_link_libraries(facecap_studio PUBLIC facecap_tool_common nlohmann_json::nlohmann_json)
+  facecap_warnings(facecap_studio)
+  target_sources(facecap PRIVATE facecap/cmd_studio.cpp)
+  target_link_libraries(facecap PRIVATE facecap_studio PkgConfig::CPPHTTPLIB)
   target_compile_definitions(facecap PRIVATE FACECAP_HAVE_STUDIO=1)
   set(FACECAP_HAVE_STUDIO ON PARENT_SCOPE)
   set(FACECAP_HAVE_STUDIO ON CACHE INTERNAL "facecap studio is built")

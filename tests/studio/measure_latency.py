@@ -3,19 +3,23 @@
 its model point, and a parameter update, each sent 20 times to a running `facecap studio`.
 Usage: measure_latency.py URL FRAME   (e.g. http://127.0.0.1:8765/ 0)"""
 import json
+import re
 import sys
 import time
 import urllib.request
 
 url, frame = sys.argv[1].rstrip('/'), int(sys.argv[2])
+# The per-run token the page embeds; every API call carries it.
+token = re.search(r'name="facecap-token" content="([0-9a-f]+)"', urllib.request.urlopen(url + '/').read().decode()).group(1)
 
 
 def get(path):
-    return json.load(urllib.request.urlopen(url + path))
+    return json.load(urllib.request.urlopen(urllib.request.Request(url + path, headers={'X-Facecap-Token': token})))
 
 
 def post(path, body):
-    req = urllib.request.Request(url + path, data=json.dumps(body).encode(), headers={'Content-Type': 'application/json'})
+    req = urllib.request.Request(url + path, data=json.dumps(body).encode(),
+                                 headers={'Content-Type': 'application/json', 'X-Facecap-Token': token})
     urllib.request.urlopen(req).read()
 
 

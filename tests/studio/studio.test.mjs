@@ -3,6 +3,7 @@
 // the screenshots there, e.g. docs/studio). Prints PASS, or FAIL: / SKIPPED: with the reason.
 import { spawn, execFileSync } from 'node:child_process';
 import fs from 'node:fs';
+import http from 'node:http';
 import path from 'node:path';
 import { createRequire } from 'node:module';
 
@@ -104,7 +105,24 @@ async function startStudio(args) {
     });
     child.on('exit', (code) => ko(new Error(`studio exited (${code}): ${out} ${err}`)));
   });
-  return { child, url, stderr: () => err };
+  // The per-run token is embedded in the page; every API call must carry it.
+  const html = await (await fetch(url)).text();
+  const m = html.match(/<meta name="facecap-token" content="([0-9a-f]{32})">/);
+  if (!m) throw new Error(`no token in the page: ${html.slice(0, 300)}`);
+  return { child, url, token: m[1], stderr: () => err };
+}
+// A raw HTTP request (any path bytes and headers, as curl --path-as-is or a hostile page would send).
+function raw(url, method, path, headers = {}, body = '') {
+  const u = new URL(url);
+  return new Promise((ok, ko) => {
+    const req = http.request({ host: u.hostname, port: u.port, method, path, headers, setHost: !('Host' in headers) }, (res) => {
+      let data = '';
+      res.on('data', (d) => { data += d; });
+      res.on('end', () => ok({ status: res.statusCode, type: res.headers['content-type'] || '', body: data }));
+    });
+    req.on('error', ko);
+    req.end(body);
+  });
 }
 async function stopStudio(s) {
   const done = new Promise((ok) => s.child.on('exit', (code, sig) => ok({ code, sig })));
@@ -129,8 +147,9 @@ try {
   page.on('pageerror', (e) => pageErrors.push(e.message));
   const idle = () => page.waitForFunction(() => document.body.dataset.busy === '0', null, { timeout: 300000 });
   const key = async (k) => { await page.keyboard.press(k); await idle(); };
-  const getJson = async (u) => (await fetch(studio.url + u)).json();
-  const post = (u, body) => fetch(studio.url + u, { method: 'POST', headers: { 'Content-Type': 'application/json' }, body });
+  const getJson = async (u) => (await fetch(studio.url + u, { headers: { 'X-Facecap-Token': studio.token } })).json();
+  const post = (u, body) => fetch(studio.url + u,
+    { method: 'POST', headers: { 'Content-Type': 'application/json', 'X-Facecap-Token': studio.token }, body });
 
   studio = await startStudio(['--sequence', seq, '--out', fit]);
   await page.goto(studio.url);
@@ -266,6 +285,29 @@ try {
   check(r.status === 422, 'a corrupt frame cannot be accepted');
   r = await post('api/train', JSON.stringify({ name: 'a/b' }));
   check(r.status === 400 && (await r.json()).error.includes('path characters'), 'API: a model name with "/" refused');
+  // Issue 22: hostile requests are refused with a JSON error and the studio goes on.
+  const host = new URL(studio.url).host, tok = { 'X-Facecap-Token': studio.token };
+  r = await raw(studio.url, 'GET', '/%ff');
+  check(r.status === 404 && JSON.parse(r.body).error.includes('no such page'), 'invalid UTF-8 in the URL: 404, no crash');
+  r = await raw(studio.url, 'GET', '/api/frame/%ff%fe', tok);
+  check(r.status === 404 && JSON.parse(r.body).error, 'invalid UTF-8 in an API path: 404, no crash');
+  r = await raw(studio.url, 'GET', '/', { Host: 'evil.example:' + new URL(studio.url).port });
+  check(r.status === 403 && !r.body.includes('facecap-token'), 'a foreign Host (DNS rebinding): 403, no page, no token');
+  r = await raw(studio.url, 'POST', '/api/train', { 'Content-Type': 'text/plain', Origin: 'http://evil.example' }, '{"name":"csrf"}');
+  check(r.status === 403, 'a cross-site text/plain POST /api/train: 403');
+  r = await raw(studio.url, 'POST', '/api/train', { 'Content-Type': 'text/plain', ...tok }, '{"name":"csrf"}');
+  check(r.status === 415, 'POST with text/plain even with the token: 415');
+  r = await raw(studio.url, 'POST', '/api/save', { 'Content-Type': 'application/json', Origin: 'http://evil.example', ...tok }, '{}');
+  check(r.status === 403, 'a foreign Origin with the token: 403');
+  r = await raw(studio.url, 'GET', '/api/session', { Host: host });
+  check(r.status === 403 && JSON.parse(r.body).error.includes('token'), 'an API call without the token: 403');
+  check(!fs.existsSync(`${fit}/csrf.fcm`), 'no model written by the refused requests');
+  const p = (await getJson('api/frame/0')).params;
+  r = await post('api/frame/0/params', JSON.stringify({ params: { ...p, scale: 1e308 } }));
+  check(r.status === 400 && (await r.json()).error.includes('params.scale'), 'scale 1e308: 400 naming it, not stored');
+  r = await post('api/frame/0/params', JSON.stringify({ params: { ...p, rx: 400 } }));
+  check(r.status === 400 && (await r.json()).error.includes('params.rx'), 'rx 400 degrees: 400');
+  check(Math.abs((await getJson('api/frame/0')).params.scale - p.scale) < 1e-9, 'the refused parameters were not stored');
   check((await getJson('api/session')).frames.length === 7, 'the server still answers');
   check(pageErrors.length === 0, `no script errors in the page (${pageErrors.join('; ')})`);
   await stopStudio(studio);

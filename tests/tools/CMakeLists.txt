@@ -27,3 +27,7 @@ if(NOT CMAKE_CROSSCOMPILING)
   set_tests_properties(tools.plot_picture PROPERTIES LABELS "data" FIXTURES_REQUIRED tools_cli_plots
                        SKIP_REGULAR_EXPRESSION "SKIPPED:" FAIL_REGULAR_EXPRESSION "FAIL:" TIMEOUT 300)
 endif()
+# The studio's HTTP layer without a server (issue 22: Host, Origin, token, content type, ranges, bad paths).
+if(FACECAP_HAVE_STUDIO AND NOT CMAKE_CROSSCOMPILING)
+  facecap_add_test(test_studio_api SOURCES test_studio_api.cpp LIBS facecap_studio LABELS "data")
+endif()

@@ -8,65 +8,39 @@
 #include <thread>
 
 #include "commands.hpp"
+#include "studio_http.hpp"
 #include "studio_session.hpp"
 // After Eigen: httplib.h pulls in <resolv.h>, whose `_res` macro breaks Eigen headers included after it.
 #include <httplib.h>
 
 namespace facecap::tools {
-namespace studio {
-struct Asset {
-    const char* path;
-    const char* type;
-    const unsigned char* data;
-    std::size_t size;
-};
-extern const Asset kAssets[];
-extern const std::size_t kAssetCount;
-}  // namespace studio
-
 namespace {
 namespace fs = std::filesystem;
-using studio::json;
-using studio::StudioError;
 
 struct Options {
     studio::StudioOptions s;
     int port = 8765;
 };
 
-void send_json(httplib::Response& res, const json& j, int status = 200) {
-    res.status = status;
+studio::HttpRequest request_of(const httplib::Request& req) {
+    studio::HttpRequest r;
+    r.method = req.method;
+    r.path = req.path;
+    r.host = req.get_header_value("Host");
+    r.origin = req.get_header_value("Origin");
+    r.content_type = req.get_header_value("Content-Type");
+    r.token_header = req.get_header_value("X-Facecap-Token");
+    r.token_query = req.get_param_value("token");
+    r.body = req.body;
+    return r;
+}
+
+void send(httplib::Response& res, const studio::HttpReply& reply) {
+    res.status = reply.status;
     res.set_header("Cache-Control", "no-store");
-    res.set_content(j.dump(), "application/json");
-}
-
-// Runs a handler; a refused request or an unexpected error becomes {"error": ...} with a status, the server
-// goes on.
-template <typename F>
-void guarded(httplib::Response& res, F&& f) {
-    try {
-        f();
-    } catch (const StudioError& e) {
-        send_json(res, {{"error", e.what()}}, e.status());
-    } catch (const std::exception& e) {
-        send_json(res, {{"error", e.what()}}, 500);
-    }
-}
-
-json body_of(const httplib::Request& req) {
-    try {
-        return json::parse(req.body.empty() ? std::string("{}") : req.body);
-    } catch (const json::parse_error& e) {
-        throw StudioError(400, std::string("malformed JSON in the request body: ") + e.what());
-    }
-}
-
-int index_of(const httplib::Request& req) {
-    try {
-        return std::stoi(req.matches[1].str());
-    } catch (const std::exception&) {
-        throw StudioError(404, "bad frame index '" + req.matches[1].str() + "'");
-    }
+    res.set_header("X-Content-Type-Options", "nosniff");
+    res.set_header("X-Frame-Options", "DENY");
+    res.set_content(reply.body, reply.content_type);
 }
 
 int run(Options o) {
@@ -85,66 +59,28 @@ int run(Options o) {
 
     httplib::Server svr;
     svr.set_payload_max_length(1 << 20);
-    for (std::size_t i = 0; i < studio::kAssetCount; ++i) {
-        const studio::Asset& a = studio::kAssets[i];
-        svr.Get(a.path, [&a](const httplib::Request&, httplib::Response& res) {
-            res.set_header("Cache-Control", "no-store");
-            res.set_content(reinterpret_cast<const char*>(a.data), a.size, a.type);
-        });
-    }
-    svr.Get("/api/session", [&](const httplib::Request&, httplib::Response& res) {
-        guarded(res, [&] { send_json(res, st.session()); });
-    });
-    svr.Get(R"(/api/frame/(-?\d+))", [&](const httplib::Request& req, httplib::Response& res) {
-        guarded(res, [&] {
-            const json j = st.frame(index_of(req));
-            send_json(res, j, j.contains("error") ? 422 : 200);
-        });
-    });
-    svr.Get(R"(/api/frame/(-?\d+)/image)", [&](const httplib::Request& req, httplib::Response& res) {
-        guarded(res, [&] {
-            const auto jpeg = st.frame_jpeg(index_of(req));
-            res.set_header("Cache-Control", "no-store");
-            res.set_content(reinterpret_cast<const char*>(jpeg.data()), jpeg.size(), "image/jpeg");
-        });
-    });
-    auto post = [&](const char* what, json (studio::Studio::*fn)(int, const json&)) {
-        svr.Post(std::string(R"(/api/frame/(-?\d+)/)") + what,
-                 [&st, fn](const httplib::Request& req, httplib::Response& res) {
-                     guarded(res, [&] { send_json(res, (st.*fn)(index_of(req), body_of(req))); });
-                 });
-    };
-    post("fit", &studio::Studio::fit);
-    post("params", &studio::Studio::set_params);
-    post("status", &studio::Studio::set_status);
-    svr.Post(R"(/api/frame/(-?\d+)/reset)", [&](const httplib::Request& req, httplib::Response& res) {
-        guarded(res, [&] { send_json(res, st.reset(index_of(req))); });
-    });
-    svr.Post("/api/save", [&](const httplib::Request&, httplib::Response& res) {
-        guarded(res, [&] { send_json(res, st.save()); });
-    });
-    svr.Post("/api/train", [&](const httplib::Request& req, httplib::Response& res) {
-        guarded(res, [&] { send_json(res, st.start_train(body_of(req))); });
-    });
-    svr.Get("/api/train", [&](const httplib::Request&, httplib::Response& res) {
-        guarded(res, [&] { send_json(res, st.train_status()); });
-    });
-    svr.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
-        if (!res.body.empty()) return;
-        if (res.status == 404)
-            send_json(res, {{"error", "no such page or API: " + req.path}}, 404);
-        else
-            send_json(res,
-                      {{"error",
-                        "HTTP " + std::to_string(res.status) + " for " + req.method + " " + req.path +
-                            " (the request was refused by the HTTP layer; a POST needs a Content-Length)"}},
-                      res.status);
-    });
-
     const int port = o.port == 0 ? svr.bind_to_any_port("127.0.0.1")
                                  : (svr.bind_to_port("127.0.0.1", o.port) ? o.port : -1);
     if (port < 0)
         throw std::runtime_error("cannot listen on 127.0.0.1:" + std::to_string(o.port) + " (port in use?)");
+    const studio::Api api(st, studio::make_token(), port);
+    // Every request goes through Api::handle (Host, Origin, token and content-type checks, then the route).
+    svr.set_pre_routing_handler([&api](const httplib::Request& req, httplib::Response& res) {
+        send(res, api.handle(request_of(req)));
+        return httplib::Server::HandlerResponse::Handled;
+    });
+    // What the HTTP layer itself refuses (no Content-Length, too large, unparsable request line).
+    svr.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+        if (!res.body.empty()) return;
+        send(res, {res.status, "application/json",
+                   studio::dump_json({{"error", "HTTP " + std::to_string(res.status) + " for " + req.method + " " +
+                                                    req.path +
+                                                    " (refused by the HTTP layer; a POST needs a Content-Length)"}})});
+    });
+    svr.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
+        send(res, {500, "application/json", studio::dump_json({{"error", "internal error"}})});
+    });
+
     std::printf("studio: %zu frames from %s, fits in %s\nstudio: listening on http://127.0.0.1:%d/\n",
                 st.session()["frames"].size(), o.s.sequence.c_str(), o.s.out.c_str(), port);
     std::fflush(stdout);

@@ -34,6 +34,8 @@ namespace {
 constexpr double kMaxRelative = 60.0;   // an automatic fit above this relative residual is "not fitted"
 constexpr double kMaxOutOfFrame = 0.1;  // or with more of its samples outside the frame (FirstFitOptions)
 constexpr int kFitRounds = 3;           // refits with the free points re-anchored on the model
+constexpr double kMaxAngle = 180.0;     // |rx|, |ry|, |rz| in degrees a parameter edit may set
+constexpr double kMaxAlpha = 10.0;      // |alpha| of an animation unit (the tracker's au_limit range)
 
 double number(const json& j, const char* key, const std::string& where) {
     if (!j.is_object() || !j.contains(key) || !j[key].is_number())
@@ -263,6 +265,7 @@ void Studio::prepare(int index) {
     if (have && fs::exists(pts)) {
         try {
             const ft::Landmarks lm = ft::read_pts(pts);
+            ft::check_landmarks(lm, pts.string(), f.image.cols, f.image.rows);
             for (std::size_t i = 0; i < points_.size(); ++i) {
                 f.targets[i] = lm.points.at(static_cast<std::size_t>(points_[i].landmark));
                 f.pinned[i] = true;
@@ -416,7 +419,22 @@ json Studio::set_params(int index, const json& body) {
     fp.pose.scale = number(p, "scale", "params");
     fp.pose.tx = number(p, "tx", "params");
     fp.pose.ty = number(p, "ty", "params");
-    if (fp.pose.scale <= 0) throw StudioError(400, "params.scale must be positive");
+    // Range-checked before anything is stored (issue 22): what is kept can always be saved as a GSA.
+    const double lim = 4.0 * std::max(f.image.cols, f.image.rows);
+    auto in_range = [](double v, double lo, double hi, const char* key, const char* unit) {
+        if (!(v >= lo && v <= hi)) {
+            char buf[160];
+            std::snprintf(buf, sizeof buf, "params.%s = %.6g is outside %g..%g%s", key, v, lo, hi, unit);
+            throw StudioError(400, buf);
+        }
+    };
+    in_range(fp.pose.rx, -kMaxAngle, kMaxAngle, "rx", " degrees");
+    in_range(fp.pose.ry, -kMaxAngle, kMaxAngle, "ry", " degrees");
+    in_range(fp.pose.rz, -kMaxAngle, kMaxAngle, "rz", " degrees");
+    if (!(fp.pose.scale > 0)) throw StudioError(400, "params.scale must be positive");
+    in_range(fp.pose.scale, 0, lim, "scale", " pixels per model unit (4 x the frame size)");
+    in_range(fp.pose.tx, -lim, lim, "tx", " pixels (4 x the frame size)");
+    in_range(fp.pose.ty, -lim, lim, "ty", " pixels (4 x the frame size)");
     if (!p.contains("alpha") || !p["alpha"].is_array() ||
         p["alpha"].size() != static_cast<std::size_t>(aus_.size()))
         throw StudioError(400,
@@ -424,6 +442,7 @@ json Studio::set_params(int index, const json& body) {
     for (const auto& a : p["alpha"]) {
         if (!a.is_number() || !std::isfinite(a.get<double>()))
             throw StudioError(400, "params.alpha holds a non-number");
+        in_range(a.get<double>(), -kMaxAlpha, kMaxAlpha, "alpha[]", " (animation unit)");
         fp.alpha.push_back(a.get<double>());
     }
     f.params = fp;

@@ -7,11 +7,13 @@ const $ = (id) => document.getElementById(id);
 const st = { session: null, index: 0, frame: null, edges: [], pending: null, inflight: 0, drag: null };
 
 // ---- requests: one at a time per kind of edit, the newest wins ------------------------------------------
+// The studio's per-run token (embedded in the page by the server): required on every API call.
+const TOKEN = document.querySelector('meta[name="facecap-token"]')?.content || '';
 async function api(method, path, body) {
-  const opt = { method, headers: {} };
-  if (body !== undefined) {
+  const opt = { method, headers: { 'X-Facecap-Token': TOKEN } };
+  if (method === 'POST') {
     opt.headers['Content-Type'] = 'application/json';
-    opt.body = JSON.stringify(body);
+    opt.body = JSON.stringify(body === undefined ? {} : body);
   }
   const res = await fetch(path, opt);
   let data = null;
@@ -209,7 +211,7 @@ function setFrame(f) {
   const img = $('frame');
   img.setAttribute('width', f.width);
   img.setAttribute('height', f.height);
-  const href = `/api/frame/${f.index}/image`;
+  const href = `/api/frame/${f.index}/image?token=${TOKEN}`;
   if (img.getAttribute('href') !== href) img.setAttribute('href', href);
   const m = $('message');
   m.textContent = f.message || '';
