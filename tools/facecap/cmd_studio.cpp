@@ -65,10 +65,18 @@ int run(Options o) {
         throw std::runtime_error("cannot listen on 127.0.0.1:" + std::to_string(o.port) + " (port in use?)");
     const studio::Api api(st, studio::make_token(), port);
     // Every request goes through Api::handle (Host, Origin, token and content-type checks, then the route).
-    svr.set_pre_routing_handler([&api](const httplib::Request& req, httplib::Response& res) {
+    // Registered as the handler of every path for each method, not as a pre-routing handler: httplib reads
+    // a request's body only after pre-routing, so a POST would reach the API without it.
+    const auto handler = [&api](const httplib::Request& req, httplib::Response& res) {
         send(res, api.handle(request_of(req)));
-        return httplib::Server::HandlerResponse::Handled;
-    });
+    };
+    const std::string any_path = R"([\s\S]*)";
+    svr.Get(any_path, handler);
+    svr.Post(any_path, handler);
+    svr.Put(any_path, handler);
+    svr.Patch(any_path, handler);
+    svr.Delete(any_path, handler);
+    svr.Options(any_path, handler);
     // What the HTTP layer itself refuses (no Content-Length, too large, unparsable request line).
     svr.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
         if (!res.body.empty()) return;
