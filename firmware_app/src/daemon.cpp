@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "facecap/board/factory.hpp"
+#include "facecap/hal/exit_code.hpp"
 #include "facecap/hal/sim_gpio.hpp"
 #include "facecap/session/recovery.hpp"
 #include "frame_writers.hpp"
@@ -285,7 +286,7 @@ bool Daemon::host_sim_done(int& exit_code) const {
         return false;
     log_line(std::string(script_done ? "the sim script is done" : "the sim camera reached its end") + ", state " +
              std::string(session::to_string(st)) + ": exiting");
-    if (st == session::SessionState::Error) exit_code = 2;
+    if (st == session::SessionState::Error) exit_code = kExitFailure;  // a runtime error (exit_code.hpp)
     return true;
 }
 
@@ -297,7 +298,7 @@ int run_daemon(const DaemonArgs& args) {
         slot = load_startup_model(cfg);
     } catch (const ConfigError& e) {
         log_line(std::string("configuration error: ") + e.what());
-        return 1;
+        return kExitFailure;
     }
     if (args.check_config) return print_check_config(cfg, *slot);
     try {
@@ -305,7 +306,7 @@ int run_daemon(const DaemonArgs& args) {
         return daemon.run();
     } catch (const StartupError& e) {
         log_line(std::string("start-up error: ") + e.what());
-        return 1;
+        return kExitFailure;
     }
 }
 

@@ -478,7 +478,7 @@ TEST_F(Facecapd, NoRoomForATakeIsTheErrorStateNotACrash) {
     const fs::path sessions = tmp_.file("sessions");
     const auto run = test::run_command(
         args(sessions, subset("first10"), {"--virtual-time", "--min-free-mib", "100000000"}), 300s);
-    EXPECT_EQ(run.exit_code, 2) << run.output;  // ended in the error state
+    EXPECT_EQ(run.exit_code, 1) << run.output;  // ended in the error state (a runtime error)
     EXPECT_NE(run.output.find("disk full"), std::string::npos) << run.output;
     EXPECT_NE(run.output.find("free disk space before the take: "), std::string::npos) << run.output;
     EXPECT_TRUE(test::session_dirs(sessions).empty());
@@ -498,7 +498,7 @@ TEST_F(Facecapd, DiskFullingUpMidTakeClosesTheTakeWithTheError) {
         test::run_command(args(mnt / "sessions", subset("first10"),
                                {"--virtual-time", "--min-free-mib", "0", "--set", "record.frames=y4m"}),
                           300s);
-    EXPECT_EQ(run.exit_code, 2) << run.output;
+    EXPECT_EQ(run.exit_code, 1) << run.output;
     EXPECT_NE(run.output.find("recording failed"), std::string::npos) << run.output;
     const auto dirs = test::session_dirs(mnt / "sessions");
     ASSERT_EQ(dirs.size(), 1u) << run.output;

@@ -27,6 +27,13 @@ for path in ./usr/bin/facecapd ./usr/bin/facecap ./etc/facecap/board.yaml ./lib/
             ./usr/share/facecap/boards/host-sim.yaml ./var/lib/facecap/models/ ./var/lib/facecap/sessions/; do
     echo "$contents" | awk '{print $6}' | grep -qx -- "$path" || fail "dpkg-deb -c does not list $path"
 done
+# Man pages (when the build made them: help2man) and the bash completion of both programs.
+for prog in facecap facecapd; do
+    [ ! -s "$bin_dir/man/$prog.1" ] || echo "$contents" | awk '{print $6}' | grep -qx -- "./usr/share/man/man1/$prog.1" ||
+        fail "dpkg-deb -c does not list ./usr/share/man/man1/$prog.1"
+    echo "$contents" | awk '{print $6}' | grep -qx -- "./usr/share/bash-completion/completions/$prog" ||
+        fail "dpkg-deb -c does not list the bash completion of $prog"
+done
 if echo "$contents" | grep -q '\.fcm$'; then fail "a model bundle (.fcm) is in the package"; fi
 
 # Control files: conffile, maintainer scripts.

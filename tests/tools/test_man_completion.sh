@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Man page of facecap and the bash completion of facecap and facecapd: the page lists every exit code and the options, the
+# Man pages of facecap and facecapd and the bash completion of facecap and facecapd: the page lists every exit code and the options, the
 # install rules put pages and completion where man and bash-completion look, and the completion offers the
 # programs' real sub-commands and options. Usage: test_man_completion.sh BUILD_DIR SOURCE_DIR WORKDIR
 set -euo pipefail
@@ -7,7 +7,7 @@ build="$1"; src="$2"; work="$3"
 rm -rf "$work"; mkdir -p "$work"
 fail() { echo "FAIL: $*"; exit 1; }
 
-for prog in facecap; do
+for prog in facecap facecapd; do
   page="$build/man/$prog.1"
   [ -s "$page" ] || fail "$page not built (help2man missing? toolchain/install-deps.sh installs it)"
   grep -q '^\.SH "EXIT STATUS"' "$page" || fail "$prog.1 has no EXIT STATUS section"
@@ -18,11 +18,13 @@ for prog in facecap; do
   grep -q "^NAME" "$work/$prog.txt" && grep -Eq "$prog +- " "$work/$prog.txt" || fail "$prog.1 NAME: $(head -5 "$work/$prog.txt")"
 done
 grep -q 'track' "$work/facecap.txt" || fail "facecap.1 lacks the track sub-command"
+grep -q -- '--board' "$work/facecapd.txt" || fail "facecapd.1 lacks --board"
+grep -q 'error state' "$work/facecapd.txt" || fail "facecapd.1 does not say a take ending in error exits 1"
 
 # The install rules (component man, in the package with the rest: cpack packs every component) place them.
 DESTDIR="$work/root" cmake --install "$build" --prefix /usr --component man > "$work/install.log" || fail "cmake --install: $(tail -5 "$work/install.log")"
-[ -s "$work/root/usr/share/man/man1/facecap.1" ] || fail "facecap.1 not installed"
 for prog in facecap facecapd; do
+  [ -s "$work/root/usr/share/man/man1/$prog.1" ] || fail "$prog.1 not installed"
   [ -s "$work/root/usr/share/bash-completion/completions/$prog" ] || fail "completion for $prog not installed"
 done
 
@@ -34,6 +36,7 @@ complete_words() {  # WORD... (the last one is the word being completed)
 [ "$(complete_words facecap tr | sort | tr '\n' ' ')" = "track train " ] || fail "facecap tr -> $(complete_words facecap tr)"
 complete_words facecap track --mo | grep -qx -- '--model' || fail "facecap track --mo -> $(complete_words facecap track --mo)"
 ! complete_words facecap track --mo | grep -qx -- '--fits' || fail "train's --fits offered for track"
+complete_words facecapd --bo | grep -qx -- '--board' || fail "facecapd --bo -> $(complete_words facecapd --bo)"
 complete_words facecap --ver | grep -qx -- '--version' || fail "facecap --ver"
 complete_words facecap track --sequence "$src/board/boards/host-s" | grep -q 'host-sim.yaml$' || fail "file names after --sequence"
 echo "PASS"

@@ -1,12 +1,13 @@
 # Man pages (help2man over each program's --help and --version, with the exit codes of tools/man/) and the bash
-# completion, installed with the programs (docs/daemon.md, "Packaging"). In a cross build help2man runs the
-# target's program under the emulator. Without help2man (toolchain/install-deps.sh installs it) the pages are
+# completion, installed with the programs (docs/daemon.md, "Packaging"); tools/man/<program>-exit-status.h2m holds
+# each page's EXIT STATUS, SEE ALSO (and FILES) sections. In a cross build help2man runs the target's program under
+# the emulator. Without help2man (toolchain/install-deps.sh installs it) the pages are
 # not built and the package carries none.
 find_program(FACECAP_HELP2MAN help2man)
 set(_man_dir ${CMAKE_BINARY_DIR}/man)
-set(_man_include ${CMAKE_SOURCE_DIR}/tools/man/exit-status.h2m)
 
-function(facecap_man_page target description)
+function(facecap_man_page target description include)
+  set(_man_include ${CMAKE_SOURCE_DIR}/tools/man/${include})
   set(_page ${_man_dir}/${target}.1)
   set(_run ${_man_dir}/run-${target})
   list(JOIN CMAKE_CROSSCOMPILING_EMULATOR " " _emulator)
@@ -25,7 +26,9 @@ endfunction()
 
 if(FACECAP_HELP2MAN)
   file(MAKE_DIRECTORY ${_man_dir})
-  facecap_man_page(facecap "CANDIDE-3 facial tracking host tools (adapt, train, track, eval, pick, enrol, studio)")
+  facecap_man_page(facecap "CANDIDE-3 facial tracking host tools (adapt, train, track, eval, pick, enrol, studio)"
+                   facecap-exit-status.h2m)
+  facecap_man_page(facecapd "marker-less facial capture unit daemon" facecapd-exit-status.h2m)
 else()
   message(STATUS "facecap: no help2man, the man pages are not built")
 endif()
