@@ -30,6 +30,7 @@ message(STATUS "facecap: FACECAP_DATA = ${FACECAP_DATA}")
 include(toolchain/cmake/FacecapDeps.cmake)
 include(toolchain/cmake/FacecapWarnings.cmake)
 
+add_subdirectory(common)
 add_subdirectory(tracker)
 add_subdirectory(hal)
 add_subdirectory(board)

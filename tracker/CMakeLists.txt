@@ -31,8 +31,10 @@ add_library(facecap_tracker
   src/view_policy.cpp
   src/enrol.cpp
   src/pick.cpp
+  src/model_name.cpp
+  src/init_spec.cpp
 )
 add_library(facecap::tracker ALIAS facecap_tracker)
 target_include_directories(facecap_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(facecap_tracker PUBLIC Eigen3::Eigen facecap::opencv PRIVATE ZLIB::ZLIB)
+target_link_libraries(facecap_tracker PUBLIC facecap::common Eigen3::Eigen facecap::opencv PRIVATE ZLIB::ZLIB)
 facecap_warnings(facecap_tracker)

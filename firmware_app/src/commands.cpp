@@ -77,10 +77,9 @@ void add_model_commands(hal::ControlSocket& s, ModelCatalog& models) {
     });
     s.add_command("select-model", [&models](std::string_view a) {
         const std::string v = trimmed(a);
-        const std::string why = models.select(v);
-        if (!why.empty()) {
-            log_line("select-model from socket refused: " + why);
-            return "error " + why;
+        if (const Status selected = models.select(v); !selected) {
+            log_line("select-model from socket refused: " + selected.error());
+            return "error " + selected.error();
         }
         log_line("select-model from socket: " + v + " (used from the next take)");
         return "ok active=" + models.active_name() + " (from the next take)";
@@ -128,11 +127,11 @@ bool ModbusControl::on_metadata(const std::string& scene, const std::string& tak
 }
 
 bool ModbusControl::on_select_model(int index) {
-    const std::string why = t_.models.select_index(index);
+    const Status selected = t_.models.select_index(index);
     const std::string what = "select model " + std::to_string(index) + " from modbus";
-    log_line(why.empty() ? what + ": " + t_.models.active_name() + " (used from the next take)"
-                         : what + " refused: " + why);
-    return why.empty();
+    log_line(selected ? what + ": " + t_.models.active_name() + " (used from the next take)"
+                      : what + " refused: " + selected.error());
+    return selected.ok();
 }
 
 }  // namespace facecap::daemon

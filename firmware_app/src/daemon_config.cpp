@@ -4,6 +4,7 @@
 #include <cctype>
 #include <system_error>
 
+#include "facecap/tracker/init_spec.hpp"
 #include "facecap/tracker/warp.hpp"
 #include "frame_writers.hpp"
 
@@ -42,10 +43,11 @@ void read_tracking(const DaemonArgs& args, const board::BoardConfig& b, Tracking
     t.config.au_limit = b.number("tracker.au_limit");
     t.smoothing = b.text("tracker.smoothing") == "causal";
     if (b.has("tracker.lost_residual")) t.lost_residual = b.number("tracker.lost_residual");
-    t.init = args.init ? *args.init : b.text("tracker.init");
-    if (t.init != "auto" && t.init != "mean" && t.init.rfind("gsa:", 0) != 0)
-        throw ConfigError(std::string(args.init ? "--init" : b.file().string() + ": tracker.init") + ": '" +
-                          t.init + "': expected auto, mean or gsa:FILE");
+    const auto init = tracker::parse_init_spec(args.init ? *args.init : b.text("tracker.init"), false);
+    if (!init)
+        throw ConfigError(std::string(args.init ? "--init" : b.file().string() + ": tracker.init") + ": " +
+                          init.error());
+    t.init = *init;
 }
 
 void read_sim(const DaemonArgs& args, const board::BoardConfig& b, DaemonConfig& c) {

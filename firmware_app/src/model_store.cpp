@@ -10,27 +10,11 @@
 
 #include "facecap/downstream/control_server.hpp"
 #include "facecap/downstream/packet.hpp"
+#include "facecap/tracker/model_name.hpp"
 
 namespace facecap::daemon {
 
 namespace fs = std::filesystem;
-
-std::string model_name_problem(std::string_view name) {
-    if (name.empty()) return "the model name is empty";
-    if (name.size() > kMaxModelName)
-        return "the model name '" + std::string(name.substr(0, 40)) + (name.size() > 40 ? "..." : "") + "' is " +
-               std::to_string(name.size()) + " bytes, at most " + std::to_string(kMaxModelName);
-    if (name.front() == '.') return "the model name '" + std::string(name) + "' starts with '.'";
-    for (char c : name) {
-        const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
-                        c == '-' || c == '.';
-        if (!ok)
-            return "the model name '" + std::string(name) + "' has the character '" +
-                   (static_cast<unsigned char>(c) < 32 ? std::string("?") : std::string(1, c)) +
-                   "'; allowed: letters, digits, _ - . (no path)";
-    }
-    return {};
-}
 
 namespace {
 std::int64_t mtime_ns(const fs::path& p) {
@@ -76,8 +60,8 @@ std::vector<ModelEntry> list_models(const fs::path& dir, std::vector<std::string
         std::error_code fe;
         if (!e.is_regular_file(fe) || e.path().extension() != ".fcm") continue;
         const std::string name = e.path().stem().string();
-        if (const std::string why = model_name_problem(name); !why.empty()) {
-            notes.push_back(e.path().string() + ": not offered: " + why);
+        if (const Status name_ok = tracker::check_model_name(name); !name_ok) {
+            notes.push_back(e.path().string() + ": not offered: " + name_ok.error());
             continue;
         }
         ModelEntry m;
@@ -127,13 +111,13 @@ ModelSlot::ModelSlot(std::string name, const fs::path& path, TrackingOptions opt
     startup_ = current_;
 }
 
-std::string ModelSlot::select(const std::string& name, const fs::path& path) {
-    if (const std::string why = model_name_problem(name); !why.empty()) return why;
+Status ModelSlot::select(const std::string& name, const fs::path& path) {
+    if (Status name_ok = tracker::check_model_name(name); !name_ok) return name_ok;
     std::shared_ptr<Loaded> l;
     try {
         l = load(name, path, options_);
     } catch (const std::exception& e) {
-        return std::string("model '") + name + "' refused, the current model stays: " + e.what();
+        return Unexpected{"model '" + name + "' refused, the current model stays: " + e.what()};
     }
     std::lock_guard lock(mu_);
     pending_ = std::move(l);
@@ -237,18 +221,18 @@ int ModelCatalog::active_index() const {
     return -1;
 }
 
-std::string ModelCatalog::select(const std::string& name) {
-    if (std::string why = model_name_problem(name); !why.empty()) return why;
+Status ModelCatalog::select(const std::string& name) {
+    if (Status name_ok = tracker::check_model_name(name); !name_ok) return name_ok;
     refresh();
     for (const auto& e : entries())
         if (e.name == name) return slot_.select(e.name, e.path);
-    return "no model '" + name + "' in " + dir_.string() + " (see `models`)";
+    return Unexpected{"no model '" + name + "' in " + dir_.string() + " (see `models`)"};
 }
 
-std::string ModelCatalog::select_index(int index) {
+Status ModelCatalog::select_index(int index) {
     const auto e = entries();
     if (index < 0 || static_cast<std::size_t>(index) >= e.size())
-        return "model index " + std::to_string(index) + " is not offered";
+        return Unexpected{"model index " + std::to_string(index) + " is not offered"};
     return slot_.select(e[static_cast<std::size_t>(index)].name, e[static_cast<std::size_t>(index)].path);
 }
 

@@ -12,16 +12,11 @@
 #include <utility>
 #include <vector>
 
+#include "facecap/expected.hpp"
 #include "facecap/tracker/bundle.hpp"
 #include "tracking_stage.hpp"
 
 namespace facecap::daemon {
-
-inline constexpr std::size_t kMaxModelName = 32;  // the Modbus MODEL_NAME field holds 32 bytes
-
-// "" when `name` is a valid model name: 1..32 bytes of [A-Za-z0-9_.-], not starting with '.', so it
-// cannot name a path outside the models folder ("../x", "a/b", "", over 32 bytes). Else why not.
-std::string model_name_problem(std::string_view name);
 
 struct ModelEntry {
     std::string name;             // file stem: the actor
@@ -49,8 +44,9 @@ class ModelSlot final : public FrameProcessor {
     // Loads the start-up model (throws what load_bundle / TrackingStage throw).
     ModelSlot(std::string name, const std::filesystem::path& path, TrackingOptions options);
 
-    // "" on success (the model is used from the next tracking take); else the clear reason, nothing changed.
-    std::string select(const std::string& name, const std::filesystem::path& path);
+    // The model is used from the next tracking take; or the clear reason, and nothing changed. The name
+    // follows tracker::check_model_name.
+    Status select(const std::string& name, const std::filesystem::path& path);
     std::string active_name() const;   // the model the next take uses (the pending one once selected)
     std::string current_name() const;  // the model of the running/last take
     const tracker::ModelBundle& startup_bundle() const { return *startup_->bundle; }
@@ -95,9 +91,9 @@ class ModelCatalog {
     std::vector<std::string> names() const;
     int active_index() const;  // of the slot's active model, -1 when it is not offered
     std::string active_name() const { return slot_.active_name(); }
-    // "" on success; else the reason (bad name, unknown model, a bundle that does not load).
-    std::string select(const std::string& name);
-    std::string select_index(int index);
+    // Or the reason: a bad name, an unknown model, a bundle that does not load.
+    Status select(const std::string& name);
+    Status select_index(int index);
     const std::filesystem::path& dir() const { return dir_; }
 
   private:

@@ -15,10 +15,7 @@ namespace facecap::daemon {
 namespace ft = facecap::tracker;
 
 tracker::FaceParams read_gsa_params(const tracker::ModelBundle& bundle, const std::filesystem::path& file) {
-    ft::Pose pose;
-    std::vector<double> sigma, alpha;
-    ft::from_gsa(bundle.model, ft::read_gsa(file), file.string(), pose, sigma, alpha);
-    return {pose, ft::select_alpha(bundle.selection, alpha)};
+    return ft::face_params_from_gsa(bundle.model, bundle.selection, ft::read_gsa(file), file.string());
 }
 
 TrackingStage::TrackingStage(const tracker::ModelBundle& bundle, TrackingOptions options)
@@ -26,11 +23,10 @@ TrackingStage::TrackingStage(const tracker::ModelBundle& bundle, TrackingOptions
       options_(std::move(options)),
       tracker_(ft::make_tracker(bundle, options_.kind, options_.config)),
       smoother_(ft::default_spans(ft::FaceParams::kPoseDims + bundle.selection.size())) {
-    if (options_.init.rfind("gsa:", 0) == 0) {
-        gsa_init_ = read_gsa_params(bundle_, options_.init.substr(4));
-    } else if (options_.init != "auto" && options_.init != "mean") {
-        throw std::invalid_argument("tracker init '" + options_.init + "' must be auto, mean or gsa:FILE");
-    }
+    using Kind = ft::InitSpec::Kind;
+    if (options_.init.kind == Kind::Gsa) gsa_init_ = read_gsa_params(bundle_, options_.init.gsa_file);
+    if (options_.init.kind == Kind::Landmarks)
+        throw std::invalid_argument("tracker init 'landmarks': the unit has no landmark files");
     last_sent_ = bundle_.mean_params.to_vector();
 }
 
@@ -57,11 +53,11 @@ std::vector<double> TrackingStage::output_lag_frames() const {
 
 tracker::FaceParams TrackingStage::initial_params(const cv::Mat& first) {
     if (gsa_init_) {
-        init_note_ = "tracker initialised from " + options_.init.substr(4);
+        init_note_ = "tracker initialised from " + options_.init.gsa_file;
         return *gsa_init_;
     }
     const ft::FaceParams m = bundle_.mean_params;
-    if (options_.init == "mean") {
+    if (options_.init.kind == ft::InitSpec::Kind::Mean) {
         init_note_ = "tracker initialised at the model's mean parameters";
         return m;
     }

@@ -14,6 +14,7 @@
 
 #include "facecap/downstream/packet.hpp"
 #include "facecap/session/types.hpp"
+#include "facecap/tracker/init_spec.hpp"
 #include "facecap/tracker/bundle.hpp"
 #include "facecap/tracker/error_measure.hpp"
 #include "facecap/tracker/smoothing.hpp"
@@ -55,16 +56,17 @@ class ErrorMeasure {
 struct TrackingOptions {
     tracker::TrackerKind kind = tracker::TrackerKind::Fixed;
     tracker::TrackerConfig config;
-    // "auto": multi-start search on the take's first frame (the grid of `facecap track --init auto`);
-    // "mean": the bundle's mean parameters; "gsa:FILE": parameters from a GSA file.
-    std::string init = "auto";
+    // Auto: multi-start search on the take's first frame (the grid of `facecap track --init auto`);
+    // Mean: the bundle's mean parameters; Gsa: parameters from a GSA file. Never Landmarks on the unit.
+    tracker::InitSpec init;
     bool smoothing = true;                // causal moving average on the parameters sent (not recorded)
     std::optional<double> lost_residual;  // a frame with a larger residual is reported lost
 };
 
 class TrackingStage final : public FrameProcessor {
   public:
-    // The bundle must outlive the stage. Throws std::invalid_argument / tracker::InputError for a bad init.
+    // The bundle must outlive the stage. Throws tracker::InputError for a GSA start that does not read, and
+    // std::invalid_argument for a Landmarks start.
     TrackingStage(const tracker::ModelBundle& bundle, TrackingOptions options);
 
     std::vector<std::string> au_names() const override;

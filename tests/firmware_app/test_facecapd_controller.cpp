@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "facecap/tracker/model_name.hpp"
 #include "child_process.hpp"
 #include "controller.hpp"
 #include "daemon.hpp"
@@ -191,20 +192,26 @@ TEST(FacecapdConfig, UnitNames) {
 }
 
 TEST(FacecapdModels, NamesWithPathCharactersAreRefused) {
-    for (const char* ok : {"ana", "Ana_2", "franck-v1.2", "x"}) EXPECT_EQ(model_name_problem(ok), "") << ok;
-    EXPECT_EQ(model_name_problem(std::string(32, 'a')), "");
+    for (const char* ok : {"ana", "Ana_2", "franck-v1.2", "x", "7th"})
+        EXPECT_TRUE(tracker::check_model_name(ok).ok()) << ok << ": " << tracker::check_model_name(ok).error();
+    EXPECT_TRUE(tracker::check_model_name(std::string(tracker::kMaxModelName, 'a')).ok());
     const std::pair<std::string, std::string> bad[] = {
         {"", "empty"},
         {"../x", "starts with '.'"},
         {"a/b", "character '/'"},
         {".hidden", "starts with '.'"},
+        {"-rf", "starts with '-'"},
+        {"_x", "starts with '_'"},
         {"a b", "character ' '"},
         {"x\\y", "character '\\'"},
+        {"a\nb", "character '?'"},
         {std::string(33, 'a'), "33 bytes, at most 32"},
+        {std::string(40, 'm'), "40 bytes, at most 32"},
     };
     for (const auto& [name, why] : bad) {
-        const std::string p = model_name_problem(name);
-        EXPECT_NE(p.find(why), std::string::npos) << name << ": " << p;
+        const Status s = tracker::check_model_name(name);
+        EXPECT_FALSE(s.ok()) << name;
+        EXPECT_NE(s.error().find(why), std::string::npos) << name << ": " << s.error();
     }
 }
 

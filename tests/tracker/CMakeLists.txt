@@ -1,6 +1,6 @@
 # Tests of tracker/.
 facecap_add_test(test_tracker_model
-  SOURCES test_wfm.cpp test_gsa.cpp test_face_model.cpp test_projection.cpp
+  SOURCES test_wfm.cpp test_gsa.cpp test_face_model.cpp test_projection.cpp test_init_spec.cpp
   LIBS facecap::tracker
   LABELS "unit;data;qemu")
 

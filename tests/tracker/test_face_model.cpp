@@ -183,3 +183,27 @@ TEST_F(MeanFace, GsaConversionRoundTrip) {
     short_gsa.animation.resize(6);
     EXPECT_THROW(ft::from_gsa(model, short_gsa, "x.gsa", p2, s2, a2), ft::InputError);
 }
+
+TEST_F(MeanFace, FaceParamsFromGsaTakeThePoseAndTheSelectedUnits) {
+    std::vector<double> sigma(model.shape_units.size(), 0.0), alpha(model.animation_units.size(), 0.0);
+    for (std::size_t i = 0; i < alpha.size(); ++i) alpha[i] = 0.01 * static_cast<double>(i + 1);
+    sigma[2] = 0.5;  // the person's shape: not a tracked parameter
+    const ft::Pose pose{2.5, -12, 1, 140, 300.5, 280.25};
+    const ft::AuSelection sel({4, 1, 9});
+    const ft::FaceParams p = ft::face_params_from_gsa(model, sel, ft::to_gsa(model, pose, sigma, alpha), "y.gsa");
+    EXPECT_EQ(p.pose.ry, -12);
+    EXPECT_EQ(p.pose.tx, 300.5);
+    ASSERT_EQ(p.alpha.size(), 3u);
+    // In the selection's order, as float32 as the file holds them.
+    EXPECT_EQ(p.alpha[0], static_cast<double>(static_cast<float>(alpha[4])));
+    EXPECT_EQ(p.alpha[1], static_cast<double>(static_cast<float>(alpha[1])));
+    EXPECT_EQ(p.alpha[2], static_cast<double>(static_cast<float>(alpha[9])));
+    ft::Gsa no_units = ft::to_gsa(model, pose, sigma, alpha);
+    no_units.animation.clear();
+    try {
+        (void)ft::face_params_from_gsa(model, sel, no_units, "y.gsa");
+        ADD_FAILURE() << "a GSA without animation values was accepted";
+    } catch (const ft::InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("y.gsa"), std::string::npos) << e.what();
+    }
+}

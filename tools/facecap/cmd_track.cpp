@@ -8,6 +8,7 @@
 #include "facecap/tracker/adapt.hpp"
 #include "facecap/tracker/bundle.hpp"
 #include "facecap/tracker/gsa.hpp"
+#include "facecap/tracker/init_spec.hpp"
 #include "facecap/tracker/smoothing.hpp"
 #include "facecap/tracker/tracker.hpp"
 #include "outputs.hpp"
@@ -34,17 +35,14 @@ struct Row {
     ft::TrackResult result;
 };
 
-ft::FaceParams initial_params(const Options& o, const ft::ModelBundle& b, const Sequence& seq, ft::Tracker& tracker,
-                              const cv::Mat& first) {
+ft::FaceParams initial_params(const Options& o, const ft::InitSpec& init, const ft::ModelBundle& b,
+                              const Sequence& seq, ft::Tracker& tracker, const cv::Mat& first) {
+    using Kind = ft::InitSpec::Kind;
     const auto& item = seq.items().front();
-    if (o.init.rfind("gsa:", 0) == 0) {
-        const std::string path = o.init.substr(4);
-        ft::Pose pose;
-        std::vector<double> sigma, alpha;
-        ft::from_gsa(b.model, ft::read_gsa(path), path, pose, sigma, alpha);
-        return {pose, ft::select_alpha(b.selection, alpha)};
-    }
-    if (o.init == "landmarks") {
+    if (init.kind == Kind::Gsa)
+        return ft::face_params_from_gsa(b.model, b.selection, ft::read_gsa(init.gsa_file), init.gsa_file);
+    if (init.kind == Kind::Mean) return b.mean_params;
+    if (init.kind == Kind::Landmarks) {
         std::optional<ft::Markup> markup;
         if (!o.markup.empty()) markup = ft::parse_markup(o.markup);
         const ft::Landmarks lm = seq.load_landmarks(item, markup, first.size());
@@ -53,13 +51,10 @@ ft::FaceParams initial_params(const Options& o, const ft::ModelBundle& b, const 
         const ft::ImageFit f = ft::fit_image(b.model, b.shape, lm, opt);
         return {f.pose, f.alpha};
     }
-    if (o.init == "auto") {
-        // No landmarks: the tracker's own multi-start search.
-        const ft::TrackResult best = tracker.acquire(first);
-        std::fprintf(stderr, "track: automatic start, quality %.2f\n", best.relative);
-        return best.params;
-    }
-    throw std::invalid_argument("--init must be gsa:FILE, landmarks or auto");
+    // Auto, no landmarks: the tracker's own multi-start search.
+    const ft::TrackResult best = tracker.acquire(first);
+    std::fprintf(stderr, "track: automatic start, quality %.2f\n", best.relative);
+    return best.params;
 }
 
 // vertices.csv, params.csv and the GSA files, a row at a time and flushed, so an interrupted run keeps its rows.
@@ -119,6 +114,8 @@ Eigen::VectorXd row_vector(const Row& r, int dims) {
 bool row_valid(const Row& r) { return r.fitted && r.result.state != ft::TrackState::Lost; }
 
 int run(const Options& o) {
+    const auto init = ft::parse_init_spec(o.init, true);  // checked by the option already
+    if (!init) throw std::invalid_argument("--init " + init.error());
     const ft::ModelBundle b = ft::load_bundle(o.model);
     const Sequence seq = Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames),
                                         o.list.empty() ? std::nullopt : std::optional<fs::path>(o.list));
@@ -155,7 +152,7 @@ int run(const Options& o) {
         }
         if (!frame.empty()) {
             if (!started) {
-                tracker->reset(initial_params(o, b, seq, *tracker, frame));
+                tracker->reset(initial_params(o, *init, b, seq, *tracker, frame));
                 started = true;
             }
             const auto t0 = std::chrono::steady_clock::now();
@@ -194,7 +191,12 @@ void register_track(CLI::App& app, std::function<int()>& action) {
     c->add_option("--out", o->out, "output folder")->required();
     c->add_option("--frames", o->frames, "START:STOP:STEP by position in the sorted stems (STOP exclusive)");
     c->add_option("--list", o->list, "file of stems, one per line");
-    c->add_option("--init", o->init, "gsa:FILE | landmarks (fit to the first frame's landmark file) | auto");
+    c->add_option("--init", o->init,
+                  "gsa:FILE | landmarks (fit to the first frame's landmark file) | auto | mean (default: landmarks)")
+        ->check([](const std::string& text) {
+            const auto init = ft::parse_init_spec(text, true);
+            return init ? std::string() : init.error();
+        });
     c->add_option("--markup", o->markup, "markup of the landmark file for --init landmarks");
     c->add_option("--smooth", o->smooth, "none | offline | live")->check(CLI::IsMember({"none", "offline", "live"}));
     c->add_option("--kind", o->kind, "fixed (product path) | float (reference)")->check(CLI::IsMember({"fixed", "float"}));

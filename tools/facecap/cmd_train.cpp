@@ -56,10 +56,6 @@ int run(const Options& o) {
     Progress reading("train: reading", "images", seq.items().size(), Progress::stderr_is_tty());
     for (const auto& it : seq.items()) {
         const fs::path gsa_path = fs::path(o.fits) / (it.stem + ".gsa");
-        const ft::Gsa gsa = ft::read_gsa(gsa_path);
-        ft::Pose pose;
-        std::vector<double> sigma, alpha_full;
-        ft::from_gsa(model, gsa, gsa_path.string(), pose, sigma, alpha_full);
         auto pit = persons.persons.find(person_of(it.stem));
         if (pit == persons.persons.end()) pit = persons.persons.find("all");
         if (pit == persons.persons.end())
@@ -68,8 +64,7 @@ int run(const Options& o) {
         s.name = it.stem;
         s.frame = seq.load_image(it);
         s.base = ft::person_base(model, pit->second);
-        s.params.pose = pose;
-        s.params.alpha = ft::select_alpha(selection, alpha_full);
+        s.params = ft::face_params_from_gsa(model, selection, ft::read_gsa(gsa_path), gsa_path.string());
         samples.push_back(std::move(s));
         reading.step();
     }

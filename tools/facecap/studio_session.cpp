@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "facecap/hal/image_io.hpp"
+#include "facecap/tracker/model_name.hpp"
 #include "facecap/tracker/enrol.hpp"
 #include "facecap/tracker/error.hpp"
 #include "facecap/tracker/gsa.hpp"
@@ -67,20 +68,6 @@ const std::vector<int>& fgnet68_fill_vertices() {
 #include "studio_fgnet68_table.inc"
     };
     return table;
-}
-
-std::string check_model_name(const std::string& name) {
-    if (name.empty()) return "the model name is empty";
-    if (name.size() > 64) return "the model name is longer than 64 characters";
-    for (char c : name)
-        if (!std::isalnum(static_cast<unsigned char>(c)) && c != '_' && c != '-' && c != '.')
-            return "the model name '" + name +
-                   "' may hold only letters, digits, '_', '-' and '.' (no path characters)";
-    if (name.find("..") != std::string::npos)
-        return "the model name '" + name + "' must not contain '..' (no path characters)";
-    if (!std::isalnum(static_cast<unsigned char>(name[0])))
-        return "the model name '" + name + "' must start with a letter or digit";
-    return {};
 }
 
 Studio::Studio(const StudioOptions& options)
@@ -240,11 +227,7 @@ void Studio::prepare(int index) {
     bool have = false;
     if (fs::exists(gsa)) {
         try {
-            ft::Pose pose;
-            std::vector<double> sigma, alpha;
-            ft::from_gsa(model_, ft::read_gsa(gsa), gsa.string(), pose, sigma, alpha);
-            f.params.pose = pose;
-            f.params.alpha = ft::select_alpha(aus_, alpha);
+            f.params = ft::face_params_from_gsa(model_, aus_, ft::read_gsa(gsa), gsa.string());
             f.source = "gsa";
             f.message = "fit read from " + gsa.string();
             have = true;
@@ -498,12 +481,10 @@ json Studio::save_locked() {
         ft::write_gsa(gsa_path, ft::to_gsa(model_, f.params.pose, shape.sigma,
                                            ft::expand_alpha(model_, aus_, f.params.alpha)));
         // What the files hold is what a reader gets back: vertices from the GSA as written (float32).
-        ft::Pose pose;
-        std::vector<double> sigma, alpha;
-        ft::from_gsa(model_, ft::read_gsa(gsa_path), gsa_path.string(), pose, sigma, alpha);
+        const ft::FaceParams read_back = ft::face_params_from_gsa(model_, aus_, ft::read_gsa(gsa_path), gsa_path.string());
         ft::ImageFit fit;
-        fit.pose = pose;
-        fit.alpha = ft::select_alpha(aus_, alpha);
+        fit.pose = read_back.pose;
+        fit.alpha = read_back.alpha;
         const Eigen::Matrix2Xd v = ft::fitted_vertices(model_, shape, aus_, fit);
         ft::write_pts(out / (stem + ".pts"), landmarks(f, v));
         accepted.push_back(stem);
@@ -533,7 +514,7 @@ json Studio::start_train(const json& body) {
     if (!body.is_object() || !body.contains("name") || !body["name"].is_string())
         throw StudioError(400, "the body needs 'name': the actor's model name");
     const std::string name = body["name"].get<std::string>();
-    if (const std::string why = check_model_name(name); !why.empty()) throw StudioError(400, why);
+    if (const Status name_ok = ft::check_model_name(name); !name_ok) throw StudioError(400, name_ok.error());
     if (job_.state == "running") throw StudioError(409, "a training is already running");
     const json s = save_locked();
     if (s["saved"].size() < 2)

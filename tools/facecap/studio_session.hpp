@@ -55,10 +55,6 @@ struct StudioPoint {
 // each index that is not a correspondence (see docs/studio.md).
 const std::vector<int>& fgnet68_fill_vertices();
 
-// Validates a model (actor) name: letters, digits, '_', '-', '.', starting with a letter or digit, at most
-// 64 characters. Returns an empty string if valid, else the reason.
-std::string check_model_name(const std::string& name);
-
 class Studio {
   public:
     explicit Studio(const StudioOptions& options);

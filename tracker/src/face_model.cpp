@@ -268,4 +268,12 @@ std::vector<double> select_alpha(const AuSelection& sel, const std::vector<doubl
     return a;
 }
 
+FaceParams face_params_from_gsa(const CandideModel& model, const AuSelection& sel, const Gsa& gsa,
+                                const std::string& source) {
+    Pose pose;
+    std::vector<double> sigma, alpha_full;
+    from_gsa(model, gsa, source, pose, sigma, alpha_full);
+    return {pose, select_alpha(sel, alpha_full)};
+}
+
 }  // namespace facecap::tracker

@@ -142,5 +142,10 @@ void from_gsa(const CandideModel& model, const Gsa& gsa, const std::string& sour
 // Expands tracked alpha to a full-length vector (zeros elsewhere) and back.
 std::vector<double> expand_alpha(const CandideModel& model, const AuSelection& sel, const std::vector<double>& alpha);
 std::vector<double> select_alpha(const AuSelection& sel, const std::vector<double>& alpha_full);
+// The tracked parameters a GSA holds: its pose and its animation values of the units `sel` tracks (the
+// shape is the person's and not tracked). The one way every tool and the unit read parameters from a GSA.
+// Throws InputError naming `source` if the GSA's unit counts do not match the model.
+FaceParams face_params_from_gsa(const CandideModel& model, const AuSelection& sel, const Gsa& gsa,
+                                const std::string& source);
 
 }  // namespace facecap::tracker
