@@ -146,7 +146,7 @@ void Pipeline::apply_pending(Capture& c) {
     for (PendingAction& a : controller_.take_pending()) {
         if (a.kind == PendingAction::Kind::Begin) {
             c.active = true;
-            c.camera_dropped = 0;
+            c.camera_dropped = c.camera_unreadable = 0;
             c.unrecorded_base = frames_.stats().unrecorded;
             frames_.push_marker(std::move(a.begin));
         } else {
@@ -154,6 +154,7 @@ void Pipeline::apply_pending(Capture& c) {
             SessionEnd end;
             end.reason = std::move(a.reason);
             end.camera_dropped = c.camera_dropped;
+            end.camera_unreadable = c.camera_unreadable;
             end.unrecorded = frames_.stats().unrecorded - c.unrecorded_base;
             frames_.push_marker(std::move(end));
         }
@@ -179,6 +180,9 @@ void Pipeline::capture_loop() {
                 capture_frame(c, frame);
                 break;
             case hal::CaptureStatus::timeout:
+                break;
+            case hal::CaptureStatus::error:
+                capture_error(c, frame);
                 break;
             case hal::CaptureStatus::end_of_stream:
                 c.ended = true;
@@ -211,7 +215,10 @@ void Pipeline::capture_frame(Capture& c, hal::Frame& frame) {
     f.real_ns = frame.realtime_ns;
     f.latency_start_ns = opt_.latency_from_arrival ? arrival : frame.monotonic_ns;
     f.stem = std::move(frame.source);
-    if (frame.buffer) {
+    if (frame.unreadable) {
+        ++c.camera_unreadable;
+        f.dropped = true;
+    } else if (frame.buffer) {
         // A view on a device buffer: copy it so the buffer returns to the camera now.
         f.luma = c.pool.copy(frame.luma);
         frame.release();
@@ -221,14 +228,20 @@ void Pipeline::capture_frame(Capture& c, hal::Frame& frame) {
     frames_.push_frame(std::move(f));
 }
 
-// A bad frame (the stream goes on), or a camera gone: fault once, restart every second.
+// A frame the camera could not read (the stream goes on). In a take it is counted and, when the camera
+// knows its slot, recorded as lost like a frame the queue dropped: a row with state 3 and its packet.
+void Pipeline::capture_error(Capture& c, hal::Frame& frame) {
+    // Say so now and then, not 60 times a second.
+    if (c.errors++ % 100 == 0)
+        log("camera: " + camera_.last_error() + " (" + std::to_string(c.errors) + " errors so far)");
+    if (frame.unreadable)
+        capture_frame(c, frame);
+    else if (c.active)
+        ++c.camera_unreadable;
+}
+
+// A camera gone: fault once, restart every second.
 void Pipeline::capture_problem(Capture& c, hal::CaptureStatus st) {
-    if (st == hal::CaptureStatus::error) {
-        // Say so now and then, not 60 times a second.
-        if (c.errors++ % 100 == 0)
-            log("camera: " + camera_.last_error() + " (" + std::to_string(c.errors) + " errors so far)");
-        return;
-    }
     const std::int64_t now = wall_.monotonic_ns();
     if (now < c.next_restart) {
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -370,6 +383,9 @@ void Pipeline::close_take(const TakeEnd& take_end) {
     recorder_->event("stop: " + end.reason);
     if (end.camera_dropped)
         recorder_->event("camera lost " + std::to_string(end.camera_dropped) + " frames before capture");
+    if (end.camera_unreadable)
+        recorder_->event("camera could not read " + std::to_string(end.camera_unreadable) +
+                         " frames (recorded as dropped rows)");
     if (images_skipped_)
         recorder_->event(std::to_string(images_skipped_) + " frame images not recorded (recorder behind)");
     if (training_writer_) {
@@ -383,6 +399,7 @@ void Pipeline::close_take(const TakeEnd& take_end) {
     if (error_ && !take_->marker.training)
         for (auto& kv : error_->summary()) extra.push_back(kv);
     extra.emplace_back("camera_dropped", static_cast<double>(end.camera_dropped));
+    extra.emplace_back("camera_unreadable", static_cast<double>(end.camera_unreadable));
     extra.emplace_back("frame_queue_capacity", static_cast<double>(opt_.frame_queue_capacity));
     if (opt_.extra_summary)
         for (auto& kv : opt_.extra_summary()) extra.push_back(kv);

@@ -85,6 +85,7 @@ class Pipeline {
     struct Capture {
         bool active = false;  // a take is open: frames go to the queue
         std::uint64_t camera_dropped = 0, unrecorded_base = 0;
+        std::uint64_t camera_unreadable = 0;  // frames of this take the camera could not read
         std::uint64_t errors = 0;
         bool ended = false;  // a finite source reached its end
         std::int64_t next_restart = 0;
@@ -92,6 +93,7 @@ class Pipeline {
     };
     void capture_loop();
     void capture_frame(Capture& c, hal::Frame& frame);
+    void capture_error(Capture& c, hal::Frame& frame);
     void capture_problem(Capture& c, hal::CaptureStatus st);
     void tracking_loop();
     void recording_loop();

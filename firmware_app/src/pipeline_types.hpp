@@ -54,6 +54,7 @@ struct SessionBegin {
 struct SessionEnd {
     std::string reason;
     std::uint64_t camera_dropped = 0;  // frames the camera lost before the capture thread got them
+    std::uint64_t camera_unreadable = 0;  // frames the camera could not read (a slot it knew: a dropped row)
     std::uint64_t unrecorded = 0;      // dropped placeholders discarded by the frame queue
 };
 

@@ -55,6 +55,7 @@ class SimCamera final : public Camera {
             } else if (path.extension() == ".y4m" || looks_like_y4m(path)) {
                 y4m_ = std::make_unique<Y4mReader>(path);
                 kind_ = Kind::y4m;
+                check_first_y4m_frame();
             } else {
                 files_ = {path};
                 kind_ = Kind::files;
@@ -151,19 +152,23 @@ class SimCamera final : public Camera {
         const std::uint64_t dropped = n - next_index_;
         next_index_ = n + 1;
         stats_.dropped += dropped;
-        if (st != CaptureStatus::ok) {
-            ++stats_.errors;
-            return st;
-        }
+        // An unreadable frame keeps its slot in time like any other (a virtual clock moves on), so the
+        // consumer can record it as lost.
         const Nanos t = frame_time(n);
         if (options_.pacing == SimPacing::clock) clock_->sleep_until(t);
-        out.luma = luma;
         out.monotonic_ns = t;
         out.realtime_ns = t + realtime_offset_;
         out.sequence = n;
         out.dropped_before = static_cast<std::uint32_t>(dropped);
         out.source = std::move(source);
         out.buffer.reset();
+        out.unreadable = st != CaptureStatus::ok;
+        if (out.unreadable) {
+            out.luma.release();
+            ++stats_.errors;
+            return st;
+        }
+        out.luma = luma;
         ++stats_.delivered;
         return CaptureStatus::ok;
     }
@@ -204,6 +209,7 @@ class SimCamera final : public Camera {
                 case Kind::y4m:
                     return produce_y4m(n, luma, source);
                 case Kind::generator: {
+                    source = indexed("synthetic", n);
                     reusable(scratch_);
                     if (scratch_.rows != config_.height || scratch_.cols != config_.width)
                         scratch_.create(config_.height, config_.width, CV_8UC1);
@@ -214,7 +220,6 @@ class SimCamera final : public Camera {
                         return CaptureStatus::error;
                     }
                     luma = scratch_;
-                    source = indexed("synthetic", n);
                     return CaptureStatus::ok;
                 }
             }
@@ -228,6 +233,17 @@ class SimCamera final : public Camera {
         return CaptureStatus::error;
     }
 
+    // A Y4M stream must start with a readable frame: a file without one (no FRAME marker, a bad one, only a
+    // header or a cut first frame) is refused at open, naming the file, instead of playing nothing.
+    void check_first_y4m_frame() {
+        cv::Mat first;
+        if (!y4m_->read(first))
+            throw ImageError(name_, y4m_->cut().empty()
+                                        ? "Y4M stream has no frame (no FRAME marker after the header)"
+                                        : "Y4M stream has no complete frame: " + y4m_->cut());
+        y4m_->rewind();
+    }
+
     CaptureStatus produce_y4m(std::uint64_t n, cv::Mat& luma, std::string& source) {
         const std::string stem = std::filesystem::path(name_).stem().string();
         for (;;) {
@@ -236,27 +252,39 @@ class SimCamera final : public Camera {
                 if (!options_.loop && n >= *y4m_count_) return CaptureStatus::end_of_stream;
                 target = n % *y4m_count_;
             }
+            source = indexed(stem, target);
             if (target < y4m_pos_) {
                 y4m_->rewind();
                 y4m_pos_ = 0;
             }
             bool eof = false;
             while (y4m_pos_ < target && !eof) {
-                if (y4m_->read(skip_))
+                if (read_y4m_frame(skip_))
                     ++y4m_pos_;
                 else
                     eof = true;
             }
             reusable(scratch_);
-            if (!eof && y4m_->read(scratch_)) {
+            if (!eof && read_y4m_frame(scratch_)) {
                 ++y4m_pos_;
                 luma = scratch_;
-                source = indexed(stem, target);
                 return CaptureStatus::ok;
             }
             // Now the length is known; an empty file or a non-looping stream ends here.
             y4m_count_ = y4m_pos_;
             if (*y4m_count_ == 0 || !options_.loop) return CaptureStatus::end_of_stream;
+        }
+    }
+
+    // The next Y4M frame. A bad FRAME marker is an unreadable frame that ends the readable stream: what
+    // follows cannot be found (the length becomes the frames before it, so a loop replays those and a
+    // stream without any frame ends instead of failing on every later call).
+    bool read_y4m_frame(cv::Mat& luma) {
+        try {
+            return y4m_->read(luma);
+        } catch (const ImageError&) {
+            y4m_count_ = y4m_pos_;
+            throw;
         }
     }
 

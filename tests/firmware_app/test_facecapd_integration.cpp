@@ -509,6 +509,22 @@ TEST_F(Facecapd, DiskFullingUpMidTakeClosesTheTakeWithTheError) {
     EXPECT_NE(error->find("frame writer"), std::string::npos) << s;
 }
 
+// Issue 22 defect 5: a Y4M without a FRAME marker as the sim camera's source hung the daemon (the script's
+// start waited for frame 0, the stop at the end started a take that never ended). It is refused at start-up,
+// naming the file, before any take.
+TEST_F(Facecapd, Y4mWithoutAFrameIsRefusedNamingTheFile) {
+    const fs::path sessions = tmp_.file("sessions");
+    const std::string y4m = tmp_.file("noframe.y4m");
+    std::ofstream(y4m, std::ios::binary) << "YUV4MPEG2 W720 H576 F25:1 Ip A1:1 Cmono\nnot a frame\n";
+    const auto run = test::run_command(args(sessions, y4m, {"--virtual-time"}), 60s);
+    EXPECT_EQ(run.exit_code, 1) << run.output;
+    EXPECT_NE(
+        run.output.find(y4m + ": bad Y4M frame marker after frame 0 (expected FRAME, got 'not a frame')"),
+        std::string::npos)
+        << run.output;
+    EXPECT_TRUE(test::session_dirs(sessions).empty());
+}
+
 namespace {
 
 // Waits until the control socket answers and `state` contains `what`.

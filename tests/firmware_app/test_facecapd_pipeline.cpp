@@ -113,10 +113,17 @@ void write_frames(const fs::path& dir, int n) {
 
 // The sim board of these tests: frames 0..n-1 (write_frames) from a sim camera paced by a virtual clock at
 // 25 fps, and the sim GPIO running `script` on the same clock.
+// `corrupt` frames are cut-off PGM files the sim camera cannot read.
 struct SimRig {
-    SimRig(const test::TempDir& tmp, int frames, const std::string& script)
+    SimRig(const test::TempDir& tmp, int frames, const std::string& script,
+           const std::vector<int>& corrupt = {})
         : clock(1'000'000'000, 1'717'236'000'000'000'000LL, true) {
         write_frames(fs::path(tmp.path()) / "frames", frames);
+        for (int i : corrupt) {
+            char name[32];
+            std::snprintf(name, sizeof name, "frame_%05d.pgm", i);
+            std::ofstream(fs::path(tmp.path()) / "frames" / name, std::ios::binary) << "P5\n32 24\n255\nxx";
+        }
         hal::CameraOptions co;
         co.device = (fs::path(tmp.path()) / "frames").string();
         co.clock = &clock;
@@ -137,8 +144,9 @@ struct SimRig {
 };
 
 PipelineRun run_pipeline(const test::TempDir& tmp, int frames, FrameQueue::Overflow overflow,
-                         std::chrono::milliseconds delay, const std::string& record = "none") {
-    SimRig rig(tmp, frames, "start@frame:0, stop@end");
+                         std::chrono::milliseconds delay, const std::string& record = "none",
+                         const std::vector<int>& corrupt = {}) {
+    SimRig rig(tmp, frames, "start@frame:0, stop@end", corrupt);
     auto& clock = rig.clock;
     auto& camera = rig.camera;
     auto& gpio = rig.gpio;
@@ -259,6 +267,40 @@ TEST(FacecapdPipeline, ReplayModeDropsNothing) {
     const std::string events = test::read_file(r.dir / "events.log");
     EXPECT_NE(events.find("free disk space before the take"), std::string::npos);
     EXPECT_NE(events.find("stop: button_press from script:stop"), std::string::npos);
+}
+
+// Issue 22 defect 5: a frame the sim camera cannot read is not lost silently: it has its row (state 3,
+// dropped) at its time and its packet, the summary counts it and the events name the count.
+TEST(FacecapdPipeline, UnreadableFramesGetARowAPacketAndACount) {
+    test::TempDir tmp;
+    constexpr int kFrames = 30;
+    const std::vector<int> corrupt = {1, 7, 13};
+    const PipelineRun r = run_pipeline(tmp, kFrames, FrameQueue::Overflow::Block, 1ms, "none", corrupt);
+    EXPECT_EQ(r.summary.frames_captured, static_cast<std::uint64_t>(kFrames));
+    ASSERT_EQ(r.rows.size(), static_cast<std::size_t>(kFrames));
+    for (std::size_t i = 0; i < r.rows.size(); ++i) {
+        EXPECT_EQ(r.rows[i].seq, i);
+        EXPECT_EQ(r.rows[i].mono_ns, 1'000'000'000 + static_cast<std::int64_t>(i) * 40'000'000);
+        char stem[32];
+        std::snprintf(stem, sizeof stem, "frame_%05zu", i);
+        EXPECT_EQ(r.rows[i].stem, stem);
+        if (std::find(corrupt.begin(), corrupt.end(), static_cast<int>(i)) != corrupt.end()) {
+            EXPECT_EQ(r.rows[i].state, 3) << i;
+        } else {
+            EXPECT_EQ(r.rows[i].state, 0) << i;
+            EXPECT_EQ(r.rows[i].rx, static_cast<double>(i));
+        }
+    }
+    EXPECT_EQ(r.summary.frames_dropped, corrupt.size());
+    EXPECT_EQ(r.summary.frames_tracked, kFrames - corrupt.size());
+    EXPECT_EQ(extra(r.summary, "camera_unreadable"), static_cast<double>(corrupt.size()));
+    EXPECT_EQ(extra(r.summary, "camera_dropped"), 0.0);
+    ASSERT_EQ(r.packets.size(), static_cast<std::size_t>(kFrames));
+    for (int i : corrupt)
+        EXPECT_EQ(r.packets[static_cast<std::size_t>(i)].state, downstream::FrameState::Dropped);
+    EXPECT_EQ(r.missing, static_cast<int>(corrupt.size()));
+    const std::string events = test::read_file(r.dir / "events.log");
+    EXPECT_NE(events.find("camera could not read 3 frames"), std::string::npos) << events;
 }
 
 TEST(FacecapdPipeline, RecordsLumaFramesAsY4m) {

@@ -308,3 +308,116 @@ TEST(SimCamera, Errors) {
         << cam->last_error();
     EXPECT_EQ(cam->next(f, -1), CaptureStatus::end_of_stream);
 }
+
+// Issue 22 defect 5: an unreadable frame keeps its slot (sequence, timestamps, source, and the virtual clock
+// moves on) and says so (Frame::unreadable), so the daemon can record it as lost.
+TEST(SimCamera, UnreadableFramesKeepTheirSlot) {
+    VirtualClock clock;
+    const fs::path dir = facecap::test::fresh_temp_dir();
+    write_pgm(dir / "a.pgm", cv::Mat(4, 4, CV_8UC1, cv::Scalar(1)));
+    std::ofstream(dir / "b.pgm", std::ios::binary) << "P5\n4 4\n255\nxx";
+    write_pgm(dir / "c.pgm", cv::Mat(4, 4, CV_8UC1, cv::Scalar(3)));
+    auto cam = open_sim(clock, dir.string());
+    CameraConfig c;
+    c.fps = 25;
+    cam->configure(c);
+    cam->start();
+    Frame f;
+    ASSERT_EQ(cam->next(f, -1), CaptureStatus::ok);
+    EXPECT_FALSE(f.unreadable);
+    ASSERT_EQ(cam->next(f, -1), CaptureStatus::error);
+    EXPECT_TRUE(f.unreadable);
+    EXPECT_EQ(f.sequence, 1u);
+    EXPECT_EQ(f.source, "b");
+    EXPECT_EQ(f.monotonic_ns, 40'000'000);
+    EXPECT_TRUE(f.luma.empty());
+    EXPECT_EQ(clock.monotonic_ns(), 40'000'000) << "the virtual clock stood still on an unreadable frame";
+    ASSERT_EQ(cam->next(f, -1), CaptureStatus::ok);
+    EXPECT_FALSE(f.unreadable);
+    EXPECT_EQ(f.sequence, 2u);
+    EXPECT_EQ(f.dropped_before, 0u);
+    EXPECT_EQ(f.luma.at<std::uint8_t>(0, 0), 3);
+    EXPECT_EQ(cam->stats().errors, 1u);
+    EXPECT_EQ(cam->next(f, -1), CaptureStatus::end_of_stream);
+}
+
+namespace {
+
+fs::path write_y4m(const fs::path& file, const std::string& body) {
+    std::ofstream out(file, std::ios::binary);
+    out << "YUV4MPEG2 W4 H2 F25:1 Ip A1:1 Cmono\n" << body;
+    return file;
+}
+
+std::string open_error(Clock& clock, const fs::path& file, bool loop) {
+    try {
+        open_sim(clock, file.string(), loop);
+    } catch (const CameraError& e) {
+        return e.what();
+    }
+    return "no error";
+}
+
+}  // namespace
+
+// Issue 22 defect 5: a Y4M without a (readable) FRAME marker is refused at open, naming the file: it played
+// nothing and the daemon's sim script waited for its first frame for ever.
+TEST(SimCamera, Y4mWithoutAFrameIsRefusedNamingTheFile) {
+    VirtualClock clock;
+    const fs::path dir = facecap::test::fresh_temp_dir();
+    const std::vector<std::pair<std::string, std::string>> cases = {
+        {"", "no FRAME marker"},
+        {std::string(64, '\x80'), "no complete frame: frame 0 is cut (FRAME line has no newline)"},
+        {"abc\ndef\nFRAME\n12345678", "bad Y4M frame marker after frame 0 (expected FRAME, got 'abc')"},
+        {"FRAMEX\n12345678", "bad Y4M frame marker after frame 0"},
+        {std::string(100000, 'q'), "FRAME line too long"},
+        {"FRAME\n1234", "no complete frame: frame 0 is cut (4 of 8 bytes)"},
+    };
+    for (const bool loop : {false, true}) {
+        for (const auto& [body, why] : cases) {
+            SCOPED_TRACE(std::string(loop ? "loop, " : "") + std::to_string(body.size()) + " bytes");
+            const fs::path y4m = write_y4m(dir / "noframe.y4m", body);
+            const std::string e = open_error(clock, y4m, loop);
+            EXPECT_NE(e.find(y4m.string() + ": "), std::string::npos) << e;
+            EXPECT_NE(e.find(why), std::string::npos) << e;
+        }
+    }
+}
+
+// A bad FRAME marker after good frames: that frame is unreadable (its slot kept), and the readable stream
+// ends there: a plain stream ends, a looping one replays the frames before it.
+TEST(SimCamera, Y4mBadMarkerMidStreamEndsTheReadableStream) {
+    const fs::path dir = facecap::test::fresh_temp_dir();
+    const fs::path y4m =
+        write_y4m(dir / "bad.y4m", "FRAME\n11111111FRAME\n22222222GARBAGE\nmore\nFRAME\n33333333");
+    for (const bool loop : {false, true}) {
+        SCOPED_TRACE(loop ? "loop" : "no loop");
+        VirtualClock clock;
+        auto cam = open_sim(clock, y4m.string(), loop);
+        cam->configure({});
+        cam->start();
+        Frame f;
+        for (int i = 0; i < 2; ++i) {
+            ASSERT_EQ(cam->next(f, -1), CaptureStatus::ok) << cam->last_error();
+            EXPECT_EQ(f.luma.at<std::uint8_t>(0, 0), '1' + i);
+        }
+        ASSERT_EQ(cam->next(f, -1), CaptureStatus::error);
+        EXPECT_TRUE(f.unreadable);
+        EXPECT_EQ(f.sequence, 2u);
+        EXPECT_EQ(f.source, "bad_00002");
+        EXPECT_EQ(f.monotonic_ns, 80'000'000);
+        EXPECT_NE(cam->last_error().find(y4m.string() + ": bad Y4M frame marker after frame 2"),
+                  std::string::npos)
+            << cam->last_error();
+        if (!loop) {
+            EXPECT_EQ(cam->next(f, -1), CaptureStatus::end_of_stream);
+            continue;
+        }
+        for (std::uint64_t n = 3; n < 9; ++n) {
+            ASSERT_EQ(cam->next(f, -1), CaptureStatus::ok) << cam->last_error();
+            EXPECT_EQ(f.sequence, n);
+            EXPECT_EQ(f.luma.at<std::uint8_t>(0, 0), '1' + static_cast<int>(n % 2));
+        }
+        EXPECT_EQ(cam->stats().errors, 1u);
+    }
+}

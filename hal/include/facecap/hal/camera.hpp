@@ -87,6 +87,9 @@ struct Frame {
     std::uint32_t dropped_before = 0;  // frames lost between the previous delivered frame and this one
     std::string source;                // sim: the file stem (franck_00042); devices: the device name
     std::shared_ptr<void> buffer;      // keeps the capture buffer; its release returns it to the camera
+    // With CaptureStatus::error: the camera knows the lost frame's slot (sequence, timestamps, source are
+    // set, luma is empty), so it can be recorded as lost. The sim camera always does.
+    bool unreadable = false;
 
     void release() {
         luma.release();
@@ -115,7 +118,8 @@ class Camera {
     virtual void start() = 0;  // throws CameraError
     virtual void stop() = 0;   // idempotent; frames still held stay valid until released
     // Waits up to timeout_ns (< 0: no limit; the sim camera waits on its Clock) for the next frame.
-    // Hot path: returns a status, never throws; last_error() tells why on error/disconnected.
+    // Hot path: returns a status, never throws; last_error() tells why on error/disconnected. On `error`
+    // one frame was lost and the stream goes on (see Frame::unreadable).
     virtual CaptureStatus next(Frame& out, Nanos timeout_ns) = 0;
 
     const std::string& last_error() const { return last_error_; }
