@@ -1,6 +1,8 @@
 // Pipeline: the capture, tracking and recording threads of facecapd.
 #include "pipeline.hpp"
 
+#include <pthread.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -28,6 +30,11 @@ std::string format_ms(double v) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.2f", v);
     return buf;
+}
+
+// The thread's name in /proc/PID/task/TID/comm, top -H and the journal (at most 15 characters).
+void name_thread(const char* name) {
+    pthread_setname_np(pthread_self(), name);
 }
 
 }  // namespace
@@ -74,9 +81,18 @@ void Pipeline::start() {
     if (started_) return;
     camera_.start();
     started_ = true;
-    recording_ = std::thread([this] { recording_loop(); });
-    tracking_ = std::thread([this] { tracking_loop(); });
-    capture_ = std::thread([this] { capture_loop(); });
+    recording_ = std::thread([this] {
+        name_thread("fcd-recording");
+        recording_loop();
+    });
+    tracking_ = std::thread([this] {
+        name_thread("fcd-tracking");
+        tracking_loop();
+    });
+    capture_ = std::thread([this] {
+        name_thread("fcd-capture");
+        capture_loop();
+    });
 }
 
 void Pipeline::stop() {

@@ -51,6 +51,25 @@ target_compile_definitions(test_facecapd_integration PRIVATE
   FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
   FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
 add_dependencies(test_facecapd_integration facecapd facecap)
+# The soak test (one long virtual-time take with peer, disk and control-client faults): the short run is
+# labelled slow (the test command's release stage), the 100,000-frame run soak (left out; run by hand:
+# docs/sessions.md "Soak test").
+facecap_add_test(test_facecapd_soak
+  SOURCES test_facecapd_soak.cpp child_process.cpp
+  LIBS facecap::downstream facecap::hal facecap::session PkgConfig::LIBMODBUS
+  LABELS "")
+target_compile_definitions(test_facecapd_soak PRIVATE
+  FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
+  FACECAP_MODBUS_PEER="$<TARGET_FILE:facecap_test_modbus_peer>"
+  FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
+add_dependencies(test_facecapd_soak facecapd facecap facecap_test_modbus_peer)
+set(_soak_labels_file "${CMAKE_CURRENT_BINARY_DIR}/test_facecapd_soak_runs.cmake")
+file(WRITE "${_soak_labels_file}"
+     "if(test_facecapd_soak_TESTS)\n"
+     "  set_tests_properties(FacecapdSoak.ShortRun PROPERTIES LABELS \"data;slow\")\n"
+     "  set_tests_properties(FacecapdSoak.HundredThousandFrames PROPERTIES LABELS \"data;soak\" TIMEOUT 7200)\n"
+     "endif()\n")
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${_soak_labels_file}")
 # The Debian package from this tree (cpack on the built binaries, a few seconds). In the aarch64 build it is
 # labelled qemu so the project's test command checks the arm64 package.
 if(CMAKE_CROSSCOMPILING)
