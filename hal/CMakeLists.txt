@@ -12,6 +12,7 @@ add_library(facecap_hal
   src/libcamera_camera.cpp
   src/gpio.cpp
   src/sim_gpio.cpp
+  src/sim_timeline.cpp
   src/control_socket.cpp
   src/gpiod_gpio.cpp
   src/gpiod_chip.cpp

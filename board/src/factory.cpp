@@ -3,6 +3,8 @@
 
 #include <optional>
 
+#include "facecap/hal/sim_timeline.hpp"
+
 namespace facecap::board {
 namespace {
 
@@ -122,12 +124,30 @@ hal::GpioOptions gpio_options(const BoardConfig& board, hal::Clock& clock) {
     return o;
 }
 
-std::unique_ptr<hal::Gpio> make_gpio(const BoardConfig& board, hal::Clock& clock) {
+namespace {
+std::unique_ptr<hal::Gpio> open_gpio(const BoardConfig& board, const hal::GpioOptions& options) {
     try {
-        return hal::create_gpio(board.text("gpio.backend"), gpio_options(board, clock));
+        return hal::create_gpio(board.text("gpio.backend"), options);
     } catch (const hal::GpioError& e) {
         throw hal::GpioError(board.file().string() + ": " + e.what());
     }
+}
+}  // namespace
+
+std::unique_ptr<hal::Gpio> make_gpio(const BoardConfig& board, hal::Clock& clock) {
+    return open_gpio(board, gpio_options(board, clock));
+}
+
+Devices make_devices(const BoardConfig& board, hal::Clock& clock, std::shared_ptr<hal::FrameGenerator> synthetic) {
+    Devices d;
+    d.camera = make_camera(board, clock, std::move(synthetic));
+    hal::GpioOptions o = gpio_options(board, clock);
+    if (board.text("gpio.backend") == "sim") {
+        o.sim_timeline = std::make_shared<hal::SimTimeline>();
+        d.camera = hal::announce_frames(std::move(d.camera), o.sim_timeline);
+    }
+    d.gpio = open_gpio(board, o);
+    return d;
 }
 
 }  // namespace facecap::board

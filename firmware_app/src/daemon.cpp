@@ -117,8 +117,9 @@ void Daemon::log_start() const {
 }
 
 void Daemon::open_devices() {
-    camera_ = startup_step("", [this] { return board::make_camera(cfg_.board, *clock_); });
-    gpio_ = startup_step("", [this] { return board::make_gpio(cfg_.board, *clock_); });
+    board::Devices d = startup_step("", [this] { return board::make_devices(cfg_.board, *clock_); });
+    camera_ = std::move(d.camera);
+    gpio_ = std::move(d.gpio);
     cam_ = camera_->config();
 }
 

@@ -204,8 +204,7 @@ void Pipeline::capture_loop() {
                 c.ended = true;
                 camera_ended_ = true;
                 log("camera: end of stream");
-                gpio_.on_end_of_stream();
-                poll_gpio();
+                poll_gpio();  // a press scripted for the end of stream (sim board)
                 apply_pending(c);
                 controller_.notify();
                 break;
@@ -220,8 +219,7 @@ void Pipeline::capture_loop() {
 
 void Pipeline::capture_frame(Capture& c, hal::Frame& frame) {
     const std::int64_t arrival = wall_.monotonic_ns();
-    gpio_.on_frame(frame.sequence);
-    poll_gpio();  // a press scripted for this frame applies to this frame
+    poll_gpio();  // a press scripted for this frame (sim board) applies to this frame
     apply_pending(c);
     if (!c.active) return;  // idle: frames are neither tracked nor recorded
     c.camera_dropped += frame.dropped_before;

@@ -1,23 +1,30 @@
-// The sim GPIO: presses from a scripted timeline (frame n, time t, end of stream), presses made by the
-// application (a control socket) and injected raw edges, debounced and timed on the Clock.
+// The sim GPIO: scripted presses (at frame n or the end of stream of the SimTimeline, at time t on the
+// Clock), presses made by the application (a control socket) and injected raw edges, debounced and timed
+// on the Clock.
 #include <algorithm>
 
 #include "facecap/hal/internal/backends.hpp"
 #include "facecap/hal/internal/gpio_base.hpp"
 #include "facecap/hal/sim_gpio.hpp"
+#include "facecap/hal/sim_timeline.hpp"
 
 namespace facecap::hal {
 namespace {
 
 class SimGpioImpl final : public SimGpio {
   public:
-    explicit SimGpioImpl(const GpioOptions& o) : clock_(o.clock), debouncer_(o.debounce_ns) {
+    explicit SimGpioImpl(const GpioOptions& o)
+        : clock_(o.clock), timeline_(o.sim_timeline), debouncer_(o.debounce_ns) {
         if (!clock_) throw GpioError("sim gpio: no Clock given");
         try {
             script_ = parse_gpio_script(o.sim_script);
         } catch (const std::invalid_argument& e) {
             throw GpioError(std::string("sim gpio: ") + e.what());
         }
+        for (const ScriptedPress& p : script_)
+            if (p.when != ScriptedPress::When::time && !timeline_)
+                throw GpioError("sim gpio: the script's frame: and end items need the camera's timeline "
+                                "(board::make_devices links them)");
         fired_.assign(script_.size(), false);
         t0_ = clock_->monotonic_ns();
         led_since_ = t0_;
@@ -51,20 +58,6 @@ class SimGpioImpl final : public SimGpio {
     }
     std::uint64_t press_count() const override { return events_.presses(); }
 
-    void on_frame(std::uint64_t sequence) override {
-        std::lock_guard lock(mu_);
-        // `<=`: a press scripted for a frame the camera dropped still happens at the next one.
-        for (std::size_t i = 0; i < script_.size(); ++i)
-            if (!fired_[i] && script_[i].when == ScriptedPress::When::frame && script_[i].frame <= sequence)
-                fire(i);
-    }
-
-    void on_end_of_stream() override {
-        std::lock_guard lock(mu_);
-        for (std::size_t i = 0; i < script_.size(); ++i)
-            if (!fired_[i] && script_[i].when == ScriptedPress::When::end) fire(i);
-    }
-
     void press(const std::string& origin) override {
         std::lock_guard lock(mu_);
         const Nanos now = clock_->monotonic_ns();
@@ -95,7 +88,21 @@ class SimGpioImpl final : public SimGpio {
         else
             releases_.push_back({t + script_[i].hold_ns, origin});
     }
-    void fire(std::size_t i) { press_at(i, clock_->monotonic_ns()); }
+
+    // Items waiting on the timeline that it has reached, pressed now (mu_ held). `<=`: a press scripted for
+    // a frame the camera dropped still happens at the next frame.
+    void fire_reached(Nanos now) {
+        if (!timeline_) return;
+        const std::optional<std::uint64_t> last = timeline_->last_frame();
+        const bool ended = timeline_->ended();
+        for (std::size_t i = 0; i < script_.size(); ++i) {
+            if (fired_[i]) continue;
+            const ScriptedPress& p = script_[i];
+            if ((p.when == ScriptedPress::When::frame && last && p.frame <= *last) ||
+                (p.when == ScriptedPress::When::end && ended))
+                press_at(i, now);
+        }
+    }
 
     // Releases whose time has come (mu_ held).
     void release_due(Nanos now) {
@@ -107,9 +114,10 @@ class SimGpioImpl final : public SimGpio {
         }
     }
 
-    // Scripted times that have come, and settled edges, in time order.
+    // Frames and the end of stream reached, scripted times that have come, and settled edges.
     void collect(Nanos now) {
         std::lock_guard lock(mu_);
+        fire_reached(now);
         std::vector<std::size_t> due;
         for (std::size_t i = 0; i < script_.size(); ++i)
             if (!fired_[i] && script_[i].when == ScriptedPress::When::time && t0_ + script_[i].time_ns <= now)
@@ -135,6 +143,7 @@ class SimGpioImpl final : public SimGpio {
     }
 
     Clock* clock_;
+    std::shared_ptr<SimTimeline> timeline_;
     mutable std::mutex mu_;
     std::vector<ScriptedPress> script_;
     std::vector<bool> fired_;

@@ -253,8 +253,9 @@ TEST(BoardFactory, HostSimCameraAndGpioRunATake) {
     FACECAP_REQUIRE_DATA("talking_face/images/franck_00000.jpg");
     const auto b = board::load_board(board::board_files_dir() / "host-sim.yaml", {}, data_lookup());
     hal::VirtualClock clock;
-    auto camera = board::make_camera(b, clock);
-    auto gpio = board::make_gpio(b, clock);
+    board::Devices d = board::make_devices(b, clock);
+    auto& camera = d.camera;
+    auto& gpio = d.gpio;
     EXPECT_EQ(camera->config().width, 720);
     EXPECT_EQ(gpio->led(), hal::LedState::off);
     EXPECT_EQ(gpio->press_count(), 0u);
@@ -264,11 +265,8 @@ TEST(BoardFactory, HostSimCameraAndGpioRunATake) {
     std::uint64_t frames = 0;
     for (;;) {
         const auto st = camera->next(f, -1);
-        if (st == hal::CaptureStatus::end_of_stream) {
-            gpio->on_end_of_stream();
-        } else {
+        if (st != hal::CaptureStatus::end_of_stream) {
             ASSERT_EQ(st, hal::CaptureStatus::ok) << camera->last_error();
-            gpio->on_frame(f.sequence);
             if (frames == 0) {
                 EXPECT_EQ(f.source, "franck_00000");
             }

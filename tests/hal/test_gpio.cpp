@@ -8,6 +8,7 @@
 #include "facecap/hal/gpio.hpp"
 #include "facecap/hal/internal/gpiod_compat.hpp"
 #include "facecap/hal/sim_gpio.hpp"
+#include "facecap/hal/sim_timeline.hpp"
 #include "hal_test_util.hpp"
 
 using namespace facecap::hal;
@@ -130,8 +131,9 @@ TEST(SimGpio, HeldScriptedPressIsReleasedAfterItsHoldTime) {
     GpioOptions o;
     o.clock = &clock;
     o.sim_script = "train@frame:2+1500ms";
+    o.sim_timeline = std::make_shared<SimTimeline>();
     auto gpio = create_gpio("sim", o);
-    gpio->on_frame(2);
+    o.sim_timeline->frame(2);
     auto e = gpio->poll_event();
     ASSERT_TRUE(e);
     EXPECT_EQ(e->kind, ButtonEvent::Kind::press);
@@ -178,10 +180,11 @@ TEST(SimGpio, StartAtFirstFrameStopAfterLast) {
     GpioOptions o;
     o.clock = &clock;
     o.sim_script = "start@frame:0, stop@end";
+    const auto timeline = o.sim_timeline = std::make_shared<SimTimeline>();
     auto gpio = create_gpio("sim", o);
     EXPECT_FALSE(gpio->poll_event());
     clock.advance(40 * ms);
-    gpio->on_frame(0);
+    timeline->frame(0);
     auto e = gpio->poll_event();
     ASSERT_TRUE(e);
     EXPECT_EQ(e->origin, "script:start");
@@ -193,15 +196,15 @@ TEST(SimGpio, StartAtFirstFrameStopAfterLast) {
     ASSERT_TRUE(e);
     EXPECT_EQ(e->kind, ButtonEvent::Kind::release);
     EXPECT_EQ(e->time_ns, 40 * ms);
-    for (std::uint64_t n = 1; n < 10; ++n) gpio->on_frame(n);
+    for (std::uint64_t n = 1; n < 10; ++n) timeline->frame(n);
     EXPECT_FALSE(gpio->poll_event());
-    gpio->on_end_of_stream();
+    timeline->end_of_stream();
     e = gpio->poll_event();
     ASSERT_TRUE(e);
     EXPECT_EQ(e->origin, "script:stop");
     EXPECT_EQ(gpio->press_count(), 2u);
     ASSERT_TRUE(gpio->poll_event());  // its release
-    gpio->on_end_of_stream();
+    timeline->end_of_stream();
     EXPECT_FALSE(gpio->poll_event());
 }
 
@@ -210,6 +213,7 @@ TEST(SimGpio, PressesAtTimesInVirtualTime) {
     GpioOptions o;
     o.clock = &clock;
     o.sim_script = "a@t:2s, b@t:500ms, c@frame:5";
+    o.sim_timeline = std::make_shared<SimTimeline>();
     auto gpio = create_gpio("sim", o);
     clock.advance(499 * ms);
     EXPECT_FALSE(gpio->poll_event());
@@ -225,10 +229,67 @@ TEST(SimGpio, PressesAtTimesInVirtualTime) {
     EXPECT_EQ(e->origin, "script:a");
     EXPECT_EQ(clock.monotonic_ns(), 3000 * ms);
     ASSERT_EQ(gpio->poll_event()->kind, ButtonEvent::Kind::release);
-    gpio->on_frame(7);  // frame 5 was dropped: the press still happens
+    o.sim_timeline->frame(7);  // frame 5 was dropped: the press still happens
     e = gpio->poll_event();
     ASSERT_TRUE(e);
     EXPECT_EQ(e->origin, "script:c");
+}
+
+TEST(SimGpio, FrameAndEndItemsNeedTheCamerasTimeline) {
+    VirtualClock clock;
+    GpioOptions o;
+    o.clock = &clock;
+    for (const char* script : {"start@frame:0", "stop@end"}) {
+        o.sim_script = script;
+        try {
+            (void)create_gpio("sim", o);
+            ADD_FAILURE() << script << " accepted without a timeline";
+        } catch (const GpioError& e) {
+            EXPECT_NE(std::string(e.what()).find("timeline"), std::string::npos) << e.what();
+        }
+    }
+    o.sim_script = "a@t:1s";
+    EXPECT_NO_THROW((void)create_gpio("sim", o));
+}
+
+TEST(SimTimeline, AnnouncingCameraWritesDeliveredFramesAndTheEnd) {
+    // Six flat frames, then the end of the stream.
+    struct SixFrames final : FrameGenerator {
+        void configure(cv::Size) override {}
+        bool generate(std::uint64_t index, cv::Mat& luma) override {
+            luma.setTo(static_cast<int>(index * 10));
+            return index < 6;
+        }
+    };
+    VirtualClock clock(0, 0, true);
+    CameraOptions co;
+    co.clock = &clock;
+    co.pacing = SimPacing::asfast;
+    co.generator = std::make_shared<SixFrames>();
+    const auto timeline = std::make_shared<SimTimeline>();
+    auto camera = announce_frames(create_camera("sim", co), timeline);
+    EXPECT_EQ(camera->backend(), "sim");
+    CameraConfig c;
+    c.width = 16;
+    c.height = 8;
+    c.fps = 30;
+    EXPECT_EQ(camera->configure(c).width, 16);
+    EXPECT_EQ(camera->config().width, 16);
+    camera->start();
+    EXPECT_FALSE(timeline->last_frame());
+    Frame f;
+    std::uint64_t delivered = 0;
+    CaptureStatus st;
+    while ((st = camera->next(f, -1)) == CaptureStatus::ok) {
+        EXPECT_EQ(timeline->last_frame(), f.sequence);
+        EXPECT_FALSE(timeline->ended());
+        ++delivered;
+    }
+    EXPECT_EQ(st, CaptureStatus::end_of_stream);
+    EXPECT_TRUE(timeline->ended());
+    EXPECT_EQ(delivered, 6u);
+    EXPECT_EQ(camera->stats().delivered, 6u);
+    EXPECT_EQ(timeline->last_frame(), 5u);
 }
 
 TEST(SimGpio, BouncingInjectedEdgesGiveOnePress) {

@@ -22,8 +22,19 @@ std::unique_ptr<hal::Camera> make_camera(const BoardConfig& board, hal::Clock& c
                                          std::shared_ptr<hal::FrameGenerator> synthetic = nullptr);
 
 hal::GpioOptions gpio_options(const BoardConfig& board, hal::Clock& clock);
-// Opens gpio.backend. Throws hal::GpioError (prefixed with the board file) or BoardError.
+// Opens gpio.backend. Throws hal::GpioError (prefixed with the board file) or BoardError. A sim GPIO made
+// here has no camera timeline: a script with frame: or end items needs make_devices.
 std::unique_ptr<hal::Gpio> make_gpio(const BoardConfig& board, hal::Clock& clock);
+
+// The board's camera and button, as the application uses them. With the sim GPIO the two are linked by a
+// hal::SimTimeline (the camera announces its frames, the script waits on them), whatever the camera is.
+struct Devices {
+    std::unique_ptr<hal::Camera> camera;
+    std::unique_ptr<hal::Gpio> gpio;
+};
+// Throws what make_camera and make_gpio throw.
+Devices make_devices(const BoardConfig& board, hal::Clock& clock,
+                     std::shared_ptr<hal::FrameGenerator> synthetic = nullptr);
 
 // A camera whose frames are undistorted copies of another camera's (the inner buffer is returned at once).
 std::unique_ptr<hal::Camera> make_undistorting_camera(std::unique_ptr<hal::Camera> inner,

@@ -15,6 +15,8 @@
 
 namespace facecap::hal {
 
+class SimTimeline;
+
 // A GPIO chip or line that cannot be opened or requested; what() names the chip, line and reason.
 class GpioError : public std::runtime_error {
   public:
@@ -68,7 +70,10 @@ struct GpioOptions {
     int led_line = -1;  // < 0: no LED
     bool led_active_low = false;
     std::string consumer = "facecap";
-    std::string sim_script;  // sim: timeline, e.g. "start@frame:0, stop@end"
+    std::string sim_script;  // sim: scripted presses, e.g. "start@frame:0, stop@end"
+    // sim: the frames and end of stream that `frame:N` and `end` items wait for (board::make_devices links it
+    // to the camera). Without one, a script with such items is refused.
+    std::shared_ptr<SimTimeline> sim_timeline;
 };
 
 class Gpio {
@@ -82,16 +87,13 @@ class Gpio {
     virtual void set_led(LedState s) = 0;
     virtual LedState led() const = 0;
     virtual std::uint64_t press_count() const = 0;
-    // Hooks the application calls from its capture loop; the sim script uses them, devices ignore them.
-    virtual void on_frame(std::uint64_t /*sequence*/) {}
-    virtual void on_end_of_stream() {}
 };
 
 // A step of the sim GPIO's timeline.
 struct ScriptedPress {
     enum class When { frame, time, end };
     When when = When::frame;
-    std::uint64_t frame = 0;  // When::frame: press as frame `frame` is announced by on_frame()
+    std::uint64_t frame = 0;  // When::frame: press once the SimTimeline has reached frame `frame`
     Nanos time_ns = 0;        // When::time: press at this offset from the Gpio's creation, on its Clock
     std::string label;        // "start", "stop", ... (reported as origin "script:<label>")
     Nanos hold_ns = 0;        // the button is released this long after the press, on the Gpio's Clock
