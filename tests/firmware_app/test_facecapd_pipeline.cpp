@@ -15,6 +15,7 @@
 #include "facecap/hal/camera.hpp"
 #include "facecap/hal/image_io.hpp"
 #include "facecap/hal/sim_gpio.hpp"
+#include "facecap/hal/sim_timeline.hpp"
 #include "facecap/session/rows_file.hpp"
 #include "frame_writers.hpp"
 #include "pipeline.hpp"
@@ -128,14 +129,15 @@ struct SimRig {
         co.device = (fs::path(tmp.path()) / "frames").string();
         co.clock = &clock;
         co.pacing = hal::SimPacing::clock;
-        camera = hal::create_camera("sim", co);
+        hal::GpioOptions go;
+        go.clock = &clock;
+        go.sim_script = script;
+        go.sim_timeline = std::make_shared<hal::SimTimeline>();  // the sim board's link, as board::make_devices
+        camera = hal::announce_frames(hal::create_camera("sim", co), go.sim_timeline);
         hal::CameraConfig cc;
         cc.fps = 25;
         cc.buffer_count = 4;
         camera->configure(cc);
-        hal::GpioOptions go;
-        go.clock = &clock;
-        go.sim_script = script;
         gpio = hal::make_sim_gpio(go);
     }
     hal::VirtualClock clock;
