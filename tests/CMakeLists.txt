@@ -10,9 +10,19 @@ target_compile_definitions(facecap_testmain PUBLIC FACECAP_DATA_DEFAULT="${FACEC
                                                    FACECAP_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 facecap_warnings(facecap_testmain)
 
+# facecap_test_needs(LABELS TARGET...): the targets the tests of those labels run. Each label gets a target
+# tests_<label> that builds them (and nothing else), so a stage builds only what its tests need:
+# `cmake --build B --target tests_unit tests_trixie`.
+function(facecap_test_needs labels)
+  foreach(label IN LISTS labels)
+    set_property(GLOBAL APPEND PROPERTY FACECAP_TESTS_NEED_${label} ${ARGN})
+  endforeach()
+endfunction()
+
 # facecap_add_test(NAME SOURCES ... LIBS ... LABELS ...)
 function(facecap_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  facecap_test_needs("${T_LABELS}" ${name})
   add_executable(${name} ${T_SOURCES})
   target_link_libraries(${name} PRIVATE facecap_testmain ${T_LIBS})
   facecap_warnings(${name})
@@ -47,6 +57,7 @@ function(facecap_add_bitexact_test name target)
              COMMAND ${CMAKE_SOURCE_DIR}/toolchain/compare-digests.sh "$<TARGET_FILE:${target}>" -- $<TARGET_FILE:${target}> ${ARGN})
   endif()
   set_tests_properties(${name} PROPERTIES LABELS "unit;data;qemu;bitexact" ENVIRONMENT "FACECAP_DATA=${FACECAP_DATA}")
+  facecap_test_needs("unit;data;qemu;bitexact" ${target})
 endfunction()
 
 add_subdirectory(tracker)
@@ -55,6 +66,16 @@ add_subdirectory(board)
 add_subdirectory(firmware_app)
 add_subdirectory(tools)
 add_subdirectory(studio)
+
+# tests_<label>: every target the tests of a label run (facecap_test_needs).
+foreach(label unit data qemu slow trixie)
+  get_property(_needs GLOBAL PROPERTY FACECAP_TESTS_NEED_${label})
+  list(REMOVE_DUPLICATES _needs)
+  add_custom_target(tests_${label})
+  if(_needs)
+    add_dependencies(tests_${label} ${_needs})
+  endif()
+endforeach()
 
 # The arm64 test binaries must really be ARM code (checked on the ELF header by `file`).
 if(CMAKE_CROSSCOMPILING)

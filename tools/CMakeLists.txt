@@ -21,7 +21,9 @@ add_executable(facecap
 )
 # nlohmann-json (header only) writes the JSON outputs (eval) in every build, the cross build included.
 find_package(nlohmann_json 3 CONFIG REQUIRED)
-target_link_libraries(facecap PRIVATE facecap_tool_common facecap::tracker facecap::hal CLI11::CLI11 nlohmann_json::nlohmann_json)
+# facecap::session: `eval --session` reads a recorded session with the recorder's own readers.
+target_link_libraries(facecap PRIVATE facecap_tool_common facecap::tracker facecap::hal facecap::session CLI11::CLI11
+                                      nlohmann_json::nlohmann_json ZLIB::ZLIB)
 target_compile_definitions(facecap PRIVATE FACECAP_DEFAULT_DATA="${FACECAP_DATA}" FACECAP_VERSION="${PROJECT_VERSION}")
 facecap_warnings(facecap)
 
@@ -59,7 +61,9 @@ endif()
 # `facecap studio` (browser tool, host only): Debian's cpp-httplib (libcpp-httplib-dev, a header plus a shared
 # library built with OpenSSL/zlib/brotli support, so its pkg-config flags are used) and nlohmann-json. Without
 # them the rest of the tool builds and the command is absent.
-if(NOT CMAKE_CROSSCOMPILING)
+# FACECAP_BUILD_STUDIO=OFF leaves it out where no test of it runs (the trixie stage).
+option(FACECAP_BUILD_STUDIO "Build `facecap studio` where cpp-httplib is found" ON)
+if(FACECAP_BUILD_STUDIO AND NOT CMAKE_CROSSCOMPILING)
   pkg_check_modules(CPPHTTPLIB QUIET IMPORTED_TARGET cpp-httplib)
 endif()
 if(CPPHTTPLIB_FOUND AND nlohmann_json_FOUND)

@@ -51,6 +51,7 @@ target_compile_definitions(test_facecapd_integration PRIVATE
   FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
   FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
 add_dependencies(test_facecapd_integration facecapd facecap)
+facecap_test_needs("data;slow" facecapd facecap)
 # The soak test (one long virtual-time take with peer, disk and control-client faults): the short run is
 # labelled slow (the test command's release stage), the 100,000-frame run soak (left out; run by hand:
 # docs/sessions.md "Soak test").
@@ -81,3 +82,4 @@ add_test(NAME facecapd.package_deb
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_facecapd_package.sh ${CMAKE_BINARY_DIR} ${FACECAP_DEB_ARCH}
                  ${CMAKE_CPACK_COMMAND} ${CMAKE_SOURCE_DIR})
 set_tests_properties(facecapd.package_deb PROPERTIES LABELS "${_facecapd_package_labels}" TIMEOUT 300)
+facecap_test_needs("${_facecapd_package_labels}" facecapd facecap)

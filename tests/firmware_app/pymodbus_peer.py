@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""Downstream Modbus server for the facecap tests (Debian's pymodbus 3.0): TCP or RTU, logs each register write.
+"""Downstream Modbus server for the facecap tests (Debian's pymodbus: 3.0 in bookworm, 3.8 in trixie): TCP or RTU,
+logs each register write.
 
 Prints "READY <port>" once it serves (port 0 for RTU), then appends "<unit> <address> <hex bytes>" to --log
 for every holding-register write, before answering it. Exits by itself after --lifetime seconds.
@@ -10,8 +11,17 @@ import os
 import time
 
 from pymodbus.datastore import ModbusSequentialDataBlock, ModbusServerContext, ModbusSlaveContext
-from pymodbus.server.async_io import ModbusSerialServer, ModbusTcpServer
-from pymodbus.transaction import ModbusRtuFramer, ModbusSocketFramer
+
+try:  # pymodbus 3.0 (Debian 12)
+    from pymodbus.server.async_io import ModbusSerialServer, ModbusTcpServer
+    from pymodbus.transaction import ModbusRtuFramer, ModbusSocketFramer
+    FRAMER_API = False
+    ADDRESS_OFFSET = 0
+except ImportError:  # pymodbus 3.7+ (Debian 13): framers by FramerType, servers listen()
+    from pymodbus import FramerType
+    from pymodbus.server import ModbusSerialServer, ModbusTcpServer
+    FRAMER_API = True
+    ADDRESS_OFFSET = 1
 
 
 class LoggingBlock(ModbusSequentialDataBlock):
@@ -25,7 +35,8 @@ class LoggingBlock(ModbusSequentialDataBlock):
         if not isinstance(values, list):
             values = [values]
         data = b"".join(int(v).to_bytes(2, "big") for v in values)
-        self.log.write(f"{self.unit} {address} {data.hex()}\n")
+        # pymodbus 3.8's context always adds 1 to the protocol address (3.0 did not, with zero_mode).
+        self.log.write(f"{self.unit} {address - ADDRESS_OFFSET} {data.hex()}\n")
         self.log.flush()
         if self.slow_s:
             time.sleep(self.slow_s)
@@ -34,9 +45,19 @@ class LoggingBlock(ModbusSequentialDataBlock):
 
 async def serve(args):
     log = open(args.log, "a", encoding="ascii")
-    slave = ModbusSlaveContext(hr=LoggingBlock(args.unit, log, args.slow_ms / 1000.0), zero_mode=True)
+    block = LoggingBlock(args.unit, log, args.slow_ms / 1000.0)
+    slave = ModbusSlaveContext(hr=block) if FRAMER_API else ModbusSlaveContext(hr=block, zero_mode=True)
     context = ModbusServerContext(slaves={args.unit: slave}, single=False)
-    if args.mode == "tcp":
+    if FRAMER_API and args.mode == "tcp":
+        server = ModbusTcpServer(context, framer=FramerType.SOCKET, address=("127.0.0.1", args.port))
+        await server.listen()
+        port = server.transport.sockets[0].getsockname()[1]
+    elif FRAMER_API:
+        server = ModbusSerialServer(context, framer=FramerType.RTU, port=args.device, baudrate=args.baud,
+                                    bytesize=8, parity="N", stopbits=1, timeout=0.05)
+        await server.listen()
+        port = 0
+    elif args.mode == "tcp":
         server = ModbusTcpServer(context, ModbusSocketFramer, None, ("127.0.0.1", args.port),
                                  allow_reuse_address=True)
         asyncio.create_task(server.serve_forever())

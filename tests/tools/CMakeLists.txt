@@ -3,6 +3,7 @@ add_test(NAME tools.cli_end_to_end
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.sh $<TARGET_FILE:facecap> ${CMAKE_CURRENT_BINARY_DIR}/cli_work)
 set_tests_properties(tools.cli_end_to_end PROPERTIES LABELS "data" ENVIRONMENT "FACECAP_DATA=${FACECAP_DATA}"
                      SKIP_REGULAR_EXPRESSION "SKIPPED:" FAIL_REGULAR_EXPRESSION "FAIL:")
+facecap_test_needs(data facecap)
 # pick + enrol (issue 10) with the generic IMM bundle (the generic_model artefact, built with the enrolment tests).
 if(FACECAP_GENERIC_MODEL)
   add_test(NAME tools.pick_enrol
@@ -17,6 +18,11 @@ if(FACECAP_HELP2MAN AND NOT CMAKE_CROSSCOMPILING)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_man_completion.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
                    ${CMAKE_CURRENT_BINARY_DIR}/man_work)
   set_tests_properties(tools.man_completion PROPERTIES LABELS "unit" FAIL_REGULAR_EXPRESSION "FAIL:")
+  foreach(_man man_facecap man_facecapd)
+    if(TARGET ${_man})
+      facecap_test_needs(unit ${_man})
+    endif()
+  endforeach()
 endif()
 # The picture test of the plots that tools.cli_end_to_end writes (eval --svg, plot --track): headless chromium.
 if(NOT CMAKE_CROSSCOMPILING)

@@ -82,6 +82,12 @@ set -e
 grep -q '"missing": 1' "$work/eval.json" || fail "eval missing count"
 /usr/bin/python3 -c "import json,sys; d=json.load(open('$work/eval.json')); assert d['frames']==12 and d['mean']<0.03, d" || fail "eval values"
 
+# eval --session (scored end to end in the facecapd tests): a folder without frames.csv is named; one source.
+rc=$(code "$bin" eval --sequence "$work/seq" --session "$work/trk" --json "$work/s.json")
+[ "$rc" -eq 1 ] && grep -q "$work/trk/frames.csv: cannot open" "$work/code.err" || fail "eval --session of no session: rc $rc $(cat "$work/code.err")"
+rc=$(code "$bin" eval --sequence "$work/seq" --json "$work/s.json")
+[ "$rc" -ne 0 ] && grep -q "give one of --track and --session" "$work/code.err" || fail "eval without a source: rc $rc $(cat "$work/code.err")"
+
 # A stem with a double quote (and a backslash) stays valid JSON.
 mkdir -p "$work/q/images" "$work/q/points"
 for i in 0 1 2; do

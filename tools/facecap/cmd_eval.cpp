@@ -1,13 +1,21 @@
-// `facecap eval`: scores a tracking output against the ground truth (points.yaml measure); JSON and SVG plots.
+// `facecap eval`: scores a tracking output (`facecap track`'s folder, or a session facecapd recorded) against
+// the ground truth (points.yaml measure); JSON and SVG plots.
+#include <zlib.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <iterator>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "facecap/session/internal/yaml_lite.hpp"
+#include "facecap/session/rows_file.hpp"
+#include "facecap/tracker/bundle.hpp"
 #include "facecap/tracker/error_measure.hpp"
 #include "facecap/tracker/smoothing.hpp"
 #include "outputs.hpp"
@@ -21,9 +29,11 @@ namespace ft = facecap::tracker;
 namespace {
 
 struct Options {
-    std::string sequence, track, json, svg, frames, list, markup;
+    std::string sequence, track, session, model, json, svg, frames, list, markup;
     double fps = 25;
 };
+
+using Vertices = std::map<std::string, Eigen::Matrix2Xd>;
 
 // stem -> vertices (2 x N); rows with empty fields are absent (a failed frame).
 std::map<std::string, Eigen::Matrix2Xd> read_vertices(const fs::path& path) {
@@ -57,6 +67,103 @@ std::map<std::string, Eigen::Matrix2Xd> read_vertices(const fs::path& path) {
         }
         out[fields[0]] = v;
     }
+    return out;
+}
+
+std::string join(const std::vector<std::string>& v, const char* sep) {
+    std::string s;
+    for (const auto& x : v) s += (s.empty() ? "" : sep) + x;
+    return s;
+}
+
+std::string file_text(const fs::path& path) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) throw std::runtime_error(path.string() + ": cannot open");
+    return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+
+// The bundle a session was tracked with: --model, else manifest.yaml's `model`; where the manifest has the
+// model's CRC-32, the file must still have it (another bundle would give other vertices).
+tracker::ModelBundle session_bundle(const Options& o) {
+    const fs::path manifest_path = fs::path(o.session) / "manifest.yaml";
+    const auto manifest = session::internal::parse_yaml(file_text(manifest_path));
+    fs::path model = o.model;
+    if (model.empty()) {
+        model = manifest.root.get("model");
+        if (model.empty())
+            throw std::runtime_error(manifest_path.string() + ": no model recorded (give the bundle with --model)");
+        if (!fs::exists(model))
+            throw std::runtime_error(manifest_path.string() + ": model " + model.string() +
+                                     " not found (give the bundle with --model)");
+    }
+    tracker::ModelBundle b = tracker::load_bundle(model);
+    const auto* info = manifest.root.find("model_info");
+    const std::string want = info ? info->get("crc32") : std::string();
+    if (!want.empty()) {
+        const std::string bytes = file_text(model);
+        char got[16];
+        std::snprintf(got, sizeof got, "%08lx",
+                      crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), static_cast<uInt>(bytes.size())));
+        if (want != got)
+            throw std::runtime_error(model.string() + ": CRC-32 " + got + ", but the session was tracked with a bundle of CRC-32 " +
+                                     want + " (" + manifest_path.string() + ")");
+    }
+    return b;
+}
+
+// A session's frames.csv as vertices per sequence stem. A row belongs to the sequence frame of its stem when
+// every row's stem names a frame of the selection (the sim camera's file names), else to the selection's frame
+// at the row's seq (a camera that plays the selected frames in order numbers them 0, 1, ...). Dropped and
+// not-tracked rows have no fit (missing).
+Vertices read_session_vertices(const Options& o, const Sequence& seq) {
+    const fs::path rows_path = fs::path(o.session) / "frames.csv";
+    session::RowsScan scan;
+    const std::vector<session::FrameRow> rows = session::read_rows_file(rows_path, &scan);
+    if (!scan.file_found) throw std::runtime_error(rows_path.string() + ": cannot open");
+    if (!scan.header_ok) throw std::runtime_error(rows_path.string() + ":1: not a frames.csv header");
+    if (scan.lines_dropped > 0)
+        std::fprintf(stderr, "eval: %s: %llu damaged line(s) skipped\n", rows_path.c_str(),
+                     static_cast<unsigned long long>(scan.lines_dropped));
+    const tracker::ModelBundle b = session_bundle(o);
+    std::vector<std::string> aus;
+    for (int i : b.selection.indices()) aus.push_back(b.model.animation_units[static_cast<std::size_t>(i)].key);
+    if (aus != scan.au_names)
+        throw std::runtime_error(rows_path.string() + ": AU columns " + join(scan.au_names, ",") +
+                                 " are not the bundle's " + join(aus, ",") + " (another model; give it with --model)");
+    std::set<std::string> stems;
+    for (const auto& it : seq.items()) stems.insert(it.stem);
+    bool by_stem = !rows.empty();
+    for (const auto& r : rows) by_stem = by_stem && stems.count(r.stem) > 0;
+    std::printf("eval: %zu rows of %s matched to the sequence by %s\n", rows.size(), rows_path.c_str(),
+                by_stem ? "stem" : "frame number (seq)");
+    const tracker::ShapedModel shaped(b.model, b.base(), b.selection);
+    Vertices out;
+    std::size_t outside = 0;
+    for (const auto& r : rows) {
+        if (!by_stem && r.seq >= seq.items().size()) {
+            ++outside;
+            continue;
+        }
+        const std::string& stem = by_stem ? r.stem : seq.items()[r.seq].stem;
+        if (out.count(stem))
+            throw std::runtime_error(rows_path.string() + ": two rows for frame " + stem + " (seq " +
+                                     std::to_string(r.seq) + ")");
+        const auto state = static_cast<session::FrameState>(r.state);
+        if (state == session::FrameState::Dropped || state == session::FrameState::NotTracked || !std::isfinite(r.rx))
+            continue;
+        tracker::FaceParams p;
+        p.pose.rx = r.rx;
+        p.pose.ry = r.ry;
+        p.pose.rz = r.rz;
+        p.pose.scale = r.scale;
+        p.pose.tx = r.tx;
+        p.pose.ty = r.ty;
+        p.alpha.assign(r.au.begin(), r.au.end());
+        out[stem] = shaped.project(p);
+    }
+    if (outside > 0)
+        std::fprintf(stderr, "eval: %zu row(s) with a seq past the selection's %zu frames are not scored\n", outside,
+                     seq.items().size());
     return out;
 }
 
@@ -112,7 +219,10 @@ void write_eval_svg(const Options& o, const std::vector<std::string>& stems, con
 int run(const Options& o) {
     const Sequence seq = Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames),
                                         o.list.empty() ? std::nullopt : std::optional<fs::path>(o.list));
-    const auto verts = read_vertices(fs::path(o.track) / "vertices.csv");
+    if (o.track.empty() == o.session.empty()) throw std::invalid_argument("give one of --track and --session");
+    if (!o.session.empty() && !o.svg.empty()) throw std::invalid_argument("--svg needs --track");
+    const Vertices verts = o.session.empty() ? read_vertices(fs::path(o.track) / "vertices.csv")
+                                             : read_session_vertices(o, seq);
     std::optional<ft::Markup> markup;
     if (!o.markup.empty()) markup = ft::parse_markup(o.markup);
     std::vector<ft::FrameScore> scores;
@@ -143,7 +253,11 @@ void register_eval(CLI::App& app, std::function<int()>& action) {
     auto o = std::make_shared<Options>();
     auto* c = app.add_subcommand("eval", "Score a tracking output against the ground truth");
     c->add_option("--sequence", o->sequence, "DIR with images/ and points/ (the ground truth)")->required();
-    c->add_option("--track", o->track, "folder written by `facecap track`")->required();
+    auto* track = c->add_option("--track", o->track, "folder written by `facecap track`");
+    c->add_option("--session", o->session,
+                  "session folder recorded by facecapd (frames.csv, scored with the bundle its manifest names)")
+        ->excludes(track);
+    c->add_option("--model", o->model, "with --session: the bundle, instead of the manifest's model");
     c->add_option("--json", o->json, "JSON summary to write")->required();
     c->add_option("--svg", o->svg, "SVG plots of the error, the parameters, residual, state and view over time");
     c->add_option("--fps", o->fps, "frame rate of the time axis (default 25, the Talking Face's)")->check(CLI::PositiveNumber);
