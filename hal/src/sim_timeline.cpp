@@ -41,7 +41,9 @@ class AnnouncingCamera final : public Camera {
         const CaptureStatus st = inner_->next(out, timeout_ns);
         stats_ = inner_->stats();
         last_error_ = inner_->last_error();
-        if (st == CaptureStatus::ok) timeline_->frame(out.sequence);
+        // An unreadable frame keeps its slot: a script's frame:N counts it like any other.
+        if (st == CaptureStatus::ok || (st == CaptureStatus::error && out.unreadable))
+            timeline_->frame(out.sequence);
         if (st == CaptureStatus::end_of_stream) timeline_->end_of_stream();
         return st;
     }

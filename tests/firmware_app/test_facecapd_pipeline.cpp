@@ -147,8 +147,9 @@ struct SimRig {
 
 PipelineRun run_pipeline(const test::TempDir& tmp, int frames, FrameQueue::Overflow overflow,
                          std::chrono::milliseconds delay, const std::string& record = "none",
-                         const std::vector<int>& corrupt = {}) {
-    SimRig rig(tmp, frames, "start@frame:0, stop@end", corrupt);
+                         const std::vector<int>& corrupt = {},
+                         const std::string& script = "start@frame:0, stop@end") {
+    SimRig rig(tmp, frames, script, corrupt);
     auto& clock = rig.clock;
     auto& camera = rig.camera;
     auto& gpio = rig.gpio;
@@ -303,6 +304,20 @@ TEST(FacecapdPipeline, UnreadableFramesGetARowAPacketAndACount) {
     EXPECT_EQ(r.missing, static_cast<int>(corrupt.size()));
     const std::string events = test::read_file(r.dir / "events.log");
     EXPECT_NE(events.find("camera could not read 3 frames"), std::string::npos) << events;
+}
+
+// An unreadable frame counts for the sim script: a start at it starts the take there (its row the
+// first, dropped), a stop at it stops there (no row).
+TEST(FacecapdPipeline, UnreadableFramesCountForTheSimScript) {
+    test::TempDir tmp;
+    const PipelineRun r = run_pipeline(tmp, 15, FrameQueue::Overflow::Block, 1ms, "none", {3, 9},
+                                       "start@frame:3, stop@frame:9");
+    ASSERT_EQ(r.rows.size(), 6u);
+    for (std::size_t i = 0; i < r.rows.size(); ++i) {
+        EXPECT_EQ(r.rows[i].seq, i + 3);
+        EXPECT_EQ(r.rows[i].state, i == 0 ? 3 : 0) << i;
+    }
+    EXPECT_EQ(extra(r.summary, "camera_unreadable"), 1.0);
 }
 
 TEST(FacecapdPipeline, RecordsLumaFramesAsY4m) {
