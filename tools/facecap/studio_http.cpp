@@ -8,6 +8,7 @@
 #include <charconv>
 #include <cstdio>
 #include <regex>
+#include <string_view>
 
 namespace facecap::tools::studio {
 struct Asset {
@@ -88,14 +89,23 @@ std::string make_token() {
     return t;
 }
 
+namespace {
+// `s` is "<name>:<port>". Compared piece by piece: GCC 12 at -O3 calls "literal" + std::string here an
+// overlapping memcpy (-Werror=restrict false positive; the release build failed).
+bool is_name_port(std::string_view s, std::string_view name, int port) {
+    const std::string p = std::to_string(port);
+    return s.size() == name.size() + 1 + p.size() && s.substr(0, name.size()) == name && s[name.size()] == ':' &&
+           s.substr(name.size() + 1) == p;
+}
+}  // namespace
+
 bool Api::host_ok(const std::string& host) const {
-    const std::string p = ":" + std::to_string(port_);
-    return host == "127.0.0.1" + p || host == "localhost" + p;
+    return is_name_port(host, "127.0.0.1", port_) || is_name_port(host, "localhost", port_);
 }
 
 bool Api::origin_ok(const std::string& origin) const {
-    const std::string p = ":" + std::to_string(port_);
-    return origin.empty() || origin == "http://127.0.0.1" + p || origin == "http://localhost" + p;
+    return origin.empty() || is_name_port(origin, "http://127.0.0.1", port_) ||
+           is_name_port(origin, "http://localhost", port_);
 }
 
 HttpReply Api::handle(const HttpRequest& req) const {

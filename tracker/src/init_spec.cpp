@@ -1,12 +1,15 @@
 #include "facecap/tracker/init_spec.hpp"
 
+#include <string>
+#include <utility>
+
 namespace facecap::tracker {
 
 std::string InitSpec::text() const {
     switch (kind) {
         case Kind::Auto: return "auto";
         case Kind::Mean: return "mean";
-        case Kind::Gsa: return "gsa:" + gsa_file;
+        case Kind::Gsa: return std::string("gsa:").append(gsa_file);
         case Kind::Landmarks: return "landmarks";
     }
     return "auto";
@@ -29,8 +32,12 @@ Expected<InitSpec> parse_init_spec(std::string_view text, bool landmarks_allowed
         s.gsa_file = std::string(text.substr(4));
         return s;
     }
-    return Unexpected{"'" + std::string(text) + "': expected auto, mean" + (landmarks_allowed ? ", landmarks" : "") +
-                      " or gsa:FILE"};
+    // Built by appends: GCC 12 at -O3 calls the chain of + an overlapping memcpy (-Werror=restrict false
+    // positive; the release and aarch64 builds failed).
+    std::string message = "'";
+    message.append(text).append("': expected auto, mean").append(landmarks_allowed ? ", landmarks" : "");
+    message.append(" or gsa:FILE");
+    return Unexpected{std::move(message)};
 }
 
 }  // namespace facecap::tracker
