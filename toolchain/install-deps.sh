@@ -4,7 +4,8 @@ set -euo pipefail
 
 # libyaml-cpp-dev is not Multi-Arch: same in Debian 12, so the arm64 build uses its headers with the arm64
 # runtime library (libyaml-cpp0.7:arm64; toolchain/cmake/FacecapDeps.cmake). python3-yaml: the board-file
-# test compares facecap's reading with PyYAML's.
+# test compares facecap's reading with PyYAML's. clang-14 + libclang-rt-14-dev: the libFuzzer targets
+# (stage fuzz, toolchain/run-fuzz.sh).
 # python3-serial(-asyncio): pymodbus 3.0's server module imports them (Debian only recommends them).
 NATIVE=(
   build-essential cmake ninja-build pkg-config git ca-certificates ccache debootstrap
@@ -15,6 +16,7 @@ NATIVE=(
   mbpoll python3-pymodbus python3-serial python3-serial-asyncio socat valgrind dpkg-dev file
   libcpp-httplib-dev nlohmann-json3-dev chromium help2man man-db
   libyaml-cpp-dev python3-yaml
+  clang-14 libclang-rt-14-dev
 )
 ARM64=(
   libopencv-core-dev:arm64 libopencv-imgproc-dev:arm64

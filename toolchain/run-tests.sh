@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # All tests: installs dependencies, then builds and tests host-asan (every test but the slow data runs,
 # natively with ASan+UBSan), host-release (the 'slow' data runs, natively at full speed) and aarch64-release
-# (the 'qemu' subset, with every bit-exactness test, as ARM code under qemu-aarch64-static). Logs each
-# stage's time. (The Debian 13 stage, toolchain/run-trixie-tests.sh, is not part of it yet: its full build
-# has not been timed within the budget.)
+# (the 'qemu' subset, with every bit-exactness test, as ARM code under qemu-aarch64-static), and the fuzz
+# stage (every libFuzzer target, fixed seed and run count: toolchain/run-fuzz.sh). Logs each stage's time.
+# (The Debian 13 stage, toolchain/run-trixie-tests.sh, is not part of it yet: its full build has not been
+# timed within the budget.)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -28,6 +29,7 @@ export CMAKE_BUILD_PARALLEL_LEVEL="${CMAKE_BUILD_PARALLEL_LEVEL:-2}"
 total0=$SECONDS
 stage install-deps ./toolchain/install-deps.sh
 stage host-asan cmake --workflow --preset host-asan
+stage fuzz ./toolchain/run-fuzz.sh
 stage host-release-slow cmake --workflow --preset host-release-slow
 stage aarch64-release cmake --workflow --preset aarch64-release
 echo "==== all stages passed in $((SECONDS - total0)) s"

@@ -2,6 +2,7 @@
 // applies merge keys and refuses what a board file must not hold (duplicate keys, several documents).
 #include "yaml_reader.hpp"
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -13,6 +14,14 @@
 #include "facecap/board/config.hpp"
 
 namespace facecap::board::internal {
+
+YamlNode::YamlNode() = default;
+YamlNode::YamlNode(const YamlNode&) = default;
+YamlNode::YamlNode(YamlNode&&) noexcept = default;
+YamlNode& YamlNode::operator=(const YamlNode&) = default;
+YamlNode& YamlNode::operator=(YamlNode&&) noexcept = default;
+YamlNode::~YamlNode() = default;
+
 namespace {
 
 constexpr std::uintmax_t kMaxFileBytes = 1 << 20;  // a board file is a few KiB
@@ -248,6 +257,42 @@ struct Reader {
     }
 };
 
+// Where each document of a stream starts (its first node). yaml-cpp 0.7's parser returns a null document
+// without consuming the token at a stray ',' (LoadAll then loops, allocating until memory runs out:
+// jbeder/yaml-cpp#1040, fixed in 0.8; found by fuzz_board), so a document whose node is where the previous
+// one's was is that token: a parse error, and the end of the count.
+struct DocumentStarts final : YAML::EventHandler {
+    std::vector<YAML::Mark> starts;
+    bool in_document = false;
+    void node(const YAML::Mark& m) {
+        if (in_document) starts.push_back(m);
+        in_document = false;
+    }
+    void OnDocumentStart(const YAML::Mark&) override { in_document = true; }
+    void OnDocumentEnd() override {}
+    void OnNull(const YAML::Mark& m, YAML::anchor_t) override { node(m); }
+    void OnAlias(const YAML::Mark& m, YAML::anchor_t) override { node(m); }
+    void OnScalar(const YAML::Mark& m, const std::string&, YAML::anchor_t, const std::string&) override {
+        node(m);
+    }
+    void OnSequenceStart(const YAML::Mark& m, const std::string&, YAML::anchor_t,
+                         YAML::EmitterStyle::value) override {
+        node(m);
+    }
+    void OnSequenceEnd() override {}
+    void OnMapStart(const YAML::Mark& m, const std::string&, YAML::anchor_t,
+                    YAML::EmitterStyle::value) override {
+        node(m);
+    }
+    void OnMapEnd() override {}
+
+    bool stuck() const { return starts.size() > 1 && starts.back().pos == starts[starts.size() - 2].pos; }
+};
+
+std::string column_of(const YAML::Mark& m) {
+    return m.is_null() ? "" : " (column " + std::to_string(m.column + 1) + ")";
+}
+
 }  // namespace
 
 YamlNode read_yaml_text(const std::string& input, const std::string& where) {
@@ -256,20 +301,25 @@ YamlNode read_yaml_text(const std::string& input, const std::string& where) {
     // OpenCV's "%YAML:1.0" is not a YAML directive; boards written for cv::FileStorage start with it.
     if (text.rfind("%YAML:", 0) == 0) text.erase(0, std::min(text.find('\n'), text.size()));
     Reader r{where};
-    std::vector<YAML::Node> docs;
+    DocumentStarts docs;
+    YAML::Node root;
     try {
-        docs = YAML::LoadAll(text);
+        std::istringstream in(text);
+        YAML::Parser parser(in);
+        while (parser.HandleNextDocument(docs))
+            if (docs.stuck())
+                r.fail(docs.starts.back(), "",
+                       "YAML parse error: unexpected token" + column_of(docs.starts.back()));
+        if (docs.starts.size() == 1) root = YAML::Load(text);
     } catch (const YAML::Exception& e) {
-        r.fail(e.mark, "",
-               "YAML parse error: " + e.msg +
-                   (e.mark.is_null() ? "" : " (column " + std::to_string(e.mark.column + 1) + ")"));
+        r.fail(e.mark, "", "YAML parse error: " + e.msg + column_of(e.mark));
     }
-    if (docs.empty()) throw BoardError(where, "", "is empty; a board file is a map of sections");
-    if (docs.size() > 1)
-        r.fail(docs[1].Mark(), "",
-               "holds " + std::to_string(docs.size()) + " YAML documents; a board file is one");
+    if (docs.starts.empty()) throw BoardError(where, "", "is empty; a board file is a map of sections");
+    if (docs.starts.size() > 1)
+        r.fail(docs.starts[1], "",
+               "holds " + std::to_string(docs.starts.size()) + " YAML documents; a board file is one");
     try {
-        return r.convert(docs.front(), "", 0);
+        return r.convert(root, "", 0);
     } catch (const YAML::Exception& e) {
         r.fail(e.mark, "", "YAML error: " + e.msg);
     }

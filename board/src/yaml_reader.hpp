@@ -28,6 +28,14 @@ struct YamlNode {
     std::vector<YamlNode> items;                            // list
     std::vector<std::pair<std::string, YamlNode>> entries;  // map: merge keys (<<) applied, keys unique
     std::vector<int> key_lines;                             // map: line of each entry's key
+
+    // Out of line: `entries` holds pairs of this type, complete only after the class (clang insists).
+    YamlNode();
+    YamlNode(const YamlNode&);
+    YamlNode(YamlNode&&) noexcept;
+    YamlNode& operator=(const YamlNode&);
+    YamlNode& operator=(YamlNode&&) noexcept;
+    ~YamlNode();
 };
 
 // Reads one YAML document. A first line `%YAML:1.0` (OpenCV's header, in boards users already have) and a

@@ -227,7 +227,7 @@ void Y4mReader::rewind() {
 
 Y4mWriter::Y4mWriter(const std::filesystem::path& file, int width, int height, int fps_num, int fps_den,
                      Chroma chroma)
-    : path_(file), width_(width), height_(height), chroma_(chroma) {
+    : path_(file), width_(width), height_(height) {
     if (width <= 0 || height <= 0 || fps_num <= 0 || fps_den <= 0)
         throw std::invalid_argument("Y4mWriter: size and frame rate must be positive for " + file.string());
     file_ = std::fopen(file.c_str(), "wb");

@@ -308,6 +308,11 @@ TEST(BoardYaml, ErrorsNameFileLineAndKey) {
     EXPECT_EQ(refusal(kCamera + kRest + "---\nunit: {}\n"),
               ":13: holds 2 YAML documents; a board file is one");
     EXPECT_EQ(refusal(""), ": is empty; a board file is a map of sections");
+    // A stray ',' made yaml-cpp 0.7's LoadAll loop, allocating until memory ran out (found by fuzz_board,
+    // input tests/fuzz/corpus/fuzz_board/stray_comma.yaml): now a parse error naming line and column.
+    EXPECT_EQ(refusal(","), ":1: YAML parse error: unexpected token (column 1)");
+    EXPECT_EQ(refusal("# board\n  , in the head\n"), ":2: YAML parse error: unexpected token (column 3)");
+    EXPECT_EQ(refusal(kCamera + kRest + "---\n,\n"), ":13: YAML parse error: unexpected token (column 1)");
     EXPECT_EQ(refusal(kCamera + kRest + "unit:\n  id: !!binary aGk=\n"),
               ":13: unit.id: the tag 'tag:yaml.org,2002:binary' is not supported in a board file");
     // Aliases that loop or explode stop with an error instead of a hang or a crash.

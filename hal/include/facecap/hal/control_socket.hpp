@@ -37,10 +37,12 @@ class ControlSocket {
     // Adds or replaces a command (a word of [a-z0-9_-]); handlers run on the socket's thread.
     void add_command(const std::string& name, Handler handler);
     const std::filesystem::path& path() const { return path_; }
+    // The reply to one request line (without its newline) as the socket's thread sends it: the reply has
+    // no newline, a handler's exception becomes "error <what>". Public for tests and the fuzz target.
+    std::string dispatch(const std::string& line);
 
   private:
     void serve();
-    std::string dispatch(const std::string& line);
 
     std::filesystem::path path_;
     int listen_fd_ = -1;

@@ -149,7 +149,6 @@ class Y4mWriter {
     std::FILE* file_ = nullptr;
     int width_;
     int height_;
-    Chroma chroma_;
     std::uint64_t frames_written_ = 0;
     std::vector<std::uint8_t> neutral_chroma_;
 };

@@ -1,0 +1,3 @@
+# Raspberr# Compute Module 4 (BCM2711) on a carrier such as the CM4 IO board, in the head-my Pi 4 Model B (# host-sim: this # Compute Module 4 (BCM2711) on a carrier such as the CM4 IO boardounted unit.
+, in the head-m#
+# Camera: a mono 
