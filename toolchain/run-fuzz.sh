@@ -4,7 +4,7 @@
 # with a fixed seed and a fixed number of runs, so a result is repeatable. Any crash, leak, timeout or
 # out-of-memory fails the stage and leaves the input as build/fuzz/artifacts/<target>/crash-*.
 #   toolchain/run-fuzz.sh                 CI: the run counts below
-#   toolchain/run-fuzz.sh SCALE [TARGET]  SCALE x the run counts (e.g. 100 for a long run), one target or all
+#   toolchain/run-fuzz.sh SCALE [TARGET]  SCALE x the run counts (e.g. 50 for a long run), one target or all
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scale="${1:-1}"
@@ -16,7 +16,7 @@ export FACECAP_DATA="${FACECAP_DATA:-$(cd .. && pwd)/shared/data}"
 TARGETS=(
   "fuzz_wfm 20000" "fuzz_gsa 20000" "fuzz_bundle 10000" "fuzz_landmarks 20000"
   "fuzz_y4m 10000" "fuzz_jpeg 10000" "fuzz_board 4000" "fuzz_packet 20000"
-  "fuzz_control_server 20000" "fuzz_control_socket 20000" "fuzz_recovery 1000"
+  "fuzz_control_server 20000" "fuzz_control_socket 20000" "fuzz_recovery 1000" "fuzz_studio_api 10000"
 )
 
 t0=$SECONDS
@@ -33,14 +33,17 @@ if [ "$built" != "$listed" ]; then
 fi
 
 out=build/fuzz/runs
-rm -rf "$out"
-mkdir -p "$out"
 for entry in "${TARGETS[@]}"; do
   read -r name runs <<< "$entry"
   [ -n "$only" ] && [ "$only" != "$name" ] && continue
   runs=$((runs * scale))
+  # fuzz_studio_api opens a studio over two Talking Face frames: a data test (required where CI has the data).
+  if [ "$name" = fuzz_studio_api ] && [ ! -d "$FACECAP_DATA/talking_face" ] && [ -z "${FACECAP_REQUIRE_DATA:-}" ]; then
+    echo "[fuzz] $name skipped: FACECAP_DATA=$FACECAP_DATA has no talking_face/"
+    continue
+  fi
   t1=$SECONDS
-  rm -rf "build/fuzz/artifacts/$name"
+  rm -rf "build/fuzz/artifacts/$name" "$out/$name"
   mkdir -p "$out/$name/corpus" "build/fuzz/artifacts/$name"
   cp tests/fuzz/corpus/"$name"/* "$out/$name/corpus/"
   if ! build/fuzz/bin/"$name" -seed=1 -runs="$runs" -reload=0 -max_len=8192 -timeout=20 -rss_limit_mb=2560 \

@@ -76,10 +76,11 @@ if(CPPHTTPLIB_FOUND AND nlohmann_json_FOUND)
             "-DFILES=index.html\;studio.js\;studio.css" -P ${_studio_dir}/embed.cmake
     DEPENDS ${_studio_paths} ${_studio_dir}/embed.cmake
     COMMENT "Embedding the studio page")
+  # The embedded page on its own (a target without dependencies, so generating it waits for nothing).
+  add_library(facecap_studio_assets OBJECT ${CMAKE_CURRENT_BINARY_DIR}/studio_assets.cpp)
   # The studio's state and HTTP layer (no sockets): the command, tests/tools' API test and the fuzzer use it.
-  add_library(facecap_studio STATIC facecap/studio_session.cpp facecap/studio_http.cpp
-                                    ${CMAKE_CURRENT_BINARY_DIR}/studio_assets.cpp)
-  target_link_libraries(facecap_studio PUBLIC facecap_tool_common nlohmann_json::nlohmann_json)
+  add_library(facecap_studio STATIC facecap/studio_session.cpp facecap/studio_http.cpp)
+  target_link_libraries(facecap_studio PUBLIC facecap_tool_common nlohmann_json::nlohmann_json facecap_studio_assets)
   facecap_warnings(facecap_studio)
   target_sources(facecap PRIVATE facecap/cmd_studio.cpp)
   target_link_libraries(facecap PRIVATE facecap_studio PkgConfig::CPPHTTPLIB)

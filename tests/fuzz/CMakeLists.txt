@@ -33,7 +33,9 @@ endfunction()
 facecap_fuzz_library(fuzz_lib_tracker facecap_tracker
   SOURCES src/line_reader.cpp src/candide_model.cpp src/gsa.cpp src/landmarks.cpp src/bundle.cpp
           src/face_model.cpp src/normalized_face.cpp src/bary_lut.cpp src/warp_float.cpp src/warp_fixed.cpp
-          src/texture_model.cpp src/training.cpp src/adapt.cpp src/quantized.cpp
+          src/texture_model.cpp src/training.cpp src/adapt.cpp src/quantized.cpp src/enrol.cpp src/tracker.cpp
+          src/tracker_float.cpp src/tracker_fixed.cpp src/view_policy.cpp src/kernels.cpp src/span_warp.cpp
+          src/triangle_warp.cpp src/fixed_dot.cpp src/smoothing.cpp
   LIBS Eigen3::Eigen facecap::opencv ZLIB::ZLIB)
 # Image and Y4M decoding, the control socket.
 facecap_fuzz_library(fuzz_lib_hal facecap_hal
@@ -57,5 +59,21 @@ facecap_fuzz(fuzz_packet LIBS facecap::downstream)
 facecap_fuzz(fuzz_control_server LIBS facecap::downstream)
 facecap_fuzz(fuzz_control_socket LIBS fuzz_lib_hal fuzz_lib_daemon)
 facecap_fuzz(fuzz_recovery LIBS facecap::session)
+# The studio's HTTP API over its session (facecap_studio's and facecap_tool_common's sources, the embedded
+# page), on the tracker code a fit, a save and a model check reach.
+if(FACECAP_HAVE_STUDIO)
+  find_package(nlohmann_json 3 CONFIG REQUIRED)
+  get_target_property(_studio_sources facecap_studio SOURCES)
+  get_target_property(_common_sources facecap_tool_common SOURCES)
+  get_target_property(_tools_dir facecap_studio SOURCE_DIR)
+  set(_sources ${_studio_sources} ${_common_sources})
+  list(TRANSFORM _sources PREPEND ${_tools_dir}/)
+  add_library(fuzz_lib_studio STATIC ${_sources})
+  target_include_directories(fuzz_lib_studio PUBLIC ${_tools_dir}/facecap)
+  target_link_libraries(fuzz_lib_studio PUBLIC fuzz_lib_tracker fuzz_lib_hal nlohmann_json::nlohmann_json
+                                               facecap_studio_assets)
+  facecap_warnings(fuzz_lib_studio)
+  facecap_fuzz(fuzz_studio_api LIBS fuzz_lib_studio)
+endif()
 add_custom_target(fuzz_targets DEPENDS ${_fuzz_targets})
 set(FACECAP_FUZZ_TARGETS ${_fuzz_targets} CACHE INTERNAL "the libFuzzer targets (toolchain/run-fuzz.sh runs each)")
