@@ -311,7 +311,8 @@ TEST(SessionRecovery, DamagedCompleteLinesAfterTheLastRowAreCutAway) {
     const fs::path dir = root / t.id;
     fs::create_directories(root);
     fs::copy(t.dir, dir, fs::copy_options::recursive);
-    spit(dir / "frames.csv", csv + "300,x,0,0,1,2,3\n\xff\xfe garbage\n" + row_text(test_row(301)).substr(0, 20) + "\n");
+    spit(dir / "frames.csv",
+         csv + "300,x,0,0,1,2,3\n\xff\xfe garbage\n" + row_text(test_row(301)).substr(0, 20) + "\n");
     auto recovered = recover_sessions(root);
     ASSERT_EQ(recovered.size(), 1u);
     EXPECT_TRUE(recovered[0].ok);
@@ -319,6 +320,37 @@ TEST(SessionRecovery, DamagedCompleteLinesAfterTheLastRowAreCutAway) {
     EXPECT_EQ(recovered[0].lines_dropped, 3u);
     expect_recovered_prefix(recovered[0], 300);
     EXPECT_EQ(slurp(dir / "frames.csv"), csv);
+    EXPECT_TRUE(recover_sessions(root).empty());
+}
+
+// Found by fuzz_recovery (issue 22): with the header damaged, a damaged manifest's AU name holding a comma
+// became frames.csv columns, so the recovered file read back as other columns and lost its rows.
+TEST(SessionRecovery, ManifestAuNamesThatCannotNameColumnsAreNotUsed) {
+    OpenSessionTemplate t;
+    const std::string csv = slurp(t.dir / "frames.csv");
+    std::string manifest = slurp(t.dir / "manifest.yaml");
+    const std::size_t at = manifest.find("au_names:");
+    ASSERT_NE(at, std::string::npos);
+    manifest.replace(at, manifest.find('\n', at) - at, R"(au_names: ["AU1,x", "AU2", "AU3", "AU4"])");
+    ScratchDir work("au_names");
+    const fs::path root = work.path() / "r";
+    const fs::path dir = root / t.id;
+    fs::create_directories(root);
+    fs::copy(t.dir, dir, fs::copy_options::recursive);
+    spit(dir / "frames.csv", "\xff\xfe garbage" + csv.substr(csv.find('\n')));
+    spit(dir / "manifest.yaml", manifest);
+    auto recovered = recover_sessions(root);
+    ASSERT_EQ(recovered.size(), 1u);
+    EXPECT_TRUE(recovered[0].ok);
+    EXPECT_EQ(recovered[0].rows_kept, 300u);
+    RowsScan scan;
+    const auto rows = read_rows_file(dir / "frames.csv", &scan);
+    EXPECT_EQ(rows.size(), 300u);
+    EXPECT_EQ(scan.bytes_dropped, 0u);
+    ASSERT_EQ(scan.au_names.size(), 4u);
+    auto mp = parse_yaml(slurp(dir / "manifest.yaml"));
+    ASSERT_NE(mp.root.find("au_names"), nullptr);
+    EXPECT_EQ(mp.root.find("au_names")->list, scan.au_names);  // the manifest now names frames.csv's columns
     EXPECT_TRUE(recover_sessions(root).empty());
 }
 
@@ -416,7 +448,8 @@ TEST(SessionRecovery, TrainingTakeFilesAreCutToTheFramesCompleteInBoth) {
     EXPECT_EQ(slurp(dir / "training/frames.csv"),
               "index,sequence,monotonic_ns,realtime_ns\n0,10,1,2\n1,11,3,4\n2,12,5,6\n");
     bool noted = false;
-    for (const auto& n : r[0].notes) noted = noted || n.find("kept 3 frames complete in both") != std::string::npos;
+    for (const auto& n : r[0].notes)
+        noted = noted || n.find("kept 3 frames complete in both") != std::string::npos;
     EXPECT_TRUE(noted);
     // Run twice: nothing more to do.
     EXPECT_TRUE(recover_sessions(root).empty());

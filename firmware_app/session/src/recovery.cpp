@@ -27,6 +27,15 @@ using internal::YamlNode;
 
 namespace {
 
+// The manifest's au_names if they can name frames.csv columns as rows_header writes them: a list of
+// non-empty names without a comma, a quote or a line break.
+std::optional<std::vector<std::string>> column_names(const YamlNode* list) {
+    if (!list || list->kind != YamlNode::Kind::List) return std::nullopt;
+    for (const std::string& name : list->list)
+        if (name.empty() || name.find_first_of(",\"\r\n") != std::string::npos) return std::nullopt;
+    return list->list;
+}
+
 // Copies the header and the valid rows of a damaged rows file into a fresh one and swaps it in; the
 // original stays beside it as frames.csv.damaged.
 bool rewrite_rows(const internal::Io& io, const fs::path& rows, const std::vector<std::string>& au_names,
@@ -94,7 +103,8 @@ std::optional<std::uint64_t> recover_training(const internal::Io& io, const fs::
         head.assign(buf, n);
     }
     const std::size_t nl = head.find('\n');
-    if (nl == std::string::npos || head.rfind("YUV4MPEG2 ", 0) != 0 || head.substr(0, nl).find(" Cmono") == std::string::npos) {
+    if (nl == std::string::npos || head.rfind("YUV4MPEG2 ", 0) != 0 ||
+        head.substr(0, nl).find(" Cmono") == std::string::npos) {
         notes.push_back("training/frames.y4m: not a mono Y4M stream, left as it is");
         return std::nullopt;
     }
@@ -115,9 +125,10 @@ std::optional<std::uint64_t> recover_training(const internal::Io& io, const fs::
     if (y4m_keep != size || csv_keep != index.size()) {
         const int e1 = y4m_keep != size ? internal::truncate_file(io, y4m, y4m_keep) : 0;
         const int e2 = csv_keep != index.size() ? internal::truncate_file(io, csv, csv_keep) : 0;
-        notes.push_back("training take: kept " + std::to_string(keep) + " frames complete in both training/frames.y4m (" +
-                        std::to_string(frames) + " whole) and training/frames.csv (" + std::to_string(line_ends.size()) +
-                        " lines)" + (e1 || e2 ? ", truncate failed: " + std::string(std::strerror(e1 ? e1 : e2)) : ""));
+        notes.push_back("training take: kept " + std::to_string(keep) +
+                        " frames complete in both training/frames.y4m (" + std::to_string(frames) +
+                        " whole) and training/frames.csv (" + std::to_string(line_ends.size()) + " lines)" +
+                        (e1 || e2 ? ", truncate failed: " + std::string(std::strerror(e1 ? e1 : e2)) : ""));
     }
     return keep;
 }
@@ -177,19 +188,19 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
     // Rows: keep every complete, valid row; cut off or rewrite the rest.
     const fs::path rows_path = dir / internal::kRowsFile;
     internal::RowTally tally;
-    // A damaged header leaves the AU columns unknown: the manifest's au_names give them.
-    std::vector<std::string> manifest_aus;
-    if (const YamlNode* list = manifest.find("au_names"); list && list->kind == YamlNode::Kind::List)
-        manifest_aus = list->list;
+    // A damaged header leaves the AU columns unknown: the manifest's au_names give them, if they can name
+    // columns (a damaged manifest's name may hold a comma or a quote and write a header that reads back as
+    // other columns: found by fuzz_recovery).
+    const std::optional<std::vector<std::string>> manifest_aus = column_names(manifest.find("au_names"));
     RowsScan scan = scan_rows_file(
         rows_path, [&](const FrameRow& row, std::string_view) { tally.add(row); },
-        manifest.find("au_names") ? &manifest_aus : nullptr);
+        manifest_aus ? &*manifest_aus : nullptr);
     notes.insert(notes.end(), scan.notes.begin(), scan.notes.end());
     out.rows_kept = scan.rows;
     out.lines_dropped = scan.lines_dropped;
     out.bytes_dropped = scan.bytes_dropped;
     std::vector<std::string> au_names = scan.au_names;
-    if (!scan.header_ok && manifest.find("au_names")) au_names = manifest_aus;
+    if (!scan.header_ok && manifest_aus) au_names = *manifest_aus;
     if (scan.file_found && (!scan.header_ok || scan.damage_before_end)) {
         if (!rewrite_rows(io, rows_path, au_names, notes)) out.ok = false;
     } else if (scan.file_found && scan.bytes_dropped > 0) {
@@ -240,7 +251,7 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
     if (!manifest.find("format")) manifest.set("format", YamlNode::plain("1"));
     manifest.set("session_id", YamlNode::str(out.session_id));
     manifest.set("status", YamlNode::plain("recovered"));
-    if (!manifest.find("au_names")) manifest.set("au_names", YamlNode::new_list(au_names));
+    if (!manifest_aus) manifest.set("au_names", YamlNode::new_list(au_names));
     if (tally.rows) {
         YamlNode stop = YamlNode::new_map();
         stop.set("realtime_ns", YamlNode::integer(tally.last_real));
