@@ -35,7 +35,7 @@ facecap_fuzz_library(fuzz_lib_tracker facecap_tracker
           src/face_model.cpp src/normalized_face.cpp src/bary_lut.cpp src/warp_float.cpp src/warp_fixed.cpp
           src/texture_model.cpp src/training.cpp src/adapt.cpp src/quantized.cpp src/enrol.cpp src/tracker.cpp
           src/tracker_float.cpp src/tracker_fixed.cpp src/view_policy.cpp src/kernels.cpp src/span_warp.cpp
-          src/triangle_warp.cpp src/fixed_dot.cpp src/smoothing.cpp
+          src/triangle_warp.cpp src/fixed_dot.cpp src/smoothing.cpp src/model_name.cpp
   LIBS Eigen3::Eigen facecap::opencv ZLIB::ZLIB)
 # Image and Y4M decoding, the control socket.
 facecap_fuzz_library(fuzz_lib_hal facecap_hal
