@@ -2,13 +2,22 @@
 add_subdirectory(downstream)
 add_subdirectory(session)
 
+# The daemon's tracking stage and model store (tracker, take initialisation, live output, the manifest's model
+# and tracker maps): also linked by the host's `facecap replay`, which re-tracks a recorded take with exactly
+# this code. No device, no socket.
+add_library(facecapd_tracking STATIC
+  src/tracking_stage.cpp
+  src/model_store.cpp
+)
+target_include_directories(facecapd_tracking PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(facecapd_tracking PUBLIC facecap::session facecap::downstream facecap::tracker)
+facecap_warnings(facecapd_tracking)
+
 # The daemon's pieces (queues, controller, pipeline, set-up) as a library, so tests can drive them.
 add_library(facecapd_core STATIC
   src/frame_queue.cpp
   src/controller.cpp
-  src/tracking_stage.cpp
   src/frame_writers.cpp
-  src/model_store.cpp
   src/pipeline.cpp
   src/tracking_worker.cpp
   src/daemon_config.cpp
@@ -20,7 +29,7 @@ add_library(facecapd_core STATIC
 )
 target_include_directories(facecapd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facecapd_core
-  PUBLIC facecap::session facecap::downstream facecap::tracker facecap::hal facecap::board
+  PUBLIC facecapd_tracking facecap::session facecap::downstream facecap::tracker facecap::hal facecap::board
   PRIVATE PkgConfig::LIBSYSTEMD)
 facecap_warnings(facecapd_core)
 

@@ -18,12 +18,14 @@ add_executable(facecap
   facecap/track_plot.cpp
   facecap/cmd_pick.cpp
   facecap/cmd_enrol.cpp
+  facecap/cmd_replay.cpp
 )
 # nlohmann-json (header only) writes the JSON outputs (eval) in every build, the cross build included.
 find_package(nlohmann_json 3 CONFIG REQUIRED)
-# facecap::session: `eval --session` reads a recorded session with the recorder's own readers.
-target_link_libraries(facecap PRIVATE facecap_tool_common facecap::tracker facecap::hal facecap::session CLI11::CLI11
-                                      nlohmann_json::nlohmann_json ZLIB::ZLIB)
+# facecap::session: `eval --session` and `replay` read a recorded session with the recorder's own readers; replay
+# re-tracks it with the daemon's own tracking stage (facecapd_tracking).
+target_link_libraries(facecap PRIVATE facecap_tool_common facecap::tracker facecap::hal facecapd_tracking facecap::session
+                                      CLI11::CLI11 nlohmann_json::nlohmann_json ZLIB::ZLIB)
 target_compile_definitions(facecap PRIVATE FACECAP_DEFAULT_DATA="${FACECAP_DATA}" FACECAP_VERSION="${PROJECT_VERSION}")
 facecap_warnings(facecap)
 

@@ -145,6 +145,7 @@ void Daemon::build_pipeline() {
                                    std::to_string(cam_.fps) + " fps";
     po.info.camera["device"] = camera_->describe();
     po.info.camera["time"] = cfg_.virtual_time ? "virtual" : "system";
+    po.info.sections = cfg_.manifest_sections;
     po.recorder.min_free_bytes = co.min_free_bytes;
     po.recorder.mono_clock = [c = clock_] { return c->monotonic_ns(); };
     po.recorder.real_clock = [c = clock_] { return c->realtime_ns(); };
@@ -153,13 +154,13 @@ void Daemon::build_pipeline() {
             return make_frame_writer(kind, cam.width, cam.height, cam.fps);
         };
     po.training_writer = [cam = cam_, root = cfg_.sessions_root, guard = co.min_free_bytes] {
-        TrainingFrameWriter::Options o;
+        IndexedY4mWriter::Options o;
         o.width = cam.width;
         o.height = cam.height;
         o.fps = cam.fps;
         o.guard_root = root;
         o.min_free_bytes = guard;
-        return std::make_shared<TrainingFrameWriter>(o);
+        return std::make_shared<IndexedY4mWriter>(o);
     };
     po.long_press_ns = cfg_.long_press_ns;
     po.unit_id = cfg_.unit_id;

@@ -2,8 +2,10 @@
 #include "daemon_config.hpp"
 
 #include <cctype>
+#include <charconv>
 #include <system_error>
 
+#include "facecap/board/calibration.hpp"
 #include "facecap/tracker/init_spec.hpp"
 #include "facecap/tracker/warp.hpp"
 #include "frame_writers.hpp"
@@ -117,6 +119,38 @@ std::optional<downstream::ControlServerConfig> read_control(const board::BoardCo
     return sc;
 }
 
+std::string exact_text(double v) {  // shortest round-trip text
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
+}
+
+std::string list_text(const double* v, std::size_t n) {
+    std::string s = "[";
+    for (std::size_t i = 0; i < n; ++i) s += (i ? ", " : "") + exact_text(v[i]);
+    return s + "]";
+}
+
+// The calibration the camera undistorts with (frames are recorded after it), resolved from the file or keys.
+ManifestValues calibration_section(const board::BoardConfig& b) {
+    if (!b.boolean("calibration.enabled")) return {{"enabled", "false"}};
+    const board::Calibration cal = board::calibration_from_board(b);
+    return {{"enabled", "true"},
+            {"image_width", std::to_string(cal.image_size.width)},
+            {"image_height", std::to_string(cal.image_size.height)},
+            {"fc", list_text(cal.fc.data(), cal.fc.size())},
+            {"cc", list_text(cal.cc.data(), cal.cc.size())},
+            {"alpha_c", exact_text(cal.alpha_c)},
+            {"kc", list_text(cal.kc.data(), cal.kc.size())},
+            {"applied", "frames are undistorted by the camera before tracking and recording"}};
+}
+
+std::vector<std::pair<std::string, ManifestValues>> manifest_sections(const DaemonConfig& c) {
+    return {{"board_config", c.board.entries()},
+            {"tracker", tracking_manifest(c.tracking)},
+            {"calibration", calibration_section(c.board)}};
+}
+
 }  // namespace
 
 std::string session_unit_name(const std::string& unit_id) {
@@ -154,6 +188,7 @@ DaemonConfig resolve_config(const DaemonArgs& args) {
         read_sim(args, b, c);
         c.transports = read_transports(b);
         c.control = read_control(b, c.unit_id);
+        c.manifest_sections = manifest_sections(c);
     } catch (const board::BoardError& e) {
         throw ConfigError(e.what());
     } catch (const std::invalid_argument& e) {

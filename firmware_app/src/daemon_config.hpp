@@ -71,6 +71,10 @@ struct DaemonConfig {
     std::optional<std::filesystem::path> control_socket;      // gpio.sim.socket
     TransportsConfig transports;
     std::optional<downstream::ControlServerConfig> control;  // control.modbus.* when enabled
+    // Every take's manifest maps for `facecap replay` (SessionInfo::sections): `board_config` (every key with a
+    // value, defaults included, after --set), `tracker` (tracking_manifest of `tracking`, --init applied) and
+    // `calibration` (the resolved intrinsics and distortion when calibration.enabled).
+    std::vector<std::pair<std::string, ManifestValues>> manifest_sections;
 };
 
 // Loads and validates the board file with the overrides. Throws ConfigError (board errors keep their

@@ -1,4 +1,4 @@
-// Y4mFrameWriter and JpegFrameWriter: the session's optional luma recording.
+// The session's optional luma recording: IndexedY4mWriter (training takes, record.frames: y4m) and JpegFrameWriter.
 #include "frame_writers.hpp"
 
 #include <fcntl.h>
@@ -31,49 +31,6 @@ cv::Mat view(const std::uint8_t* luma, int width, int height, int stride) {
 }
 
 }  // namespace
-
-Y4mFrameWriter::Y4mFrameWriter(int width, int height, double fps) : width_(width), height_(height) {
-    // The rate as a fraction with a denominator of 1000 (29.97 -> 29970:1000), reduced.
-    fps_num_ = static_cast<int>(std::lround(fps * 1000.0));
-    fps_den_ = 1000;
-    if (fps_num_ <= 0) throw std::invalid_argument("y4m recording: frame rate must be positive");
-    const int g = std::gcd(fps_num_, fps_den_);
-    fps_num_ /= g;
-    fps_den_ /= g;
-}
-
-std::string Y4mFrameWriter::begin(const std::filesystem::path& session_dir) {
-    path_ = session_dir / "frames.y4m";
-    writer_ = std::make_unique<hal::Y4mWriter>(path_, width_, height_, fps_num_, fps_den_,
-                                               hal::Y4mWriter::Chroma::mono);
-    return "frames.y4m";
-}
-
-bool Y4mFrameWriter::write(std::uint64_t, const std::uint8_t* luma, int width, int height, int stride) {
-    if (!writer_) return false;
-    try {
-        writer_->write(view(luma, width, height, stride));
-        return true;
-    } catch (const std::exception&) {
-        return false;
-    }
-}
-
-bool Y4mFrameWriter::sync() {
-    return writer_ && fsync_path(path_, false);
-}
-
-bool Y4mFrameWriter::finish() {
-    if (!writer_) return true;
-    try {
-        writer_->close();
-    } catch (const std::exception&) {
-        writer_.reset();
-        return false;
-    }
-    writer_.reset();
-    return fsync_path(path_, false);
-}
 
 JpegFrameWriter::JpegFrameWriter(int quality) : quality_(quality) {}
 
@@ -116,39 +73,43 @@ std::pair<int, int> fps_fraction(double fps) {
 }
 }  // namespace
 
-TrainingFrameWriter::TrainingFrameWriter(Options options) : opt_(std::move(options)) {
-    if (opt_.width <= 0 || opt_.height <= 0) throw std::invalid_argument("training take: frame size unknown");
+IndexedY4mWriter::IndexedY4mWriter(Options options) : opt_(std::move(options)) {
+    if (opt_.width <= 0 || opt_.height <= 0) throw std::invalid_argument(opt_.section + ": frame size unknown");
     std::tie(fps_num_, fps_den_) = fps_fraction(opt_.fps);
     if (!opt_.free_bytes) opt_.free_bytes = [](const std::filesystem::path& p) { return session::free_disk_bytes(p); };
 }
 
-TrainingFrameWriter::~TrainingFrameWriter() {
+IndexedY4mWriter::~IndexedY4mWriter() {
     if (csv_fd_ >= 0) ::close(csv_fd_);
 }
 
-std::string TrainingFrameWriter::begin(const std::filesystem::path& session_dir) {
-    dir_ = session_dir / "training";
+std::string IndexedY4mWriter::begin(const std::filesystem::path& session_dir) {
+    dir_ = opt_.folder.empty() ? session_dir : session_dir / opt_.folder;
     std::filesystem::create_directory(dir_);  // throws filesystem_error naming the path
     writer_ = std::make_unique<hal::Y4mWriter>(dir_ / "frames.y4m", opt_.width, opt_.height, fps_num_, fps_den_,
                                                hal::Y4mWriter::Chroma::mono);
-    const std::filesystem::path csv = dir_ / "frames.csv";
+    const std::filesystem::path csv = dir_ / opt_.index_name;
     csv_fd_ = ::open(csv.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
     if (csv_fd_ < 0) throw std::runtime_error(csv.string() + ": cannot create: " + std::strerror(errno));
     static constexpr char kHeader[] = "index,sequence,monotonic_ns,realtime_ns\n";
     if (::write(csv_fd_, kHeader, sizeof kHeader - 1) != static_cast<ssize_t>(sizeof kHeader - 1))
         throw std::runtime_error(csv.string() + ": write failed: " + std::strerror(errno));
     if (opt_.guard_root.empty()) opt_.guard_root = session_dir;
-    return "training/frames.y4m";
+    return frames_file();
 }
 
-bool TrainingFrameWriter::write(std::uint64_t seq, const std::uint8_t* luma, int width, int height, int stride) {
+std::string IndexedY4mWriter::frames_file() const {
+    return opt_.folder.empty() ? "frames.y4m" : opt_.folder + "/frames.y4m";
+}
+
+bool IndexedY4mWriter::write(std::uint64_t seq, const std::uint8_t* luma, int width, int height, int stride) {
     return write_timed(seq, 0, 0, luma, width, height, stride);
 }
 
-bool TrainingFrameWriter::write_timed(std::uint64_t seq, std::int64_t mono_ns, std::int64_t real_ns,
+bool IndexedY4mWriter::write_timed(std::uint64_t seq, std::int64_t mono_ns, std::int64_t real_ns,
                                       const std::uint8_t* luma, int width, int height, int stride) {
     if (!writer_ || csv_fd_ < 0) {
-        if (error_.empty()) error_ = "training take: writer not open";
+        if (error_.empty()) error_ = opt_.section + ": writer not open";
         return false;
     }
     if (opt_.min_free_bytes > 0 && (!have_guard_time_ || mono_ns >= next_guard_ns_)) {
@@ -182,14 +143,14 @@ bool TrainingFrameWriter::write_timed(std::uint64_t seq, std::int64_t mono_ns, s
     const std::string line = std::to_string(index_) + "," + std::to_string(seq) + "," + std::to_string(mono_ns) +
                              "," + std::to_string(real_ns) + "\n";
     if (::write(csv_fd_, line.data(), line.size()) != static_cast<ssize_t>(line.size())) {
-        error_ = (dir_ / "frames.csv").string() + ": write failed: " + std::strerror(errno);
+        error_ = (dir_ / opt_.index_name).string() + ": write failed: " + std::strerror(errno);
         return false;
     }
     ++index_;
     return true;
 }
 
-bool TrainingFrameWriter::sync() {
+bool IndexedY4mWriter::sync() {
     if (!writer_) return finished_;
     // What Y4mWriter handed to the kernel becomes durable; its stdio buffer (under one frame) follows at
     // the next sync or at finish, which is why readers use min(index lines, whole frames).
@@ -200,7 +161,7 @@ bool TrainingFrameWriter::sync() {
     return true;
 }
 
-bool TrainingFrameWriter::finish() {
+bool IndexedY4mWriter::finish() {
     if (finished_) return true;
     finished_ = true;
     bool ok = true;
@@ -216,7 +177,7 @@ bool TrainingFrameWriter::finish() {
     }
     if (csv_fd_ >= 0) {
         if (::fsync(csv_fd_) != 0) {
-            if (error_.empty()) error_ = (dir_ / "frames.csv").string() + ": fsync failed: " + std::strerror(errno);
+            if (error_.empty()) error_ = (dir_ / opt_.index_name).string() + ": fsync failed: " + std::strerror(errno);
             ok = false;
         }
         ::close(csv_fd_);
@@ -225,9 +186,10 @@ bool TrainingFrameWriter::finish() {
     return fsync_path(dir_, true) && ok;
 }
 
-std::vector<std::pair<std::string, std::string>> TrainingFrameWriter::manifest_values() const {
-    return {{"frames_file", "training/frames.y4m"},
-            {"index_file", "training/frames.csv"},
+std::vector<std::pair<std::string, std::string>> IndexedY4mWriter::manifest_values() const {
+    const std::string index = opt_.folder.empty() ? opt_.index_name : opt_.folder + "/" + opt_.index_name;
+    return {{"frames_file", frames_file()},
+            {"index_file", index},
             {"width", std::to_string(opt_.width)},
             {"height", std::to_string(opt_.height)},
             {"frames", std::to_string(index_)},
@@ -237,7 +199,16 @@ std::vector<std::pair<std::string, std::string>> TrainingFrameWriter::manifest_v
 std::shared_ptr<session::FrameWriter> make_frame_writer(const std::string& kind, int width, int height,
                                                         double fps) {
     if (kind == "none" || kind.empty()) return nullptr;
-    if (kind == "y4m") return std::make_shared<Y4mFrameWriter>(width, height, fps);
+    if (kind == "y4m") {
+        IndexedY4mWriter::Options o;
+        o.width = width;
+        o.height = height;
+        o.fps = fps;
+        o.folder = "";
+        o.index_name = "frames_index.csv";
+        o.section = "recording";
+        return std::make_shared<IndexedY4mWriter>(o);
+    }
     if (kind == "jpeg") return std::make_shared<JpegFrameWriter>();
     throw std::invalid_argument("record.frames: '" + kind + "' is not none, jpeg or y4m");
 }

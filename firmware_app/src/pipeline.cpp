@@ -281,6 +281,7 @@ void Pipeline::tracking_loop() {
     wo.record_images = static_cast<bool>(opt_.frame_writer);
     wo.luma_in_flight = opt_.luma_in_flight;
     wo.training_luma_in_flight = opt_.training_luma_in_flight;
+    wo.lossless_images = opt_.overflow == FrameQueue::Overflow::Block;
     TrackingWorker worker(wo, processor_, senders_, records_, status_, luma_in_flight_, images_skipped_);
     for (;;) {
         ++hb_tracking_;
@@ -336,6 +337,7 @@ void Pipeline::open_take(std::shared_ptr<const TakeStart> take) {
     info.model_info = take_->model_info;
     info.kind = begin.training ? "training" : "track";
     training_writer_.reset();
+    recording_writer_.reset();
     info.start_mono_ns = begin.start_mono_ns;
     info.start_real_ns = begin.start_real_ns;
     session::RecorderOptions ro = opt_.recorder;
@@ -346,6 +348,7 @@ void Pipeline::open_take(std::shared_ptr<const TakeStart> take) {
             ro.frame_writer = training_writer_;
         } else if (opt_.frame_writer) {
             ro.frame_writer = opt_.frame_writer();
+            recording_writer_ = std::dynamic_pointer_cast<IndexedY4mWriter>(ro.frame_writer);
         }
         recorder_.emplace(session::SessionRecorder::open_new(opt_.sessions_root, info, ro));
     } catch (const std::exception& e) {
@@ -402,6 +405,7 @@ void Pipeline::close_take(const TakeEnd& take_end) {
                          " frames (recorded as dropped rows)");
     if (images_skipped_)
         recorder_->event(std::to_string(images_skipped_) + " frame images not recorded (recorder behind)");
+    if (recording_writer_) recording_writer_->set_skipped(images_skipped_);
     if (training_writer_) {
         training_writer_->set_skipped(images_skipped_);
         recorder_->event("training take: " + std::to_string(training_writer_->frames()) +

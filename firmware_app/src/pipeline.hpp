@@ -44,7 +44,7 @@ struct PipelineOptions {
     std::function<std::shared_ptr<session::FrameWriter>()> frame_writer;  // one per take; empty: none
     // The writer of a training take (docs/sessions.md "Training takes"); empty: training takes refused
     // (the take starts, then faults with a clear error).
-    std::function<std::shared_ptr<TrainingFrameWriter>()> training_writer;
+    std::function<std::shared_ptr<IndexedY4mWriter>()> training_writer;
     std::size_t training_luma_in_flight = 32;  // frame copies a training take may have waiting
     // gpio.button.long_press_ms: a press held this long in Idle starts a training take. 0: no long press.
     std::int64_t long_press_ns = 2'000'000'000;
@@ -143,7 +143,8 @@ class Pipeline {
     // Recording thread state.
     std::optional<session::SessionRecorder> recorder_;
     std::shared_ptr<const TakeStart> take_;  // of the open take
-    std::shared_ptr<TrainingFrameWriter> training_writer_;
+    std::shared_ptr<IndexedY4mWriter> training_writer_;
+    std::shared_ptr<IndexedY4mWriter> recording_writer_;  // record.frames: y4m (its frames_skipped at close)
     bool fault_reported_ = false;
     std::atomic<std::uint64_t> images_skipped_{0};
 };

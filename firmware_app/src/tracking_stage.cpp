@@ -1,6 +1,7 @@
 // TrackingStage and LandmarkErrorMeasure: the tracker, take initialisation, smoothing, error measure.
 #include "tracking_stage.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -16,6 +17,107 @@ namespace ft = facecap::tracker;
 
 tracker::FaceParams read_gsa_params(const tracker::ModelBundle& bundle, const std::filesystem::path& file) {
     return ft::face_params_from_gsa(bundle.model, bundle.selection, ft::read_gsa(file), file.string());
+}
+
+namespace {
+
+std::string exact(double v) {
+    char buf[64];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v);
+    return std::string(buf, r.ptr);
+}
+
+// The manifest's values by key, read with the type of the field they fill.
+class ManifestReader {
+  public:
+    explicit ManifestReader(const ManifestValues& v) : values_(v) {}
+    const std::string* find(const std::string& key) const {
+        for (const auto& [k, v] : values_)
+            if (k == key) return &v;
+        return nullptr;
+    }
+    const std::string& text(const std::string& key) const {
+        const std::string* v = find(key);
+        if (!v) throw std::invalid_argument("tracker." + key + ": missing");
+        return *v;
+    }
+    template <typename T>
+    T number(const std::string& key) const {
+        const std::string& s = text(key);
+        T v{};
+        const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+        if (s.empty() || r.ec != std::errc() || r.ptr != s.data() + s.size())
+            throw std::invalid_argument("tracker." + key + ": '" + s + "' is not a number");
+        return v;
+    }
+    bool boolean(const std::string& key) const {
+        const std::string& s = text(key);
+        if (s != "true" && s != "false") throw std::invalid_argument("tracker." + key + ": '" + s + "' is not true/false");
+        return s == "true";
+    }
+    template <typename E>
+    E choice(const std::string& key, std::initializer_list<E> options) const {
+        const std::string& s = text(key);
+        for (E e : options)
+            if (s == ft::to_string(e)) return e;
+        throw std::invalid_argument("tracker." + key + ": '" + s + "' is not a known value");
+    }
+
+  private:
+    const ManifestValues& values_;
+};
+
+}  // namespace
+
+ManifestValues tracking_manifest(const TrackingOptions& o) {
+    const ft::TrackerConfig& c = o.config;
+    ManifestValues v = {{"kind", ft::to_string(o.kind)},
+                        {"init", o.init.text()},
+                        {"smoothing", o.smoothing ? "true" : "false"},
+                        {"max_iterations", std::to_string(c.max_iterations)},
+                        {"max_halvings", std::to_string(c.max_halvings)},
+                        {"min_improvement", exact(c.min_improvement)},
+                        {"lost_factor", exact(c.lost_factor)},
+                        {"max_out_of_frame", exact(c.max_out_of_frame)},
+                        {"recover", c.recover ? "true" : "false"},
+                        {"recovery_starts", std::to_string(c.recovery_starts)},
+                        {"head_mm_per_unit", exact(c.head_mm_per_unit)},
+                        {"view_policy", ft::to_string(c.view_policy)},
+                        {"au_limit", exact(c.au_limit)}};
+    if (o.lost_residual) v.emplace_back("lost_residual", exact(*o.lost_residual));
+    if (c.camera) {
+        v.emplace_back("camera_fx", exact(c.camera->fx));
+        v.emplace_back("camera_fy", exact(c.camera->fy));
+        v.emplace_back("camera_cx", exact(c.camera->cx));
+        v.emplace_back("camera_cy", exact(c.camera->cy));
+    }
+    return v;
+}
+
+TrackingOptions tracking_from_manifest(const ManifestValues& values) {
+    const ManifestReader m(values);
+    TrackingOptions o;
+    ft::TrackerConfig& c = o.config;
+    o.kind = m.choice("kind", {ft::TrackerKind::Fixed, ft::TrackerKind::Float});
+    const auto init = ft::parse_init_spec(m.text("init"), false);
+    if (!init) throw std::invalid_argument("tracker.init: " + init.error());
+    o.init = *init;
+    o.smoothing = m.boolean("smoothing");
+    c.max_iterations = m.number<int>("max_iterations");
+    c.max_halvings = m.number<int>("max_halvings");
+    c.min_improvement = m.number<double>("min_improvement");
+    c.lost_factor = m.number<double>("lost_factor");
+    c.max_out_of_frame = m.number<double>("max_out_of_frame");
+    c.recover = m.boolean("recover");
+    c.recovery_starts = m.number<int>("recovery_starts");
+    c.head_mm_per_unit = m.number<double>("head_mm_per_unit");
+    c.view_policy = m.choice("view_policy", {ft::ViewPolicy::Hysteresis, ft::ViewPolicy::Overlap});
+    c.au_limit = m.number<double>("au_limit");
+    if (m.find("lost_residual")) o.lost_residual = m.number<double>("lost_residual");
+    if (m.find("camera_fx"))
+        c.camera = ft::PinholeCamera{m.number<double>("camera_fx"), m.number<double>("camera_fy"),
+                                     m.number<double>("camera_cx"), m.number<double>("camera_cy")};
+    return o;
 }
 
 TrackingStage::TrackingStage(const tracker::ModelBundle& bundle, TrackingOptions options)

@@ -63,6 +63,13 @@ struct TrackingOptions {
     std::optional<double> lost_residual;  // a frame with a larger residual is reported lost
 };
 
+// The settings a take is tracked with as the manifest's `tracker` map (every TrackingOptions and TrackerConfig
+// field; numbers in shortest round-trip text) and back, so `facecap replay` tracks with exactly these.
+using ManifestValues = std::vector<std::pair<std::string, std::string>>;
+ManifestValues tracking_manifest(const TrackingOptions& options);
+// Throws std::invalid_argument naming the key when one is missing or malformed.
+TrackingOptions tracking_from_manifest(const ManifestValues& values);
+
 class TrackingStage final : public FrameProcessor {
   public:
     // The bundle must outlive the stage. Throws tracker::InputError for a GSA start that does not read, and

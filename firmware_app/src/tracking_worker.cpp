@@ -2,6 +2,9 @@
 // recorded, the take's statistics published.
 #include "tracking_worker.hpp"
 
+#include <chrono>
+#include <thread>
+
 namespace facecap::daemon {
 
 namespace {
@@ -134,6 +137,7 @@ void TrackingWorker::on_frame(CapturedFrame& f) {
 }
 
 void TrackingWorker::keep_image(const cv::Mat& luma, RecordRow& r, std::size_t limit) {
+    while (opt_.lossless_images && luma_in_flight_ >= limit) std::this_thread::sleep_for(std::chrono::milliseconds(1));
     if (luma_in_flight_ < limit) {
         r.luma = luma.clone();
         ++luma_in_flight_;

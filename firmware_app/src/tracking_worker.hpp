@@ -71,6 +71,9 @@ struct TrackingWorkerOptions {
     bool record_images = false;             // record.frames: tracked frames' images go to the recorder
     std::size_t luma_in_flight = 8;         // image copies waiting for the recorder, tracking takes
     std::size_t training_luma_in_flight = 32;  // the same, training takes
+    // Replays (virtual time, asfast sim: the lossless frame queue): wait for the recorder instead of skipping
+    // an image, so a recorded take holds every tracked frame (what `facecap replay` needs).
+    bool lossless_images = false;
 };
 
 class TrackingWorker {

@@ -71,6 +71,16 @@ file(WRITE "${_soak_labels_file}"
      "  set_tests_properties(FacecapdSoak.HundredThousandFrames PROPERTIES LABELS \"data;soak\" TIMEOUT 7200)\n"
      "endif()\n")
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${_soak_labels_file}")
+# `facecap replay` of host-sim sessions (issue 21): the 500-frame take, a 50-frame one, drops, a row or a byte
+# changed, no frames (label data: about 30 s under ASan, so in host-asan).
+facecap_add_test(test_facecap_replay
+  SOURCES test_facecap_replay.cpp child_process.cpp
+  LIBS facecap::downstream facecap::hal
+  LABELS "data")
+target_compile_definitions(test_facecap_replay PRIVATE
+  FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
+  FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
+add_dependencies(test_facecap_replay facecapd facecap)
 # The Debian package from this tree (cpack on the built binaries, a few seconds). In the aarch64 build it is
 # labelled qemu so the project's test command checks the arm64 package.
 if(CMAKE_CROSSCOMPILING)

@@ -388,14 +388,14 @@ TrainingRun run_training(const test::TempDir& tmp, int frames, const std::string
     po.recorder.real_clock = [&clock] { return clock.realtime_ns(); };
     po.long_press_ns = 1'000'000'000;
     po.training_writer = [root = ko.sessions_root, free_bytes] {
-        TrainingFrameWriter::Options o;
+        IndexedY4mWriter::Options o;
         o.width = 32;
         o.height = 24;
         o.fps = 25;
         o.guard_root = root;
         o.min_free_bytes = 64ull << 20;
         o.free_bytes = free_bytes;
-        return std::make_shared<TrainingFrameWriter>(o);
+        return std::make_shared<IndexedY4mWriter>(o);
     };
     FakeProcessor processor(0ms);
     Pipeline pipeline(po, *camera, *gpio, clock, controller, processor, nullptr, {{"memory", &sender}});

@@ -18,6 +18,7 @@ for prog in facecap facecapd; do
   grep -q "^NAME" "$work/$prog.txt" && grep -Eq "$prog +- " "$work/$prog.txt" || fail "$prog.1 NAME: $(head -5 "$work/$prog.txt")"
 done
 grep -q 'track' "$work/facecap.txt" || fail "facecap.1 lacks the track sub-command"
+grep -q 'replay' "$work/facecap.txt" || fail "facecap.1 lacks the replay sub-command"
 grep -q -- '--board' "$work/facecapd.txt" || fail "facecapd.1 lacks --board"
 grep -q 'error state' "$work/facecapd.txt" || fail "facecapd.1 does not say a take ending in error exits 1"
 
@@ -36,6 +37,8 @@ complete_words() {  # WORD... (the last one is the word being completed)
 [ "$(complete_words facecap tr | sort | tr '\n' ' ')" = "track train " ] || fail "facecap tr -> $(complete_words facecap tr)"
 complete_words facecap track --mo | grep -qx -- '--model' || fail "facecap track --mo -> $(complete_words facecap track --mo)"
 ! complete_words facecap track --mo | grep -qx -- '--fits' || fail "train's --fits offered for track"
+[ "$(complete_words facecap rep)" = "replay" ] || fail "facecap rep -> $(complete_words facecap rep)"
+complete_words facecap replay --se | grep -qx -- '--session' || fail "facecap replay --se -> $(complete_words facecap replay --se)"
 complete_words facecapd --bo | grep -qx -- '--board' || fail "facecapd --bo -> $(complete_words facecapd --bo)"
 complete_words facecap --ver | grep -qx -- '--version' || fail "facecap --ver"
 complete_words facecap track --sequence "$src/board/boards/host-s" | grep -q 'host-sim.yaml$' || fail "file names after --sequence"

@@ -26,7 +26,7 @@ endfunction()
 
 if(FACECAP_HELP2MAN)
   file(MAKE_DIRECTORY ${_man_dir})
-  facecap_man_page(facecap "CANDIDE-3 facial tracking host tools (adapt, train, track, eval, pick, enrol, studio)"
+  facecap_man_page(facecap "CANDIDE-3 facial tracking host tools (adapt, train, track, eval, replay, pick, enrol, studio)"
                    facecap-exit-status.h2m)
   facecap_man_page(facecapd "marker-less facial capture unit daemon" facecapd-exit-status.h2m)
 else()

@@ -48,6 +48,24 @@ bool valid_extra_key(const std::string& k) {
     return true;
 }
 
+// SessionInfo::sections: names [a-z0-9_]+ that no standard manifest key has, keys not empty.
+void check_sections(const SessionInfo& info) {
+    static const std::set<std::string> standard = {
+        "format",  "session_id",  "status",   "unit",       "board",      "kind",  "model",
+        "model_info", "camera",   "take",     "au_names",   "rows_file",  "frames_file", "start",
+        "free_disk_bytes", "fsync", "stop",   "frames",     "frames_not_recorded", "images_written",
+        "counters", "transports", "error",    "recovery",   "training",   "recording"};
+    for (const auto& [name, values] : info.sections) {
+        const bool ok = !name.empty() && std::all_of(name.begin(), name.end(), [](char c) {
+            return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_';
+        });
+        if (!ok || standard.count(name))
+            throw SessionError("session: manifest section '" + name + "' must be [a-z0-9_]+ and not a standard key");
+        for (const auto& kv : values)
+            if (kv.first.empty()) throw SessionError("session: manifest section '" + name + "' has an empty key");
+    }
+}
+
 void json_number(std::string& out, double v) {
     if (!std::isfinite(v)) {
         out += "null";
@@ -358,6 +376,7 @@ SessionRecorder SessionRecorder::open_new(const fs::path& sessions_root, Session
     }
     for (const auto& [k, v] : info.camera)
         if (k.empty()) throw SessionError("session: camera setting with an empty name");
+    check_sections(info);
     if (options.sync_every_frames == 0) options.sync_every_frames = 1;
 
     auto impl = std::make_unique<Impl>();
@@ -431,6 +450,11 @@ SessionRecorder SessionRecorder::open_new(const fs::path& sessions_root, Session
         YamlNode camera = YamlNode::new_map();
         for (const auto& [k, v] : r.info.camera) camera.set(k, YamlNode::str(v));
         m.set("camera", std::move(camera));
+        for (const auto& [name, values] : r.info.sections) {
+            YamlNode sec = YamlNode::new_map();
+            for (const auto& [k, v] : values) sec.set(k, YamlNode::str(v));
+            m.set(name, std::move(sec));
+        }
         YamlNode take = YamlNode::new_map();
         take.set("scene", YamlNode::str(r.info.take.scene));
         take.set("take", YamlNode::str(r.info.take.take));

@@ -48,6 +48,9 @@ struct SessionInfo {
     // The model's description for the manifest's `model_info` map (name, path, crc32, date, ...); empty: none.
     std::vector<std::pair<std::string, std::string>> model_info;
     std::map<std::string, std::string> camera;  // camera settings (size, fps, exposure, ...)
+    // Further manifest maps of string values, written after `camera` in this order (facecapd: `board_config`,
+    // `tracker`, `calibration`, what `facecap replay` needs). Names [a-z0-9_]+, none a standard key.
+    std::vector<std::pair<std::string, std::vector<std::pair<std::string, std::string>>>> sections;
     TakeMetadata take;
     std::vector<std::string> au_names;  // one rows-file column per name: [A-Za-z0-9_.-]{1,32}
     std::int64_t start_real_ns = 0;     // CLOCK_REALTIME at start; also gives the session id's time
