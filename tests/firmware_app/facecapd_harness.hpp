@@ -152,6 +152,32 @@ class DaemonTest : public ::testing::Test {
     }
     static fs::path subset(const std::string& name) { return fs::path(suite_dir_->path()) / name / "images"; }
 
+    // facecapd on host-sim with the fixture's model, private socket and ports, and `extra` arguments.
+    std::vector<std::string> args(const fs::path& sessions, const fs::path& frames,
+                                  const std::vector<std::string>& extra) const {
+        std::vector<std::string> a = {kFacecapd,
+                                      "--board",
+                                      kBoard,
+                                      "--sessions",
+                                      sessions.string(),
+                                      "--set",
+                                      "model.path=" + model_.string(),
+                                      "--set",
+                                      "camera.sim.path=" + frames.string(),
+                                      "--set",
+                                      "gpio.sim.socket=" + tmp_.file("control.sock"),
+                                      "--set",
+                                      "downstream.modbus.enabled=false",
+                                      "--set",
+                                      "downstream.udp.enabled=false",
+                                      "--set",
+                                      "control.modbus.enabled=false",
+                                      "--set",
+                                      "models.dir=" + tmp_.file("models")};
+        a.insert(a.end(), extra.begin(), extra.end());
+        return a;
+    }
+
     static inline TempDir* suite_dir_ = nullptr;
     static inline fs::path model_;
     TempDir tmp_;

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "child_process.hpp"
-#include "facecapd_fixture.hpp"
+#include "facecapd_harness.hpp"
 #include "test_data.hpp"
 #include "test_facecapd_util.hpp"
 
@@ -21,7 +21,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::string kFacecap = FACECAP_CLI;
+using test::kFacecap;
 
 std::vector<std::string> lines_of(const fs::path& file) {
     std::ifstream in(file, std::ios::binary);
@@ -50,29 +50,14 @@ std::size_t row_line(const std::vector<std::string>& lines, const std::string& s
     return 0;
 }
 
-class Replay : public ::testing::Test {
+class Replay : public test::DaemonTest {
   protected:
-    static void SetUpTestSuite() {
-        if (!fs::exists(test::data_dir() / "talking_face/images/franck_00000.jpg")) return;
-        suite_dir_ = new test::TempDir();
-        const fs::path data = test::data_dir() / "talking_face";
-        model_ = test::cached_model(data);
-        test::make_sequence_subset(data, fs::path(suite_dir_->path()) / "first50", 0, 50, 1);
-        test::make_sequence_subset(data, fs::path(suite_dir_->path()) / "first10", 0, 10, 1);
-    }
-    static void TearDownTestSuite() {
-        delete suite_dir_;
-        suite_dir_ = nullptr;
-    }
-    void SetUp() override {
-        FACECAP_REQUIRE_DATA("talking_face/images/franck_00000.jpg");
-        ASSERT_TRUE(fs::exists(model_)) << model_;
-    }
+    static void SetUpTestSuite() { set_up_suite({{"first50", 0, 50, 1}, {"first10", 0, 10, 1}}); }
 
     // One host-sim take of `frames` with `extra` arguments; its session folder.
     fs::path record(const fs::path& frames, const std::vector<std::string>& extra) {
         const fs::path sessions = tmp_.file("sessions" + std::to_string(++takes_));
-        const auto run = test::run_command(test::host_sim_args(model_, sessions, frames, tmp_.path(), extra), 900s);
+        const auto run = test::run_command(args(sessions, frames, extra), 900s);
         EXPECT_EQ(run.exit_code, 0) << run.output;
         const auto dirs = test::session_dirs(sessions);
         EXPECT_EQ(dirs.size(), 1u) << run.output;
@@ -83,8 +68,6 @@ class Replay : public ::testing::Test {
         a.insert(a.end(), extra.begin(), extra.end());
         return test::run_command(a, 900s);
     }
-    static fs::path subset(const std::string& name) { return fs::path(suite_dir_->path()) / name / "images"; }
-
     // A lossless take replays identically, and a changed digit of frame 20's rx is named as the first difference.
     void replay_is_identical_then_names_a_changed_byte(const fs::path& session, int frames) {
         ASSERT_FALSE(session.empty());
@@ -115,9 +98,6 @@ class Replay : public ::testing::Test {
             << changed.output;
     }
 
-    static inline test::TempDir* suite_dir_ = nullptr;
-    static inline fs::path model_;
-    test::TempDir tmp_;
     int takes_ = 0;
 };
 

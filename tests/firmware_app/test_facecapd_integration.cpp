@@ -48,32 +48,6 @@ class Facecapd : public test::DaemonTest {
                       {"first50", 0, 50, 1},  // 2 s at 25 fps
                       {"first10", 0, 10, 1}});
     }
-
-    // facecapd on host-sim with the fixture's model, private socket and ports, and `extra` arguments.
-    std::vector<std::string> args(const fs::path& sessions, const fs::path& frames,
-                                  const std::vector<std::string>& extra) const {
-        std::vector<std::string> a = {kFacecapd,
-                                      "--board",
-                                      kBoard,
-                                      "--sessions",
-                                      sessions.string(),
-                                      "--set",
-                                      "model.path=" + model_.string(),
-                                      "--set",
-                                      "camera.sim.path=" + frames.string(),
-                                      "--set",
-                                      "gpio.sim.socket=" + tmp_.file("control.sock"),
-                                      "--set",
-                                      "downstream.modbus.enabled=false",
-                                      "--set",
-                                      "downstream.udp.enabled=false",
-                                      "--set",
-                                      "control.modbus.enabled=false",
-                                      "--set",
-                                      "models.dir=" + tmp_.file("models")};
-        a.insert(a.end(), extra.begin(), extra.end());
-        return a;
-    }
 };
 
 std::string summary_of(const fs::path& session) {
