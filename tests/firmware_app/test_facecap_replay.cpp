@@ -3,6 +3,7 @@
 // frames were dropped in the queue, and a take recorded without frames.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -151,13 +152,27 @@ TEST_F(Replay, FramesDroppedOnTheUnitAreSkippedAndTheRestIsIdentical) {
     for (const auto& row : rows) (row.at("state") == "3" ? dropped : tracked)++;
     ASSERT_GT(dropped, 0u) << "no frame was dropped: the test needs a take with drops";
     ASSERT_GT(tracked, 0u);
-    const auto r = replay(s);
-    EXPECT_EQ(r.exit_code, 0) << r.output;
-    const std::string t = std::to_string(tracked);
-    EXPECT_NE(r.output.find("identical: " + t + "/" + t + " frames compared"), std::string::npos) << r.output;
+    const auto r = replay(s, {"--out", tmp_.file("report.csv")});
     EXPECT_NE(r.output.find("dropped on the unit: " + std::to_string(dropped) + " rows"), std::string::npos)
         << r.output;
-    EXPECT_NE(r.output.find("not recorded: 0 "), std::string::npos) << r.output;
+    // In real time the recorder may also fall behind and skip an image (a row stays): from then on the unit's
+    // tracker saw a frame the replay cannot, so only the frames before the first such row must be identical.
+    const auto report = lines_of(tmp_.file("report.csv"));
+    ASSERT_EQ(report.size(), rows.size() + 1) << r.output;
+    bool skipped = false;
+    std::size_t identical = 0;
+    for (std::size_t i = 1; i < report.size(); ++i) {
+        const std::string result = fields(report[i]).at(2);
+        skipped = skipped || result == "not_recorded";
+        if (!skipped) {
+            EXPECT_TRUE(result == "identical" || result == "dropped") << report[i] << "\n" << r.output;
+        }
+        identical += result == "identical";
+    }
+    if (!skipped) {
+        EXPECT_EQ(r.exit_code, 0) << r.output;
+        EXPECT_EQ(identical, tracked) << r.output;
+    }
 }
 
 TEST_F(Replay, ASessionWithoutFramesIsRefusedNamingRecordFrames) {

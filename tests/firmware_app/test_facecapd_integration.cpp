@@ -374,7 +374,7 @@ TEST_F(Facecapd, DiskFullingUpMidTakeClosesTheTakeWithTheError) {
     const std::string s = summary_of(dirs[0]);
     const auto error = test::quoted_value(s, "\"error\":");
     ASSERT_TRUE(error.has_value()) << s;
-    EXPECT_NE(error->find("frame writer"), std::string::npos) << s;
+    EXPECT_NE(error->find("frames.y4m: write failed"), std::string::npos) << s;  // names the file
 }
 
 // Issue 22 defect 5: a Y4M without a FRAME marker as the sim camera's source hung the daemon (the script's
