@@ -288,12 +288,12 @@ TEST_F(Facecapd, TakeMetadataModbusControlAndSigterm) {
                       m2 = test::slurp(dirs[1] / "manifest.yaml");
     EXPECT_NE(m1.find("status: closed"), std::string::npos);
     EXPECT_NE(m2.find("status: closed"), std::string::npos) << "SIGTERM must close the running take";
-    EXPECT_EQ(test::quoted_value(m1, "scene:"), "night, rain");
+    EXPECT_EQ(test::yaml_quoted_value(m1, "scene:"), "night, rain");
     EXPECT_NE(m1.find("take: \"3\""), std::string::npos) << m1;
-    EXPECT_EQ(test::quoted_value(m1, "actor:"), "Ana");
-    EXPECT_EQ(test::quoted_value(m2, "scene:"), "kitchen");
+    EXPECT_EQ(test::yaml_quoted_value(m1, "actor:"), "Ana");
+    EXPECT_EQ(test::yaml_quoted_value(m2, "scene:"), "kitchen");
     EXPECT_NE(m2.find("take: \"4\""), std::string::npos) << m2;
-    EXPECT_EQ(test::quoted_value(m2, "actor:"), "Bo");
+    EXPECT_EQ(test::yaml_quoted_value(m2, "actor:"), "Bo");
     EXPECT_GT(number(summary_of(dirs[0]), "frames_captured"), 0);
     EXPECT_GT(number(summary_of(dirs[1]), "frames_captured"), 0);
     EXPECT_NE(test::slurp(dirs[1] / "events.log").find("stop: control_stop from signal"), std::string::npos);

@@ -52,6 +52,17 @@ inline std::optional<std::string> quoted_value(const std::string& text, const st
     return text.substr(q + 1, e - q - 1);
 }
 
+// The quoted value of the first YAML line whose key is `key` ("actor:"), at any indent: unlike quoted_value,
+// "actor:" does not match inside "lost_factor:".
+inline std::optional<std::string> yaml_quoted_value(const std::string& text, const std::string& key) {
+    for (std::size_t at = text.find(key); at != std::string::npos; at = text.find(key, at + 1)) {
+        std::size_t b = at;
+        while (b > 0 && text[b - 1] == ' ') --b;
+        if (b == 0 || text[b - 1] == '\n') return quoted_value(text.substr(at), key);
+    }
+    return std::nullopt;
+}
+
 // A CSV file with a header as rows of column -> text (no quoting needed for the tests' files).
 inline std::vector<std::map<std::string, std::string>> read_csv(const std::filesystem::path& file) {
     std::ifstream f(file);
