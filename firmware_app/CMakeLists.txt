@@ -21,6 +21,7 @@ add_library(facecapd_core STATIC
   src/pipeline.cpp
   src/tracking_worker.cpp
   src/daemon_config.cpp
+  src/check_config.cpp
   src/transports.cpp
   src/commands.cpp
   src/daemon.cpp

@@ -6,6 +6,7 @@
 
 #include <cstdio>
 
+#include "check_config.hpp"
 #include "facecap/board/factory.hpp"
 #include "facecap/hal/exit_code.hpp"
 #include "facecap/hal/sim_gpio.hpp"
@@ -30,34 +31,6 @@ auto startup_step(const std::string& part, F&& f) {
     } catch (const std::exception& e) {
         throw StartupError(part + e.what());
     }
-}
-
-std::string model_line(const DaemonConfig& cfg, const tracker::ModelBundle& bundle) {
-    return cfg.model_path.string() + " (" + bundle.name + ", " + std::to_string(bundle.views.size()) +
-           " view(s), AUs " + bundle.aus + ")";
-}
-
-// The start-up model; its problems are configuration errors naming model.path or tracker.init.
-std::unique_ptr<ModelSlot> load_startup_model(const DaemonConfig& cfg) {
-    try {
-        (void)tracker::load_bundle(cfg.model_path);
-    } catch (const std::exception& e) {
-        throw ConfigError(std::string("model.path: ") + e.what());
-    }
-    try {
-        return std::make_unique<ModelSlot>(cfg.model_path.stem().string(), cfg.model_path, cfg.tracking);
-    } catch (const std::exception& e) {
-        throw ConfigError(std::string("tracker.init: ") + e.what());
-    }
-}
-
-int print_check_config(const DaemonConfig& cfg, const ModelSlot& slot) {
-    std::printf(
-        "facecapd: configuration OK\n  board    %s (unit %s, camera %s, gpio %s)\n  model    %s\n"
-        "  sessions %s\n",
-        cfg.board.file().string().c_str(), cfg.unit.c_str(), cfg.camera_backend.c_str(), cfg.gpio_backend.c_str(),
-        model_line(cfg, slot.startup_bundle()).c_str(), cfg.sessions_root.string().c_str());
-    return 0;
 }
 
 }  // namespace
@@ -297,12 +270,15 @@ int run_daemon(const DaemonArgs& args) {
     std::unique_ptr<ModelSlot> slot;
     try {
         cfg = resolve_config(args);
+        if (args.check_config) {
+            const CheckOptions options{args.offline};
+            return print_check_report(check_config(cfg, options, hal_probes()), options, stdout);
+        }
         slot = load_startup_model(cfg);
     } catch (const ConfigError& e) {
         log_line(std::string("configuration error: ") + e.what());
         return kExitFailure;
     }
-    if (args.check_config) return print_check_config(cfg, *slot);
     try {
         Daemon daemon(std::move(cfg), std::move(slot));
         return daemon.run();

@@ -25,6 +25,7 @@ struct DaemonArgs {
     std::vector<std::string> overrides;             // --set KEY=VALUE
     std::optional<std::filesystem::path> sessions;  // --sessions DIR (else sessions.dir)
     bool check_config = false;
+    bool offline = false;  // --check-config --offline: the files only, no device opened
     bool virtual_time = false;  // the sim devices run on a virtual clock (tests): no frame is ever dropped
     std::optional<std::string> init;  // --init: tracker start of each take (else tracker.init)
     std::optional<std::uint64_t> min_free_mib;  // --min-free-mib (else sessions.min_free_mib)

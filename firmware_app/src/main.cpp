@@ -40,7 +40,10 @@ int main(int argc, char** argv) {
     app.add_option("--set", args.overrides, "override a board key: KEY=VALUE (repeatable)");
     app.add_option("--sessions", args.sessions, "sessions folder (default: the board's sessions.dir)");
     app.add_flag("--check-config", args.check_config,
-                 "validate the board file and load the model, then exit");
+                 "validate the board file, load the model and probe the camera, GPIO and serial devices the "
+                 "board names (one line each), then exit");
+    app.add_flag("--offline", args.offline, "with --check-config: the files only, no device is opened (CI)")
+        ->needs("--check-config");
     app.add_flag("--virtual-time", args.virtual_time,
                  "sim only: run the sim camera and GPIO on a virtual clock (lossless, for tests)");
     app.add_option("--init", args.init, "tracker start of each take: auto | mean | gsa:FILE (default: tracker.init)");

@@ -39,6 +39,11 @@ facecap_add_test(test_facecapd_pipeline
   SOURCES test_facecapd_pipeline.cpp child_process.cpp
   LIBS facecapd_core
   LABELS "unit;qemu")
+# --check-config: the checks through the probe seam, and the HAL probes on this machine (no camera, no GPIO chip).
+facecap_add_test(test_facecapd_check
+  SOURCES test_facecapd_check.cpp child_process.cpp
+  LIBS facecapd_core
+  LABELS "unit")
 facecap_add_test(test_facecapd_cli SOURCES test_facecapd_cli.cpp child_process.cpp LIBS facecap::hal LABELS "unit")
 target_compile_definitions(test_facecapd_cli PRIVATE FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_VERSION="${PROJECT_VERSION}")
 add_dependencies(test_facecapd_cli facecapd)
