@@ -63,8 +63,15 @@ endif()
 # `facecap studio` (browser tool, host only): Debian's cpp-httplib (libcpp-httplib-dev, a header plus a shared
 # library built with OpenSSL/zlib/brotli support, so its pkg-config flags are used) and nlohmann-json. Without
 # them the rest of the tool builds and the command is absent.
-# FACECAP_BUILD_STUDIO=OFF leaves it out where no test of it runs (the trixie stage).
-option(FACECAP_BUILD_STUDIO "Build `facecap studio` where cpp-httplib is found" ON)
+# FACECAP_BUILD_STUDIO=OFF leaves it out where no test of it runs (the trixie stage). An arm64 build (the unit's,
+# cross or native on a Pi) has it off by default: the unit's programs never link a host-only library
+# (docs/daemon.md, "Packaging"; the package test checks every binary's NEEDED entries).
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64)$")
+  set(_studio_default OFF)
+else()
+  set(_studio_default ON)
+endif()
+option(FACECAP_BUILD_STUDIO "Build `facecap studio` where cpp-httplib is found (default OFF for arm64)" ${_studio_default})
 if(FACECAP_BUILD_STUDIO AND NOT CMAKE_CROSSCOMPILING)
   pkg_check_modules(CPPHTTPLIB QUIET IMPORTED_TARGET cpp-httplib)
 endif()

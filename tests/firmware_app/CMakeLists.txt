@@ -86,7 +86,7 @@ target_compile_definitions(test_facecap_replay PRIVATE
   FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
   FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
 add_dependencies(test_facecap_replay facecapd facecap)
-# The Debian package from this tree (cpack on the built binaries, a few seconds). In the aarch64 build it is
+# The Debian packages facecap and facecap-host from this tree (cpack on the built binaries, a few seconds). In the aarch64 build it is
 # labelled qemu so the project's test command checks the arm64 package.
 if(CMAKE_CROSSCOMPILING)
   set(_facecapd_package_labels "qemu;packaging")
@@ -95,6 +95,6 @@ else()
 endif()
 add_test(NAME facecapd.package_deb
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_facecapd_package.sh ${CMAKE_BINARY_DIR} ${FACECAP_DEB_ARCH}
-                 ${CMAKE_CPACK_COMMAND} ${CMAKE_SOURCE_DIR})
+                 ${CMAKE_CPACK_COMMAND} ${CMAKE_SOURCE_DIR} ${FACECAP_HAVE_STUDIO})
 set_tests_properties(facecapd.package_deb PROPERTIES LABELS "${_facecapd_package_labels}" TIMEOUT 300)
 facecap_test_needs("${_facecapd_package_labels}" facecapd facecap)

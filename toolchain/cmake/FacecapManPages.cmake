@@ -1,5 +1,6 @@
 # Man pages (help2man over each program's --help and --version, with the exit codes of tools/man/) and the bash
-# completion, installed with the programs (docs/daemon.md, "Packaging"); tools/man/<program>-exit-status.h2m holds
+# completion, installed with the programs (docs/daemon.md, "Packaging"; facecapd's in the facecap package, facecap's in
+# facecap-host); tools/man/<program>-exit-status.h2m holds
 # each page's EXIT STATUS, SEE ALSO (and FILES) sections. In a cross build help2man runs the target's program under
 # the emulator. Without help2man (toolchain/install-deps.sh installs it) the pages are
 # not built and the package carries none.
@@ -21,7 +22,13 @@ function(facecap_man_page target description include)
     COMMENT "Man page ${target}.1 (help2man)"
     VERBATIM)
   add_custom_target(man_${target} ALL DEPENDS ${_page})
-  install(FILES ${_page} DESTINATION share/man/man1 COMPONENT man)
+  # facecapd's page goes with the unit package (component unit), facecap's with facecap-host (component host);
+  # OPTIONAL: a tree where the page target was not built packages without it.
+  if(target STREQUAL facecapd)
+    install(FILES ${_page} DESTINATION share/man/man1 COMPONENT unit OPTIONAL)
+  else()
+    install(FILES ${_page} DESTINATION share/man/man1 COMPONENT host OPTIONAL)
+  endif()
 endfunction()
 
 if(FACECAP_HELP2MAN)
@@ -34,7 +41,7 @@ else()
 endif()
 
 # One completion script for both programs, installed under each name (bash-completion loads by command name).
-foreach(_prog facecap facecapd)
-  install(FILES ${CMAKE_SOURCE_DIR}/tools/completion/facecap.bash DESTINATION share/bash-completion/completions
-          RENAME ${_prog} COMPONENT man)
-endforeach()
+install(FILES ${CMAKE_SOURCE_DIR}/tools/completion/facecap.bash DESTINATION share/bash-completion/completions
+        RENAME facecapd COMPONENT unit)
+install(FILES ${CMAKE_SOURCE_DIR}/tools/completion/facecap.bash DESTINATION share/bash-completion/completions
+        RENAME facecap COMPONENT host)
