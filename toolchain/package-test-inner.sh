@@ -49,7 +49,30 @@ grep -q pinctrl-bcm2711 probe.txt || { cat probe.txt >&2; fail "--check-config d
 say "facecapd --check-config: fails, naming: $(grep -i -e camera -e pinctrl probe.txt | tr '\n' ' ')"
 
 # Removal: prerm and postrm run; purge drops the board link and keeps the models and sessions.
+cp /usr/share/facecap/boards/rpi4.yaml old-board.yaml
 dpkg --purge facecap-host facecap > purge.txt 2>&1 || { cat purge.txt >&2; fail "dpkg --purge failed"; }
 [ ! -e /etc/facecap/board.yaml ] && [ ! -L /etc/facecap/board.yaml ] || fail "purge left /etc/facecap/board.yaml"
 [ -f /var/lib/facecap/models/default.fcm ] || fail "purge removed the model"
 say "dpkg --purge: board link gone, /var/lib/facecap/models kept"
+
+# Upgrades from a version that shipped /etc/facecap/board.yaml as a conffile (a stand-in package 0.1.0 with
+# just that file): left unedited it becomes the link, edited it stays; neither prompts (stdin is closed).
+old_package() { # old_package EDIT(yes|no)
+    rm -rf old && mkdir -p old/DEBIAN old/etc/facecap
+    printf 'Package: facecap\nVersion: 0.1.0\nArchitecture: amd64\nMaintainer: t <t@localhost>\nDescription: old\n' > old/DEBIAN/control
+    echo /etc/facecap/board.yaml > old/DEBIAN/conffiles
+    cp old-board.yaml old/etc/facecap/board.yaml
+    dpkg-deb --build old old.deb > /dev/null
+    dpkg -i old.deb > old.txt 2>&1 || { cat old.txt >&2; fail "installing the stand-in 0.1.0 failed"; }
+    if [ "$1" = yes ]; then echo "# edited" >> /etc/facecap/board.yaml; fi
+    FACECAP_DT_MODEL=/tmp/pkg/dt-model apt-get install -y -q ./facecap_*.deb < /dev/null > upgrade.txt 2>&1 ||
+        { cat upgrade.txt >&2; fail "the upgrade from 0.1.0 failed"; }
+}
+old_package no
+[ "$(readlink /etc/facecap/board.yaml)" = /usr/share/facecap/boards/rpi4.yaml ] ||
+    { cat upgrade.txt >&2; fail "an unedited old board.yaml did not become the link: $(ls -l /etc/facecap)"; }
+dpkg --purge facecap > purge.txt 2>&1
+old_package yes
+[ -f /etc/facecap/board.yaml ] && [ ! -L /etc/facecap/board.yaml ] && tail -n1 /etc/facecap/board.yaml | grep -q '^# edited$' ||
+    { cat upgrade.txt >&2; fail "an edited old board.yaml did not stay: $(ls -l /etc/facecap)"; }
+say "upgrade from 0.1.0: the unedited board.yaml became the link, an edited one stayed"

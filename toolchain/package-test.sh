@@ -7,7 +7,8 @@
 #      apt-get install ./facecap_*.deb with a Raspberry Pi 4 device-tree model; the user, its groups, the gpio
 #      group, the board link, the state folders' owner; udevadm verify of the installed rule; with MODEL copied to
 #      /var/lib/facecap/models/default.fcm, as the service user: `facecapd --check-config --offline` passes and
-#      plain `--check-config` names the missing camera and GPIO chip and fails; dpkg --purge keeps the models.
+#      plain `--check-config` names the missing camera and GPIO chip and fails; dpkg --purge keeps the models;
+#      upgrades from 0.1.0 (board.yaml a conffile): unedited it becomes the link, edited it stays.
 # usage: toolchain/package-test.sh BUILD_DIR MODEL.fcm      (root or sudo; about 30 s)
 set -euo pipefail
 SRC="$(cd "$(dirname "$0")/.." && pwd)"
