@@ -46,7 +46,7 @@ if as_facecap facecapd --board /etc/facecap/board.yaml --check-config > probe.tx
 fi
 grep -qi camera probe.txt || { cat probe.txt >&2; fail "--check-config does not name the missing camera"; }
 grep -q pinctrl-bcm2711 probe.txt || { cat probe.txt >&2; fail "--check-config does not name the missing GPIO chip"; }
-say "facecapd --check-config: fails, naming: $(grep -i -e camera -e pinctrl probe.txt | tr '\n' ' ')"
+say "facecapd --check-config: fails: $(grep FAILED probe.txt | tr -s " " | tr "\n" ";")"
 
 # Removal: prerm and postrm run; purge drops the board link and keeps the models and sessions.
 cp /usr/share/facecap/boards/rpi4.yaml old-board.yaml

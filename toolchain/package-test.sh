@@ -9,7 +9,9 @@
 #      /var/lib/facecap/models/default.fcm, as the service user: `facecapd --check-config --offline` passes and
 #      plain `--check-config` names the missing camera and GPIO chip and fails; dpkg --purge keeps the models;
 #      upgrades from 0.1.0 (board.yaml a conffile): unedited it becomes the link, edited it stays.
-# usage: toolchain/package-test.sh BUILD_DIR MODEL.fcm      (root or sudo; about 30 s)
+# usage: toolchain/package-test.sh BUILD_DIR [MODEL.fcm]      (root or sudo; 16 s with a model)
+# Without MODEL the tree's `facecap` trains one in the chroot from $FACECAP_DATA/talking_face (every 20th of the
+# first 500 frames, the daemon tests' recipe; a few seconds in a Release tree).
 set -euo pipefail
 SRC="$(cd "$(dirname "$0")/.." && pwd)"
 log() { echo "[package-test] $*"; }
@@ -35,17 +37,29 @@ if [ "${FACECAP_PACKAGE_TEST_INNER:-}" = 1 ]; then
   exit 0
 fi
 
-if [ $# -ne 2 ]; then
-  echo "usage: $0 BUILD_DIR MODEL.fcm" >&2
+if [ $# -lt 1 ] || [ $# -gt 2 ]; then
+  echo "usage: $0 BUILD_DIR [MODEL.fcm]" >&2
   exit 2
 fi
 BUILD="$(cd "$1" && pwd)"
-MODEL="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"
 [ -f "$BUILD/CPackConfig.cmake" ] || fail "$BUILD is not a configured build tree"
-[ -f "$MODEL" ] || fail "no model $MODEL"
 case "$BUILD" in "$SRC"/*) ;; *) fail "$BUILD must be inside $SRC (the chroot sees only the tree)" ;; esac
 ROOT="$("$SRC/toolchain/trixie-chroot.sh")"
 t0=$SECONDS
+if [ $# -eq 2 ]; then
+  MODEL="$(cd "$(dirname "$2")" && pwd)/$(basename "$2")"
+  [ -f "$MODEL" ] || fail "no model $MODEL"
+else
+  data="${FACECAP_DATA:-$(cd "$SRC/.." && pwd)/shared/data}/talking_face"
+  [ -f "$data/images/franck_00000.jpg" ] || fail "no MODEL given and no Talking Face data in $data to train one"
+  MODEL="$BUILD/packages-test-model/model.fcm"
+  rm -rf "$BUILD/packages-test-model"
+  "$SRC/toolchain/trixie-run.sh" sh -c '"$0/bin/facecap" adapt --sequence "$1" --frames 0:500:20 --out "$0/packages-test-model/fit" \
+      --no-overlays && "$0/bin/facecap" train --sequence "$1" --fits "$0/packages-test-model/fit" --frames 0:500:20 --out "$2"' \
+    "$BUILD" "$data" "$MODEL" > "$BUILD/packages-test-model.log" 2>&1 ||
+    { cat "$BUILD/packages-test-model.log" >&2; fail "training the test model failed"; }
+  log "model trained in $((SECONDS - t0)) s: $MODEL"
+fi
 
 # ---- 1. the packages, built by trixie's cpack and dpkg-shlibdeps ----
 OUT="$BUILD/packages-test"
