@@ -7,6 +7,9 @@ set -euo pipefail
 # test compares facecap's reading with PyYAML's. clang-14 + libclang-rt-14-dev: the libFuzzer targets
 # (stage fuzz, toolchain/run-fuzz.sh).
 # python3-serial(-asyncio): pymodbus 3.0's server module imports them (Debian only recommends them).
+# libavformat/libavcodec/libswscale/libavutil-dev and libspng-dev: video files and PNG frames in the host tools only
+# (never arm64: the cross build and the unit's package leave them out); ffmpeg (the CLI) and libpng-dev: their tests
+# make the videos and PNGs they read.
 NATIVE=(
   build-essential cmake ninja-build pkg-config git ca-certificates ccache debootstrap
   libeigen3-dev libopencv-core-dev libopencv-imgproc-dev
@@ -17,6 +20,7 @@ NATIVE=(
   libcpp-httplib-dev nlohmann-json3-dev chromium help2man man-db
   libyaml-cpp-dev python3-yaml
   clang-14 libclang-rt-14-dev
+  libavformat-dev libavcodec-dev libswscale-dev libavutil-dev libspng-dev ffmpeg libpng-dev
 )
 ARM64=(
   libopencv-core-dev:arm64 libopencv-imgproc-dev:arm64

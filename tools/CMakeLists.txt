@@ -1,9 +1,41 @@
 # tools: the host command line `facecap` (on CLI11).
 # What the commands share (sequences, outputs, person files), also linked by the studio's tests and fuzzers.
-add_library(facecap_tool_common STATIC facecap/sequence.cpp facecap/outputs.cpp facecap/person_file.cpp)
+add_library(facecap_tool_common STATIC facecap/sequence.cpp facecap/outputs.cpp facecap/person_file.cpp
+                                       facecap/overlay.cpp facecap/png_io.cpp facecap/video_io.cpp)
 target_include_directories(facecap_tool_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/facecap)
 target_link_libraries(facecap_tool_common PUBLIC facecap::tracker facecap::hal)
 facecap_warnings(facecap_tool_common)
+
+# Video files (MP4/MOV/MKV/AVI/WebM input, overlay videos) through FFmpeg and PNG frames through libspng: host
+# tools only, found with pkg-config. Never in a cross build (the arm64 `facecap` and the unit's package do not
+# link them); where they are absent the sequence reader refuses a video or PNG frames with a message naming the
+# packages, and `track --overlay` writes JPEGs only.
+option(FACECAP_WITH_FFMPEG "Read and write video files in the host tools where FFmpeg is found" ON)
+option(FACECAP_WITH_PNG "Read PNG frames in the host tools where libspng is found" ON)
+if(FACECAP_WITH_FFMPEG AND NOT CMAKE_CROSSCOMPILING)
+  pkg_check_modules(FFMPEG QUIET IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
+endif()
+if(FACECAP_WITH_PNG AND NOT CMAKE_CROSSCOMPILING)
+  pkg_check_modules(SPNG QUIET IMPORTED_TARGET spng)
+endif()
+if(FFMPEG_FOUND)
+  target_link_libraries(facecap_tool_common PRIVATE PkgConfig::FFMPEG)
+  target_compile_definitions(facecap_tool_common PRIVATE FACECAP_HAVE_FFMPEG=1)
+  set(FACECAP_HAVE_FFMPEG ON CACHE INTERNAL "the host tools read and write video files")
+  message(STATUS "facecap: video files enabled (libavformat ${FFMPEG_libavformat_VERSION})")
+else()
+  set(FACECAP_HAVE_FFMPEG OFF CACHE INTERNAL "the host tools read and write video files")
+  message(STATUS "facecap: video files not supported (needs libavformat-dev, libavcodec-dev, libswscale-dev; host build only)")
+endif()
+if(SPNG_FOUND)
+  target_link_libraries(facecap_tool_common PRIVATE PkgConfig::SPNG)
+  target_compile_definitions(facecap_tool_common PRIVATE FACECAP_HAVE_PNG=1)
+  set(FACECAP_HAVE_PNG ON CACHE INTERNAL "the host tools read PNG frames")
+  message(STATUS "facecap: PNG frames enabled (libspng ${SPNG_VERSION})")
+else()
+  set(FACECAP_HAVE_PNG OFF CACHE INTERNAL "the host tools read PNG frames")
+  message(STATUS "facecap: PNG frames not supported (needs libspng-dev; host build only)")
+endif()
 
 add_executable(facecap
   facecap/main.cpp

@@ -26,7 +26,7 @@ if(FACECAP_HELP2MAN AND NOT CMAKE_CROSSCOMPILING)
 endif()
 # The picture test of the plots that tools.cli_end_to_end writes (eval --svg, plot --track): headless chromium.
 if(NOT CMAKE_CROSSCOMPILING)
-  set_tests_properties(tools.cli_end_to_end PROPERTIES FIXTURES_SETUP tools_cli_plots)
+  set_tests_properties(tools.cli_end_to_end PROPERTIES FIXTURES_SETUP "tools_cli_plots;tools_cli_model")
   add_test(NAME tools.plot_picture
            COMMAND node ${CMAKE_CURRENT_SOURCE_DIR}/plot_picture.test.mjs ${CMAKE_CURRENT_BINARY_DIR}/plot_work
                    ${CMAKE_CURRENT_BINARY_DIR}/cli_work/plots/eval.svg ${CMAKE_CURRENT_BINARY_DIR}/cli_work/plots/plot.svg)
@@ -36,4 +36,26 @@ endif()
 # The studio's HTTP layer without a server (issue 22: Host, Origin, token, content type, ranges, bad paths).
 if(FACECAP_HAVE_STUDIO AND NOT CMAKE_CROSSCOMPILING)
   facecap_add_test(test_studio_api SOURCES test_studio_api.cpp LIBS facecap_studio LABELS "data")
+endif()
+# Video (FFmpeg) and PNG (libspng) inputs of the host tools (issue 21): PNGs written with libpng, videos with the
+# ffmpeg CLI (Debian package ffmpeg), both from the Talking Face frames at run time (no media file committed).
+if(NOT CMAKE_CROSSCOMPILING AND (FACECAP_HAVE_FFMPEG OR FACECAP_HAVE_PNG))
+  find_package(PNG QUIET)
+  find_program(FACECAP_FFMPEG_CLI ffmpeg)
+  set(_ffmpeg_cli "${FACECAP_FFMPEG_CLI}")
+  if(NOT FACECAP_FFMPEG_CLI)
+    set(_ffmpeg_cli "")
+  endif()
+  if(PNG_FOUND)
+    facecap_add_test(test_video_input SOURCES test_video_input.cpp LIBS facecap_tool_common PNG::PNG LABELS "data")
+    target_compile_definitions(test_video_input PRIVATE FACECAP_FFMPEG_CLI="${_ffmpeg_cli}")
+  endif()
+  # track on MKV/MP4/PNG inputs against the JPEG run, and its overlays, with the bundle tools.cli_end_to_end trains.
+  if(FACECAP_HAVE_FFMPEG AND FACECAP_HAVE_PNG)
+    add_test(NAME tools.video_cli
+             COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_video_cli.sh $<TARGET_FILE:facecap> ${CMAKE_CURRENT_BINARY_DIR}/cli_work/a.fcm
+                     ${CMAKE_CURRENT_BINARY_DIR}/video_work)
+    set_tests_properties(tools.video_cli PROPERTIES LABELS "data" ENVIRONMENT "FACECAP_DATA=${FACECAP_DATA}"
+                         FIXTURES_REQUIRED tools_cli_model SKIP_REGULAR_EXPRESSION "SKIPPED:" FAIL_REGULAR_EXPRESSION "FAIL:")
+  endif()
 endif()

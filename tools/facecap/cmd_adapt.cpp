@@ -4,14 +4,13 @@
 #include <cstdio>
 #include <map>
 
-#include <opencv2/imgproc.hpp>
-
 #include "commands.hpp"
 #include "facecap/hal/image_io.hpp"
 #include "facecap/tracker/adapt.hpp"
 #include "facecap/tracker/error_measure.hpp"
 #include "facecap/tracker/gsa.hpp"
 #include "outputs.hpp"
+#include "overlay.hpp"
 #include "progress.hpp"
 #include "person_file.hpp"
 #include "sequence.hpp"
@@ -27,25 +26,6 @@ struct Options {
     bool loo = false, no_overlays = false;
 };
 
-void draw_overlay(const fs::path& path, const cv::Mat& grey, const ft::CandideModel& model, const Eigen::Matrix2Xd& v,
-                  const ft::Landmarks& lm) {
-    cv::Mat bgr;
-    cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
-    auto p = [&](int i) { return cv::Point2d(v(0, i), v(1, i)); };
-    for (const auto& f : model.faces) {
-        cv::line(bgr, p(f[0]), p(f[1]), {0, 255, 255}, 1, cv::LINE_AA);
-        cv::line(bgr, p(f[1]), p(f[2]), {0, 255, 255}, 1, cv::LINE_AA);
-        cv::line(bgr, p(f[2]), p(f[0]), {0, 255, 255}, 1, cv::LINE_AA);
-    }
-    for (const auto* sp : ft::scored_points(lm.markup)) {
-        const Eigen::Vector2d g = lm.points[static_cast<std::size_t>(ft::markup_index(*sp, lm.markup))];
-        cv::drawMarker(bgr, {static_cast<int>(std::lround(g.x())), static_cast<int>(std::lround(g.y()))}, {0, 0, 255},
-                       cv::MARKER_CROSS, 9, 2);
-        cv::circle(bgr, p(sp->candide3[0]), 3, {0, 255, 0}, -1, cv::LINE_AA);
-    }
-    hal::write_jpeg(path, bgr, 90);
-}
-
 int run(const Options& o) {
     const ft::CandideModel model = ft::CandideModel::load(o.wfm);
     const Sequence seq = Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames),
@@ -59,7 +39,8 @@ int run(const Options& o) {
     opt.aus = o.aus.empty() ? ft::AuSelection::thesis_six(model) : ft::AuSelection::parse(model, o.aus);
 
     fs::create_directories(o.out);
-    if (!o.no_overlays) fs::create_directories(fs::path(o.out) / "overlays");
+    std::optional<OverlayWriter> overlays;
+    if (!o.no_overlays) overlays.emplace(fs::path(o.out) / "overlays");
 
     // Load landmarks (and image sizes) and group the images by person.
     std::vector<ft::Landmarks> lms;
@@ -110,7 +91,12 @@ int run(const Options& o) {
         const auto& p = fits[i].pose;
         std::fprintf(report, "%s,%s,%.5f,%.1f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", it.stem.c_str(), person_of_image[i].c_str(),
                      scores.back().error, fits[i].energy, p.rx, p.ry, p.rz, p.scale, p.tx, p.ty);
-        if (!o.no_overlays) draw_overlay(fs::path(o.out) / "overlays" / (it.stem + ".jpg"), images[i], model, v, lms[i]);
+        if (overlays) {
+            cv::Mat bgr = overlay_canvas(images[i]);
+            draw_mesh(bgr, model, v, {0, 255, 255});
+            draw_landmarks(bgr, v, lms[i]);
+            overlays->write(it.stem, bgr);
+        }
         csv.flush();
         std::fflush(report);
         writing.step();

@@ -10,17 +10,40 @@
 
 #include "facecap/hal/image_io.hpp"
 #include "facecap/tracker/landmark_check.hpp"
+#include "png_io.hpp"
+#include "video_io.hpp"
 
 namespace facecap::tools {
 namespace fs = std::filesystem;
 
 namespace {
-bool is_image_ext(const std::string& e) { return e == ".jpg" || e == ".jpeg" || e == ".pgm" || e == ".ppm"; }
+bool is_image_ext(const std::string& e) {
+    return e == ".jpg" || e == ".jpeg" || e == ".pgm" || e == ".ppm" || e == ".png";
+}
 bool is_landmark_ext(const std::string& e) { return e == ".pts" || e == ".asf"; }
 
 std::string lower(std::string s) {
     for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     return s;
+}
+
+// Stems CLIP_00000 ... for the `n` frames of a Y4M or video file CLIP.ext, with landmarks from points/ beside it.
+std::vector<SequenceItem> container_items(const fs::path& path, long n) {
+    const std::string base = path.stem().string();
+    const fs::path pts_dir = path.parent_path() / "points";
+    const bool has_points = fs::is_directory(pts_dir);
+    std::vector<SequenceItem> all;
+    for (int i = 0; i < n; ++i) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "_%05d", i);
+        SequenceItem it;
+        it.stem = base + buf;
+        it.frame_index = i;
+        for (const char* ext : {".pts", ".asf"})
+            if (has_points && fs::is_regular_file(pts_dir / (it.stem + ext))) it.landmarks = pts_dir / (it.stem + ext);
+        all.push_back(it);
+    }
+    return all;
 }
 
 int parse_int(const std::string& s, const std::string& spec) {
@@ -70,21 +93,28 @@ Sequence Sequence::open(const fs::path& path, const FrameSelection& frames, cons
     seq.path_ = path;
     std::vector<SequenceItem> all;
     if (fs::is_regular_file(path) && lower(path.extension().string()) == ".y4m") {
-        seq.y4m_ = true;
+        seq.kind_ = Kind::Y4m;
         hal::Y4mReader reader(path);
-        const std::string base = path.stem().string();
+        seq.fps_num_ = reader.header().fps_num;
+        seq.fps_den_ = reader.header().fps_den;
         cv::Mat scratch;
-        for (int i = 0; reader.read(scratch); ++i) {
-            char buf[32];
-            std::snprintf(buf, sizeof buf, "_%05d", i);
-            SequenceItem it;
-            it.stem = base + buf;
-            it.y4m_index = i;
-            all.push_back(it);
-        }
+        long n = 0;
+        while (reader.read(scratch)) ++n;
+        all = container_items(path, n);
         if (!reader.cut().empty())
             std::fprintf(stderr, "facecap: %s: %s; keeping the %zu complete frames before it\n", path.c_str(),
                          reader.cut().c_str(), all.size());
+    } else if (fs::is_regular_file(path) && is_video_file(path)) {
+        if (!video_supported()) throw std::runtime_error(video_unsupported_message(path));
+        seq.kind_ = Kind::Video;
+        try {
+            const VideoReader reader(path);
+            seq.fps_num_ = reader.fps_num();
+            seq.fps_den_ = reader.fps_den();
+            all = container_items(path, static_cast<long>(VideoReader::count_frames(path)));
+        } catch (const hal::ImageError& e) {
+            throw std::runtime_error(e.what());
+        }
     } else if (fs::is_directory(path)) {
         const bool split = fs::is_directory(path / "images");
         const fs::path img_dir = split ? path / "images" : path;
@@ -103,9 +133,15 @@ Sequence Sequence::open(const fs::path& path, const FrameSelection& frames, cons
                 if (it != by_stem.end()) it->second.landmarks = e.path();
             }
         }
-        for (auto& [stem, it] : by_stem) all.push_back(std::move(it));
+        for (auto& [stem, it] : by_stem) {
+            if (!png_supported() && lower(it.image.extension().string()) == ".png")
+                throw std::runtime_error(it.image.string() +
+                                         ": PNG frames need libspng, and this facecap is built without it (a host "
+                                         "build with libspng-dev has it)");
+            all.push_back(std::move(it));
+        }
     } else {
-        throw std::runtime_error(path.string() + ": not a sequence directory or .y4m file");
+        throw std::runtime_error(path.string() + ": not a sequence directory, .y4m or video file (.mp4 .mov .mkv ...)");
     }
     if (all.empty()) throw std::runtime_error(path.string() + ": no frames found");
 
@@ -134,17 +170,36 @@ Sequence Sequence::open(const fs::path& path, const FrameSelection& frames, cons
     return seq;
 }
 
+cv::Mat Sequence::load_video_frame(int index) const {
+    // Sequential access is the common case: keep the decoder open and only start again when going back.
+    if (!video_reader_ || video_reader_->frames_read() > index) video_reader_ = std::make_shared<VideoReader>(path_);
+    cv::Mat out;
+    while (video_reader_->frames_read() <= index) {
+        const std::int64_t k = video_reader_->frames_read();
+        try {
+            if (!video_reader_->read(out))
+                throw hal::ImageError(path_.string(), "frame " + std::to_string(index) + " missing (the video ends after " +
+                                                          std::to_string(k) + " frames)");
+        } catch (const hal::ImageError&) {
+            if (k == index || video_reader_->frames_read() == k) throw;  // this frame's error, or no progress
+        }
+    }
+    return out.clone();
+}
+
 cv::Mat Sequence::load_image(const SequenceItem& item) const {
-    if (y4m_) {
+    if (kind_ == Kind::Video) return load_video_frame(item.frame_index);
+    if (kind_ == Kind::Y4m) {
         // Sequential access is the common case: keep the reader open and only rewind when going back.
         if (!y4m_reader_) y4m_reader_ = std::make_shared<hal::Y4mReader>(path_);
-        if (static_cast<int>(y4m_reader_->frames_read()) > item.y4m_index) y4m_reader_->rewind();
+        if (static_cast<int>(y4m_reader_->frames_read()) > item.frame_index) y4m_reader_->rewind();
         cv::Mat out;
-        while (static_cast<int>(y4m_reader_->frames_read()) <= item.y4m_index)
+        while (static_cast<int>(y4m_reader_->frames_read()) <= item.frame_index)
             if (!y4m_reader_->read(out))
-                throw hal::ImageError(path_.string(), "frame " + std::to_string(item.y4m_index) + " missing");
+                throw hal::ImageError(path_.string(), "frame " + std::to_string(item.frame_index) + " missing");
         return out.clone();
     }
+    if (lower(item.image.extension().string()) == ".png") return read_png_luma(item.image);
     return hal::read_luma(item.image);
 }
 

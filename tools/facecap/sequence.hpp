@@ -1,4 +1,5 @@
-// Image sequences for the host tools: DIR/images + DIR/points, a flat folder (IMM layout), or a Y4M file.
+// Image sequences for the host tools: DIR/images + DIR/points, a flat folder (IMM layout), a Y4M file, or a
+// video file (MP4/MOV/MKV/AVI/WebM, host builds with FFmpeg). Frames: JPEG, PGM/PPM, PNG (host builds with libspng).
 #pragma once
 
 #include <filesystem>
@@ -14,14 +15,17 @@
 namespace facecap::hal {
 class Y4mReader;
 }
+namespace facecap::tools {
+class VideoReader;
+}
 
 namespace facecap::tools {
 
 struct SequenceItem {
     std::string stem;                         // e.g. franck_00042, 01-1m, clip_00007
-    std::filesystem::path image;              // empty for Y4M frames
+    std::filesystem::path image;              // empty for the frames of a Y4M or video file
     std::optional<std::filesystem::path> landmarks;
-    int y4m_index = -1;                       // frame number inside a Y4M file
+    int frame_index = -1;                     // frame number inside a Y4M or video file
 };
 
 struct FrameSelection {
@@ -32,14 +36,21 @@ FrameSelection parse_frames(const std::string& spec);
 
 class Sequence {
 public:
-    // `path` is a directory (DIR/images + DIR/points, or flat) or a .y4m file. `list_file` (optional) names
-    // stems explicitly, one per line. Throws std::runtime_error naming the path and the problem.
+    // `path` is a directory (DIR/images + DIR/points, or flat), a .y4m file or a video file. The frames of a Y4M
+    // or video file CLIP.ext are stems CLIP_00000, CLIP_00001, ... (the frame numbers) and their landmarks are
+    // looked up as points/CLIP_NNNNN.pts (or .asf) next to the file. `list_file` (optional) names stems
+    // explicitly, one per line. Throws std::runtime_error naming the path and the problem (also for a video or
+    // PNG frames given to a build without FFmpeg or libspng).
     static Sequence open(const std::filesystem::path& path, const FrameSelection& frames,
                          const std::optional<std::filesystem::path>& list_file = std::nullopt);
 
     const std::vector<SequenceItem>& items() const { return items_; }
     const std::filesystem::path& path() const { return path_; }
-    bool is_y4m() const { return y4m_; }
+    bool is_y4m() const { return kind_ == Kind::Y4m; }
+    bool is_video() const { return kind_ == Kind::Video; }
+    // Frame rate of a Y4M or video file (its header), 25/1 for image files.
+    int fps_num() const { return fps_num_; }
+    int fps_den() const { return fps_den_; }
 
     // The grey frame of an item (throws hal::ImageError on a corrupt file).
     cv::Mat load_image(const SequenceItem& item) const;
@@ -49,9 +60,14 @@ public:
 
 private:
     std::filesystem::path path_;
+    enum class Kind { Files, Y4m, Video };
     std::vector<SequenceItem> items_;
-    bool y4m_ = false;
+    Kind kind_ = Kind::Files;
+    int fps_num_ = 25, fps_den_ = 1;
     mutable std::shared_ptr<hal::Y4mReader> y4m_reader_;
+    mutable std::shared_ptr<VideoReader> video_reader_;
+
+    cv::Mat load_video_frame(int index) const;
 };
 
 // The person an image belongs to: the stem up to its first '-' or '_' ("franck_00042" -> "franck",
