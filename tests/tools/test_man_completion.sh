@@ -22,8 +22,11 @@ grep -q 'replay' "$work/facecap.txt" || fail "facecap.1 lacks the replay sub-com
 grep -q -- '--board' "$work/facecapd.txt" || fail "facecapd.1 lacks --board"
 grep -q 'error state' "$work/facecapd.txt" || fail "facecapd.1 does not say a take ending in error exits 1"
 
-# The install rules (component man, in the package with the rest: cpack packs every component) place them.
-DESTDIR="$work/root" cmake --install "$build" --prefix /usr --component man > "$work/install.log" || fail "cmake --install: $(tail -5 "$work/install.log")"
+# The install rules place them: facecapd's with the unit package (component unit), facecap's with facecap-host
+# (component host).
+for comp in unit host; do
+  DESTDIR="$work/root" cmake --install "$build" --prefix /usr --component $comp > "$work/install.log" || fail "cmake --install --component $comp: $(tail -5 "$work/install.log")"
+done
 for prog in facecap facecapd; do
   [ -s "$work/root/usr/share/man/man1/$prog.1" ] || fail "$prog.1 not installed"
   [ -s "$work/root/usr/share/bash-completion/completions/$prog" ] || fail "completion for $prog not installed"
