@@ -47,6 +47,10 @@ downstream:
 control:
   modbus:
     enabled: true
+    # every interface, so the studio's network reaches it; clients are admitted by control.modbus.allow,
+    # by default loopback and the private and link-local ranges (127.0.0.0/8, 10.0.0.0/8, 172.16.0.0/12,
+    # 192.168.0.0/16, 169.254.0.0/16). Narrow it to the studio's subnet:
+    # allow: [ "192.168.1.0/24" ]
     bind: "0.0.0.0"
     port: 1502
 sessions:

@@ -52,10 +52,19 @@ std::string serial_probe(const std::string& device) {
     return device + ": serial device present";
 }
 
+std::string how_to_add_a_model(const DaemonConfig& cfg) {
+    return "copy <actor>.fcm into " + cfg.models_dir.string() +
+           " and select it (select-model NAME on the control socket, SELECT_MODEL over Modbus)";
+}
+
 CheckLine check_model(const DaemonConfig& cfg) {
+    if (!model_installed(cfg))
+        return {"model", CheckOutcome::note,
+                "no model installed (model.path " + cfg.model_path.string() +
+                    ": no such file): the daemon will start and wait for one; " + how_to_add_a_model(cfg)};
     try {
         const std::unique_ptr<ModelSlot> slot = load_startup_model(cfg);
-        return {"model", CheckOutcome::ok, model_line(cfg, slot->startup_bundle())};
+        return {"model", CheckOutcome::ok, model_line(cfg, *slot->startup_bundle())};
     } catch (const ConfigError& e) {
         return {"model", CheckOutcome::failed, e.what()};
     }
@@ -83,9 +92,42 @@ CheckLine check_downstream(const DaemonConfig& cfg) {
     return {"downstream", CheckOutcome::not_checked, peers + ": the receivers are not contacted"};
 }
 
+std::string joined(const std::vector<std::string>& v) {
+    std::string s;
+    for (const auto& e : v) s += (s.empty() ? "" : ", ") + e;
+    return s;
+}
+
+// The Modbus control server: a WARNING when it listens beyond loopback and its allow-list admits everyone.
+CheckLine check_control(const DaemonConfig& cfg) {
+    if (!cfg.control)
+        return {"control", CheckOutcome::ok, "Modbus control server off (control.modbus.enabled)"};
+    const downstream::ControlServerConfig& c = *cfg.control;
+    const std::string where = "Modbus control server on " + c.bind_address + ":" + std::to_string(c.port);
+    const std::string list = c.allow_list.empty() ? "[] (empty)" : "[ " + joined(c.allow_list) + " ]";
+    const bool loopback = c.bind_address.rfind("127.", 0) == 0;
+    if (!loopback && downstream::AllowList(c.allow_list).admits_everyone())
+        return {
+            "control", CheckOutcome::warning,
+            where + " admits every address (control.modbus.allow " + list +
+                "): anyone who reaches the unit can start and stop takes; narrow it to the studio's subnet, "
+                "e.g. [ \"192.168.1.0/24\" ]"};
+    return {"control", CheckOutcome::ok, where + ", clients from control.modbus.allow " + list};
+}
+
 }  // namespace
 
+bool model_installed(const DaemonConfig& cfg) {
+    std::error_code ec;
+    return fs::exists(fs::symlink_status(cfg.model_path, ec)) || fs::exists(cfg.model_path, ec);
+}
+
+std::string no_model_text(const DaemonConfig& cfg) {
+    return "no model: " + how_to_add_a_model(cfg);
+}
+
 std::unique_ptr<ModelSlot> load_startup_model(const DaemonConfig& cfg) {
+    if (!model_installed(cfg)) return std::make_unique<ModelSlot>(cfg.tracking);
     try {
         (void)tracker::load_bundle(cfg.model_path);
     } catch (const std::exception& e) {
@@ -137,6 +179,7 @@ std::vector<CheckLine> check_config(const DaemonConfig& cfg, const CheckOptions&
         lines.push_back(
             probe("rtu", options, [&] { return probes.serial(cfg.transports.modbus_rtu->device); }));
     lines.push_back(check_downstream(cfg));
+    lines.push_back(check_control(cfg));
     lines.push_back({"sessions", CheckOutcome::ok, cfg.sessions_root.string()});
     return lines;
 }

@@ -40,8 +40,13 @@ struct CheckOptions {
 };
 
 // The start-up model (model.path with tracker.init); its problems are ConfigErrors naming model.path or
-// tracker.init and the file.
+// tracker.init and the file. No file at model.path (a freshly installed unit): an empty slot, the daemon
+// starts without a model and waits for one to be copied into the model store and selected.
 std::unique_ptr<ModelSlot> load_startup_model(const DaemonConfig& cfg);
+// Whether a file (or anything) is at model.path.
+bool model_installed(const DaemonConfig& cfg);
+// What a unit without a model tells the user: how to give it one.
+std::string no_model_text(const DaemonConfig& cfg);
 // "<path> (<bundle name>, <n> view(s), AUs <aus>)" for the log and the report.
 std::string model_line(const DaemonConfig& cfg, const tracker::ModelBundle& bundle);
 

@@ -71,7 +71,8 @@ void add_take_commands(hal::ControlSocket& s, Controller& c) {
 void add_model_commands(hal::ControlSocket& s, ModelCatalog& models) {
     s.add_command("models", [&models](std::string_view) {
         models.refresh();
-        std::string out = "ok active=" + models.active_name();
+        const std::string active = models.active_name();
+        std::string out = "ok active=" + (active.empty() ? std::string("none") : active);
         for (const auto& e : models.entries()) out += " " + e.name;
         return out;
     });

@@ -47,12 +47,29 @@ bool Controller::disk_ok_locked(std::string& problem) {
     return true;
 }
 
+// A tracking take asked for while the unit has no model: refused, the state stays (mu_ held).
+bool Controller::tracking_refused_locked(SessionEvent event, std::string_view origin, bool training) {
+    if (training || !opt_.tracking_problem) return false;
+    const std::string problem = opt_.tracking_problem();
+    if (problem.empty()) return false;
+    log(std::string(session::to_string(event)) + " from " + std::string(origin) + " refused: " + problem);
+    return true;
+}
+
 session::SessionActions Controller::handle_locked(SessionEvent event, std::string_view origin,
                                                   const std::string& reason, bool training) {
     const SessionState before = machine_.state();
+    const bool starts = (event == SessionEvent::ButtonPress || event == SessionEvent::ControlStart) &&
+                        before == SessionState::Idle;
+    if (starts && tracking_refused_locked(event, origin, training)) {
+        session::SessionActions a;
+        a.state = before;
+        a.led = session::led_for(before);
+        a.ignored = true;
+        return a;
+    }
     // A take only starts with room on the disk; otherwise the start becomes a fault (LED shows error).
-    if ((event == SessionEvent::ButtonPress || event == SessionEvent::ControlStart) &&
-        before == SessionState::Idle) {
+    if (starts) {
         std::string problem;
         if (!disk_ok_locked(problem)) {
             log(std::string(session::to_string(event)) + " from " + std::string(origin) +
@@ -239,6 +256,7 @@ std::string Controller::status_line() const {
                     " kind=" + (training_ ? "training" : "track") + " session=" + session_id_ + " " +
                     quoted_take(t);
     if (!last_error_.empty()) s += " error=\"" + last_error_ + "\"";
+    if (opt_.tracking_problem && !opt_.tracking_problem().empty()) s += " model=none";
     return s;
 }
 

@@ -37,6 +37,9 @@ struct ControllerOptions {
     std::function<void(const std::string&)> log;  // one line per decision (stderr / journal)
     // Free space of the sessions' file system; default session::free_disk_bytes (a seam for tests).
     std::function<std::uint64_t(const std::filesystem::path&)> free_bytes;
+    // Why a tracking take cannot start now ("" when it can): the unit has no model yet. A refused start
+    // leaves the state as it is (Idle) and is logged with this text; training takes need no model.
+    std::function<std::string()> tracking_problem;
 };
 
 class Controller {
@@ -74,7 +77,8 @@ class Controller {
     session::LedPattern led() const;
     std::string last_error() const;
     std::uint32_t session_number() const;  // current or last take, 0 before the first
-    // "state=tracking session=... take=... error=..." for the control socket.
+    // "state=tracking session=... take=... error=..." for the control socket; " model=none" at the end while
+    // tracking takes are refused for want of a model.
     std::string status_line() const;
 
     // Incremented on every state change; the main loop waits on it.
@@ -87,6 +91,7 @@ class Controller {
     session::SessionActions handle_locked(session::SessionEvent event, std::string_view origin,
                                           const std::string& reason = {}, bool training = false);
     bool disk_ok_locked(std::string& problem);
+    bool tracking_refused_locked(session::SessionEvent event, std::string_view origin, bool training);
     void log(const std::string& line) const;
 
     ControllerOptions opt_;

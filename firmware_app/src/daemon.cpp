@@ -77,8 +77,13 @@ void Daemon::shutdown() {
 }
 
 void Daemon::log_start() const {
+    const tracker::ModelBundle* bundle = slot_->startup_bundle();
     log_line("board " + cfg_.board.file().string() + ", unit " + cfg_.unit + ", model " +
-             model_line(cfg_, slot_->startup_bundle()));
+             (bundle ? model_line(cfg_, *bundle) : "none (" + cfg_.model_path.string() + ": no such file)"));
+    if (!bundle) {
+        log_line(no_model_text(cfg_) + "; until then tracking takes are refused (training takes work)");
+        return;
+    }
     if (!cfg_.tracking.smoothing) return;
     const std::vector<double> lag = slot_->output_lag_frames();
     char buf[200];
@@ -103,6 +108,7 @@ void Daemon::build_pipeline() {
     co.min_free_bytes = cfg_.min_free_mib * 1024 * 1024;
     co.clock = clock_;
     co.log = log_line;
+    co.tracking_problem = [this] { return slot_->has_model() ? std::string() : no_model_text(cfg_); };
     controller_ = std::make_unique<Controller>(co);
 
     PipelineOptions po;
@@ -141,8 +147,8 @@ void Daemon::build_pipeline() {
     po.extra_summary = [] {
         return std::vector<std::pair<std::string, double>>{{"vm_hwm_kib", static_cast<double>(peak_resident_kib())}};
     };
-    if (cfg_.points_dir) {
-        error_ = std::make_unique<LandmarkErrorMeasure>(slot_->startup_bundle(), *cfg_.points_dir);
+    if (cfg_.points_dir && slot_->startup_bundle()) {
+        error_ = std::make_unique<LandmarkErrorMeasure>(*slot_->startup_bundle(), *cfg_.points_dir);
         log_line("error measure against the ground truth in " + cfg_.points_dir->string());
     }
     pipeline_ = std::make_unique<Pipeline>(po, *camera_, *gpio_, *clock_, *controller_, *slot_, error_.get(),
@@ -150,14 +156,17 @@ void Daemon::build_pipeline() {
 }
 
 void Daemon::open_models() {
-    ModelEntry startup;
-    startup.name = cfg_.model_path.stem().string();
-    startup.path = cfg_.model_path;
+    ModelEntry startup;  // none when the unit started without a model
+    if (slot_->startup_bundle()) {
+        startup.name = cfg_.model_path.stem().string();
+        startup.path = cfg_.model_path;
+    }
     models_ = std::make_unique<ModelCatalog>(cfg_.models_dir, startup, *slot_);
     for (const auto& n : models_->refresh()) log_line("models: " + n);
     std::string list;
     for (const auto& n : models_->names()) list += (list.empty() ? "" : ", ") + n;
-    log_line("models offered (" + cfg_.models_dir.string() + "): " + list + "; active " + slot_->active_name());
+    log_line("models offered (" + cfg_.models_dir.string() + "): " + (list.empty() ? "none" : list) + "; active " +
+             (slot_->has_model() ? slot_->active_name() : "none"));
 }
 
 // The command sources: Modbus control and the control socket, both with the commands of commands.cpp.
@@ -172,6 +181,7 @@ void Daemon::open_control() {
         control_server_->set_models(models_->names());
         downstream::StatusSnapshot first;
         first.active_model = models_->active_index();
+        first.no_model = !slot_->has_model();
         control_server_->update_status(first);  // before the first client can read
         log_line("Modbus control server on " + cfg_.control->bind_address + ":" +
                  std::to_string(control_server_->port()));
@@ -189,7 +199,7 @@ int Daemon::run() {
     loop.exit_when_done = cfg_.finite_source || !cfg_.script.empty();
     loop.watchdog = watchdog_interval();
     loop.last_beats = pipeline_->heartbeats();
-    notify_ready("idle, " + camera_->describe());
+    notify_ready(std::string(slot_->has_model() ? "idle, " : "idle, no model, ") + camera_->describe());
     log_line("ready: camera " + camera_->describe() + " " + std::to_string(cam_.width) + "x" +
              std::to_string(cam_.height) + " @ " + std::to_string(cam_.fps) + " fps" +
              (cfg_.virtual_time ? " (virtual time)" : "") + (cfg_.replay ? ", lossless replay" : ""));
@@ -230,6 +240,7 @@ bool Daemon::tick(Loop& loop, int sig) {
     if (control_server_ && now >= loop.next_status) {
         downstream::StatusSnapshot s = pipeline_->status();
         s.active_model = models_->active_index();
+        s.no_model = !slot_->has_model();
         control_server_->update_status(s);
         loop.next_status = now + kSecond / 10;
     }

@@ -114,7 +114,7 @@ std::optional<downstream::ControlServerConfig> read_control(const board::BoardCo
     downstream::ControlServerConfig sc;
     sc.bind_address = b.text("control.modbus.bind");
     sc.port = static_cast<int>(b.integer("control.modbus.port"));
-    if (b.has("control.modbus.allow")) sc.allow_list = b.strings("control.modbus.allow");
+    sc.allow_list = b.strings("control.modbus.allow");  // loopback, private and link-local by default
     sc.unit_id = unit_id;
     return sc;
 }

@@ -111,6 +111,13 @@ ModelSlot::ModelSlot(std::string name, const fs::path& path, TrackingOptions opt
     startup_ = current_;
 }
 
+ModelSlot::ModelSlot(TrackingOptions options) : options_(std::move(options)) {}
+
+bool ModelSlot::has_model() const {
+    std::lock_guard lock(mu_);
+    return current_ || pending_;
+}
+
 Status ModelSlot::select(const std::string& name, const fs::path& path) {
     if (Status name_ok = tracker::check_model_name(name); !name_ok) return name_ok;
     std::shared_ptr<Loaded> l;
@@ -126,22 +133,22 @@ Status ModelSlot::select(const std::string& name, const fs::path& path) {
 
 std::string ModelSlot::active_name() const {
     std::lock_guard lock(mu_);
-    return pending_ ? pending_->name : current_->name;
+    return pending_ ? pending_->name : current_ ? current_->name : std::string();
 }
 
 std::string ModelSlot::current_name() const {
     std::lock_guard lock(mu_);
-    return current_->name;
+    return current_ ? current_->name : std::string();
 }
 
 std::vector<double> ModelSlot::output_lag_frames() const {
     std::lock_guard lock(mu_);
-    return current_->stage->output_lag_frames();
+    return current_ ? current_->stage->output_lag_frames() : std::vector<double>();
 }
 
 std::vector<std::string> ModelSlot::au_names() const {
     std::lock_guard lock(mu_);
-    return current_->stage->au_names();
+    return current_ ? current_->stage->au_names() : std::vector<std::string>();
 }
 
 void ModelSlot::begin_take() {
@@ -150,31 +157,32 @@ void ModelSlot::begin_take() {
         if (pending_) current_ = std::move(pending_);
         pending_.reset();
     }
-    current_->stage->begin_take();
+    if (current_) current_->stage->begin_take();
 }
 
 // The tracking thread is the only writer of current_ (in begin_take), so it reads it without the lock.
+// Without a model (the Controller starts no tracking take then) a frame is left as it is: not tracked.
 void ModelSlot::track(const cv::Mat& luma, session::FrameRow& row, std::vector<double>& params,
                       downstream::ParamPacket& packet) {
-    current_->stage->track(luma, row, params, packet);
+    if (current_) current_->stage->track(luma, row, params, packet);
 }
 
 void ModelSlot::fill_dropped(downstream::ParamPacket& packet) {
-    current_->stage->fill_dropped(packet);
+    if (current_) current_->stage->fill_dropped(packet);
 }
 
 std::string ModelSlot::init_note() const {
-    return current_->stage->init_note();
+    return current_ ? current_->stage->init_note() : std::string();
 }
 
 std::string ModelSlot::model_path() const {
     std::lock_guard lock(mu_);
-    return current_->path.string();
+    return current_ ? current_->path.string() : std::string();
 }
 
 std::vector<std::pair<std::string, std::string>> ModelSlot::model_info() const {
     std::lock_guard lock(mu_);
-    return current_->info;
+    return current_ ? current_->info : std::vector<std::pair<std::string, std::string>>();
 }
 
 ModelCatalog::ModelCatalog(fs::path dir, ModelEntry startup, ModelSlot& slot)
@@ -187,7 +195,7 @@ std::vector<std::string> ModelCatalog::refresh() {
     bool startup_listed = false;
     for (const auto& m : found)
         if (fs::equivalent(m.path, startup_.path, ec)) startup_listed = true;
-    if (!startup_listed) {
+    if (!startup_listed && !startup_.name.empty()) {
         found.erase(std::remove_if(found.begin(), found.end(),
                                    [&](const ModelEntry& m) { return m.name == startup_.name; }),
                     found.end());

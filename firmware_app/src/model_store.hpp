@@ -43,13 +43,18 @@ class ModelSlot final : public FrameProcessor {
   public:
     // Loads the start-up model (throws what load_bundle / TrackingStage throw).
     ModelSlot(std::string name, const std::filesystem::path& path, TrackingOptions options);
+    // No model yet (a freshly installed unit): has_model() is false until select() succeeds; until then no
+    // tracking take may begin (the Controller refuses them) and the accessors below answer empty.
+    explicit ModelSlot(TrackingOptions options);
 
     // The model is used from the next tracking take; or the clear reason, and nothing changed. The name
     // follows tracker::check_model_name.
     Status select(const std::string& name, const std::filesystem::path& path);
-    std::string active_name() const;   // the model the next take uses (the pending one once selected)
-    std::string current_name() const;  // the model of the running/last take
-    const tracker::ModelBundle& startup_bundle() const { return *startup_->bundle; }
+    bool has_model() const;            // a model is loaded or selected: a tracking take can begin
+    std::string active_name() const;   // the model the next take uses (the pending one once selected); "" none
+    std::string current_name() const;  // the model of the running/last take; "" none
+    // The start-up model's bundle; nullptr when the slot started without one.
+    const tracker::ModelBundle* startup_bundle() const { return startup_ ? startup_->bundle.get() : nullptr; }
     std::vector<double> output_lag_frames() const;
 
     std::vector<std::string> au_names() const override;
@@ -83,6 +88,7 @@ class ModelSlot final : public FrameProcessor {
 // register table's kMaxModels), rescanned on request; a selection goes to the ModelSlot. Thread-safe.
 class ModelCatalog {
   public:
+    // `startup`: the start-up model, offered even when it is not in `dir`; an empty name: none.
     ModelCatalog(std::filesystem::path dir, ModelEntry startup, ModelSlot& slot);
 
     // Rescans the folder; returns the notes (files not offered) that are new since the last scan.

@@ -108,6 +108,18 @@ TEST(BoardFiles, EveryShippedBoardParses) {
     EXPECT_EQ(sim.integer("downstream.modbus.port"), 5020);
     EXPECT_EQ(sim.integer("control.modbus.port"), 1502);
     EXPECT_EQ(sim.strings("control.modbus.allow"), std::vector<std::string>{"127.0.0.0/8"});
+    // The Pi boards listen on every interface and admit loopback, the private ranges and link-local (the
+    // key's default); an explicit empty list admits every address.
+    const std::vector<std::string> private_networks = {"127.0.0.0/8", "10.0.0.0/8", "172.16.0.0/12",
+                                                       "192.168.0.0/16", "169.254.0.0/16"};
+    for (const char* name : {"rpi4.yaml", "rpi5.yaml", "cm4.yaml"}) {
+        const auto pi = board::load_board(dir / name, {}, data_lookup());
+        EXPECT_EQ(pi.text("control.modbus.bind"), "0.0.0.0") << name;
+        EXPECT_EQ(pi.strings("control.modbus.allow"), private_networks) << name;
+        EXPECT_TRUE(board::load_board(dir / name, {"control.modbus.allow="}, data_lookup())
+                        .strings("control.modbus.allow")
+                        .empty());
+    }
     EXPECT_EQ(sim.numbers("calibration.kc").size(), 5u);
     EXPECT_FALSE(sim.boolean("calibration.enabled"));
 }

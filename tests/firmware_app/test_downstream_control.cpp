@@ -257,6 +257,28 @@ TEST(DownstreamControl, CommandThreeStartsATrainingTakeAndTakeKindIsShown) {
     EXPECT_EQ(client.input(22, 1), (std::vector<std::uint16_t>{1}));
 }
 
+// The board's default list (loopback, RFC 1918 private ranges, link-local) as the server applies it.
+TEST(DownstreamControl, DefaultAllowListAdmitsPrivateNetworksOnly) {
+    const ds::AllowList list({"127.0.0.0/8", "10.0.0.0/8", "172.16.0.0/12", "192.168.0.0/16", "169.254.0.0/16"});
+    auto ip = [](const char* text) {
+        in_addr a{};
+        EXPECT_EQ(inet_pton(AF_INET, text, &a), 1) << text;
+        return ntohl(a.s_addr);
+    };
+    for (const char* in : {"127.0.0.1", "127.255.255.254", "10.0.0.1", "10.255.255.255", "172.16.0.1",
+                           "172.31.255.255", "192.168.0.1", "192.168.255.255", "169.254.0.1", "169.254.255.254"})
+        EXPECT_TRUE(list.admits(ip(in))) << in;
+    for (const char* out : {"8.8.8.8", "9.255.255.255", "11.0.0.0", "172.15.255.255", "172.32.0.0", "192.167.255.255",
+                            "192.169.0.0", "169.253.255.255", "169.255.0.0", "100.64.0.1", "0.0.0.0", "255.255.255.255"})
+        EXPECT_FALSE(list.admits(ip(out))) << out;
+    EXPECT_FALSE(list.admits_everyone());
+    EXPECT_TRUE(ds::AllowList({}).admits_everyone());
+    EXPECT_TRUE(ds::AllowList({}).admits(ip("8.8.8.8")));
+    EXPECT_TRUE(ds::AllowList({"10.0.0.0/8", "0.0.0.0/0"}).admits_everyone());
+    EXPECT_FALSE(ds::AllowList({"0.0.0.0/1"}).admits_everyone());
+    EXPECT_FALSE(ds::AllowList({"0.0.0.0/1"}).admits(ip("128.0.0.1")));
+}
+
 TEST(DownstreamControl, AllowListTakesNetworks) {
     RecordingHandler handler;
     auto config = local_config();

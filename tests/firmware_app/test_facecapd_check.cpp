@@ -104,10 +104,9 @@ TEST(FacecapdCheck, AFailedProbeIsNamedAndFailsTheCheck) {
     const auto [rc, text] = report(lines, {});
     EXPECT_EQ(rc, kExitFailure);
     EXPECT_NE(text.find("  gpio       FAILED      " + fake.gpio_error + "\n"), std::string::npos) << text;
-    const auto verdict = text.find("facecapd: configuration FAILED: ");
-    ASSERT_NE(verdict, std::string::npos) << text;
-    EXPECT_NE(text.find("gpio", verdict), std::string::npos) << text;
-    EXPECT_EQ(text.find("camera", verdict), std::string::npos) << text;
+    EXPECT_NE(text.find("facecapd: configuration FAILED: gpio (not checked: downstream)\n"),
+              std::string::npos)
+        << text;
     EXPECT_EQ(text.find("configuration OK"), std::string::npos) << text;
 }
 
@@ -123,6 +122,67 @@ TEST(FacecapdCheck, OfflineOpensNoDeviceAndSaysSo) {
     }
     const auto [rc, text] = report(lines, offline);
     EXPECT_NE(text.find("not checked: camera, gpio, rtu"), std::string::npos) << text;
+}
+
+// A unit with no model yet passes (the daemon starts and waits); a file that is not a model fails, named.
+TEST(FacecapdCheck, NoModelIsANoteABrokenModelFails) {
+    FakeProbes fake;
+    test::TempDir dir;
+    const CheckOptions offline{true};
+    const auto none = check_config(resolve(kBoards + "rpi4.yaml", {"model.path=" + dir.file("default.fcm")}),
+                                   offline, fake.probes());
+    const CheckLine& note = line_of(none, "model");
+    EXPECT_EQ(note.outcome, CheckOutcome::note);
+    EXPECT_NE(
+        note.detail.find("no model installed (model.path " + dir.file("default.fcm") + ": no such file)"),
+        std::string::npos)
+        << note.detail;
+    EXPECT_NE(note.detail.find("the daemon will start and wait for one"), std::string::npos) << note.detail;
+    EXPECT_NE(note.detail.find("/var/lib/facecap/models"), std::string::npos) << note.detail;  // models.dir
+    const auto [rc, text] = report(none, offline);
+    EXPECT_EQ(rc, kExitOk);
+    EXPECT_NE(text.find("  model      NOTE        no model installed"), std::string::npos) << text;
+
+    std::ofstream(dir.file("default.fcm")) << "not a model bundle";
+    const auto broken = check_config(
+        resolve(kBoards + "rpi4.yaml", {"model.path=" + dir.file("default.fcm")}), offline, fake.probes());
+    EXPECT_EQ(line_of(broken, "model").outcome, CheckOutcome::failed);
+    EXPECT_NE(line_of(broken, "model").detail.find("model.path: " + dir.file("default.fcm")),
+              std::string::npos)
+        << line_of(broken, "model").detail;
+    EXPECT_EQ(report(broken, offline).first, kExitFailure);
+}
+
+// The Pi boards open the control server to the studio's network through the default allow-list (OK); an
+// allow-list that admits every address is a WARNING unless the server listens on loopback only.
+TEST(FacecapdCheck, ControlServerOpenToEveryAddressIsAWarning) {
+    FakeProbes fake;
+    const CheckOptions offline{true};
+    const CheckLine ok =
+        line_of(check_config(resolve(kBoards + "rpi4.yaml"), offline, fake.probes()), "control");
+    EXPECT_EQ(ok.outcome, CheckOutcome::ok) << ok.detail;
+    EXPECT_EQ(ok.detail,
+              "Modbus control server on 0.0.0.0:1502, clients from control.modbus.allow [ 127.0.0.0/8, "
+              "10.0.0.0/8, 172.16.0.0/12, 192.168.0.0/16, 169.254.0.0/16 ]");
+    for (const char* setting : {"control.modbus.allow=", "control.modbus.allow=192.168.1.0/24, 0.0.0.0/0"}) {
+        const auto lines = check_config(resolve(kBoards + "rpi4.yaml", {setting}), offline, fake.probes());
+        const CheckLine& w = line_of(lines, "control");
+        EXPECT_EQ(w.outcome, CheckOutcome::warning) << setting;
+        EXPECT_NE(w.detail.find("Modbus control server on 0.0.0.0:1502 admits every address"),
+                  std::string::npos)
+            << w.detail;
+        EXPECT_NE(w.detail.find("narrow it to the studio's subnet"), std::string::npos) << w.detail;
+        const auto [rc, text] = report(lines, offline);
+        EXPECT_EQ(rc, kExitOk);  // a warning, not a failure
+        EXPECT_NE(text.find("  control    WARNING     "), std::string::npos) << text;
+    }
+    const auto loopback = check_config(
+        resolve(kBoards + "rpi4.yaml", {"control.modbus.allow=", "control.modbus.bind=127.0.0.1"}), offline,
+        fake.probes());
+    EXPECT_EQ(line_of(loopback, "control").outcome, CheckOutcome::ok);
+    const auto off = check_config(resolve(kBoards + "rpi4.yaml", {"control.modbus.enabled=false"}), offline,
+                                  fake.probes());
+    EXPECT_EQ(line_of(off, "control").outcome, CheckOutcome::ok);
 }
 
 // This machine has no camera and no GPIO chip: the HAL probes of the Pi 4 board name both and fail.
@@ -154,4 +214,5 @@ TEST(FacecapdCheck, HalProbesOfTheSimBoardPass) {
     EXPECT_EQ(line_of(lines, "camera").outcome, CheckOutcome::ok) << line_of(lines, "camera").detail;
     EXPECT_NE(line_of(lines, "camera").detail.find("720x576"), std::string::npos);
     EXPECT_EQ(line_of(lines, "gpio").outcome, CheckOutcome::ok) << line_of(lines, "gpio").detail;
+    EXPECT_EQ(report(lines, {}).first, kExitOk);  // no model at model.path: a note, not a failure
 }

@@ -78,11 +78,14 @@ TEST(FacecapdCli, UnknownKeyAndBadOverrideAreNamed) {
 }
 
 TEST(FacecapdCli, MissingOrDamagedModelIsNamed) {
+    // No model yet (a freshly installed unit): the daemon would start and wait for one.
     SimBoard missing("/nonexistent/model.fcm");
-    auto r = facecapd({"--board", missing.path, "--check-config"});
-    EXPECT_EQ(r.exit_code, 1);
-    EXPECT_NE(r.output.find("model.path"), std::string::npos) << r.output;
-    EXPECT_NE(r.output.find("/nonexistent/model.fcm"), std::string::npos) << r.output;
+    auto r = facecapd({"--board", missing.path, "--check-config", "--offline"});
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("no model installed (model.path /nonexistent/model.fcm: no such file): the daemon will "
+                            "start and wait for one"),
+              std::string::npos)
+        << r.output;
 
     test::TempDir d;
     {
@@ -90,13 +93,21 @@ TEST(FacecapdCli, MissingOrDamagedModelIsNamed) {
         f << "this is not a model bundle";
     }
     SimBoard damaged(d.file("bad.fcm"));
-    r = facecapd({"--board", damaged.path, "--check-config"});
+    r = facecapd({"--board", damaged.path, "--check-config", "--offline"});
     EXPECT_EQ(r.exit_code, 1);
-    EXPECT_NE(r.output.find("bad.fcm"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("model      FAILED      model.path: " + d.file("bad.fcm")), std::string::npos) << r.output;
+    EXPECT_EQ(facecapd({"--board", damaged.path, "--check-config"}).exit_code, 1);
     // Not only --check-config: a normal start refuses the same way, before touching the sessions folder.
     r = facecapd({"--board", damaged.path});
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_FALSE(fs::exists(damaged.dir.file("sessions")));
+}
+
+TEST(FacecapdCli, OfflineNeedsCheckConfig) {
+    SimBoard b("/nonexistent/model.fcm");
+    const auto r = facecapd({"--board", b.path, "--offline"});
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.output.find("--check-config"), std::string::npos) << r.output;
 }
 
 TEST(FacecapdCli, FlagsAreChecked) {

@@ -134,6 +134,43 @@ TEST(FacecapdController, FullDiskTurnsAStartIntoTheErrorState) {
     EXPECT_EQ(f.controller.state(), SessionState::Tracking);
 }
 
+// A unit without a model: tracking takes are refused with the reason in the log, the state stays Idle (no
+// error to clear), training takes still start; once a model is there the same press starts a take.
+TEST(FacecapdController, NoModelRefusesTrackingTakesButNotTrainingTakes) {
+    test::TempDir dir;
+    hal::VirtualClock clock{5'000'000'000, 1'717'236'000'000'000'000LL};
+    std::vector<std::string> log;
+    std::string problem = "no model: copy <actor>.fcm into /models and select it";
+    ControllerOptions o;
+    o.sessions_root = fs::path(dir.path()) / "sessions";
+    o.clock = &clock;
+    o.log = [&log](const std::string& l) { log.push_back(l); };
+    o.free_bytes = [](const fs::path&) { return std::uint64_t{1} << 40; };
+    o.tracking_problem = [&problem] { return problem; };
+    Controller c(o);
+    EXPECT_TRUE(c.button("gpio").ignored);
+    EXPECT_FALSE(c.control_start("modbus"));  // Modbus exception 04
+    EXPECT_EQ(c.state(), SessionState::Idle);
+    EXPECT_EQ(c.led(), session::LedPattern::Heartbeat);
+    EXPECT_TRUE(c.take_pending().empty());
+    ASSERT_GE(log.size(), 2u);
+    EXPECT_EQ(log[log.size() - 2], "button_press from gpio refused: " + problem);
+    EXPECT_EQ(log.back(), "control_start from modbus refused: " + problem);
+    EXPECT_NE(c.status_line().find("state=idle"), std::string::npos) << c.status_line();
+    EXPECT_EQ(c.status_line().substr(c.status_line().size() - 11), " model=none") << c.status_line();
+
+    EXPECT_TRUE(c.control_start_training("socket"));  // enrolment needs no model
+    EXPECT_TRUE(c.control_stop("socket"));
+    c.take_pending();
+    c.stop_complete("");
+    EXPECT_EQ(c.state(), SessionState::Idle);
+
+    problem.clear();  // a model was selected
+    EXPECT_TRUE(c.button("gpio").start_session);
+    EXPECT_EQ(c.state(), SessionState::Tracking);
+    EXPECT_EQ(c.status_line().find("model=none"), std::string::npos);
+}
+
 TEST(FacecapdController, FaultWhileTrackingStopsTheTake) {
     Fixture f;
     f.controller.button("gpio");
@@ -239,6 +276,35 @@ TEST(FacecapdModels, ListTakesValidFcmFilesSortedAndNotesTheRest) {
     EXPECT_EQ(list_models(dir, notes, 1).size(), 1u);
     ASSERT_EQ(notes.size(), 3u);
     EXPECT_NE(notes.back().find("more than 1 models"), std::string::npos) << notes.back();
+}
+
+// An empty slot: nothing to track with until a selection; a bundle that does not load leaves it empty.
+TEST(FacecapdModels, AnEmptySlotWaitsForASelection) {
+    ModelSlot slot{TrackingOptions{}};
+    EXPECT_FALSE(slot.has_model());
+    EXPECT_EQ(slot.startup_bundle(), nullptr);
+    EXPECT_EQ(slot.active_name(), "");
+    EXPECT_TRUE(slot.au_names().empty());
+    EXPECT_EQ(slot.model_path(), "");
+    slot.begin_take();  // no model: nothing happens
+    test::TempDir tmp;
+    std::ofstream(tmp.file("broken.fcm")) << "not a bundle";
+    const Status s = slot.select("broken", tmp.file("broken.fcm"));
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(s.error().find("broken"), std::string::npos) << s.error();
+    EXPECT_FALSE(slot.has_model());
+
+    // The catalog offers what the folder holds and no start-up model.
+    fs::create_directories(tmp.file("models"));
+    ModelCatalog catalog(tmp.file("models"), ModelEntry{}, slot);
+    catalog.refresh();
+    EXPECT_TRUE(catalog.names().empty());
+    EXPECT_EQ(catalog.active_index(), -1);
+    std::ofstream(tmp.file("models/ana.fcm")) << "bytes";
+    catalog.refresh();
+    EXPECT_EQ(catalog.names(), std::vector<std::string>{"ana"});
+    EXPECT_FALSE(catalog.select("ana").ok());  // not a bundle: refused, still no model
+    EXPECT_FALSE(slot.has_model());
 }
 
 // The board's tracker keys reach the tracker's configuration (the shipped host-sim board, its frames folder

@@ -568,6 +568,81 @@ TEST_F(Facecapd, ModelStoreListsSelectsRefusesAndTheManifestNamesTheModel) {
     EXPECT_GT(number(summary_of(dirs[0]), "frames_tracked"), 0);
 }
 
+// Issue 17: a freshly installed unit (nothing at model.path, an empty model store) starts and says so (log,
+// MODEL_STATE register, socket), refuses a tracking take clearly (press, socket, Modbus), and tracks once a
+// model is copied into the store and selected.
+TEST_F(Facecapd, StartsWithoutAModelRefusesATakeThenTracksOnceOneIsSelected) {
+    const fs::path sessions = tmp_.file("sessions");
+    const fs::path sock = tmp_.file("control.sock");
+    const fs::path models = tmp_.file("models");
+    fs::create_directories(models);
+    const int port = test::free_tcp_port();
+    test::ChildProcess daemon(
+        args(sessions, subset("every5"),
+             {"--set", "model.path=" + (models / "default.fcm").string(), "--set", "gpio.sim.script=", "--set",
+              "camera.sim.loop=true", "--set", "control.modbus.enabled=true", "--set",
+              "control.modbus.port=" + std::to_string(port)}),
+        tmp_.file("stderr.log"));
+    ASSERT_TRUE(wait_state(sock, "state=idle")) << test::slurp(tmp_.file("stderr.log"));
+    const std::string how = "no model: copy <actor>.fcm into " + models.string() + " and select it";
+    std::string log = test::slurp(tmp_.file("stderr.log"));
+    EXPECT_NE(log.find("model none (" + (models / "default.fcm").string() + ": no such file)"), std::string::npos)
+        << log;
+    EXPECT_NE(log.find(how), std::string::npos) << log;
+    modbus_t* ctx = modbus_new_tcp("127.0.0.1", port);
+    ASSERT_EQ(modbus_connect(ctx), 0) << modbus_strerror(errno);
+    modbus_set_response_timeout(ctx, 10, 0);
+    std::uint16_t reg[4] = {};
+    ASSERT_EQ(modbus_read_input_registers(ctx, downstream::status_reg::kModelCount, 4, reg), 4);
+    EXPECT_EQ(reg[0], 0);       // MODEL_COUNT
+    EXPECT_EQ(reg[1], 0xFFFF);  // ACTIVE_MODEL: none
+    EXPECT_EQ(reg[3], downstream::status_reg::kModelStateNone);
+    EXPECT_EQ(hal_reply(sock, "models"), "ok active=none");
+
+    // The button, the socket and Modbus cannot start a tracking take; the unit stays idle, nothing recorded.
+    EXPECT_EQ(hal_reply(sock, "press"), "ok");
+    bool refused = false;
+    for (int i = 0; i < 200 && !refused; ++i, std::this_thread::sleep_for(20ms))
+        refused = test::slurp(tmp_.file("stderr.log")).find("button_press from socket refused: " + how) !=
+                  std::string::npos;
+    EXPECT_TRUE(refused) << test::slurp(tmp_.file("stderr.log"));
+    const std::string start = hal_reply(sock, "start");
+    EXPECT_EQ(start.rfind("refused state=idle ", 0), 0u) << start;
+    EXPECT_NE(start.find(" model=none"), std::string::npos) << start;
+    EXPECT_EQ(modbus_write_register(ctx, downstream::control_reg::kCommand, downstream::control_reg::kCommandStart),
+              -1);
+    EXPECT_EQ(errno, EMBXSFAIL);
+    EXPECT_TRUE(test::session_dirs(sessions).empty());
+
+    // A model copied into the store is offered and, once selected, tracks.
+    fs::copy_file(model_, models / "ana.fcm");
+    EXPECT_EQ(hal_reply(sock, "select-model ana"), "ok active=ana (from the next take)");
+    for (int i = 0; i < 250; ++i) {
+        ASSERT_EQ(modbus_read_input_registers(ctx, downstream::status_reg::kModelCount, 4, reg), 4);
+        if (reg[0] == 1 && reg[3] == downstream::status_reg::kModelStateReady) break;
+        std::this_thread::sleep_for(20ms);
+    }
+    EXPECT_EQ(reg[0], 1);  // MODEL_COUNT (rescanned every 2 s)
+    EXPECT_EQ(reg[1], 0);  // ACTIVE_MODEL: ana
+    EXPECT_EQ(reg[3], downstream::status_reg::kModelStateReady);
+    EXPECT_EQ(hal_reply(sock, "state").find("model=none"), std::string::npos);
+    EXPECT_EQ(hal_reply(sock, "press"), "ok");
+    ASSERT_TRUE(wait_state(sock, "frames_tracked=1")) << test::slurp(tmp_.file("stderr.log"));
+    EXPECT_EQ(hal_reply(sock, "press"), "ok");
+    ASSERT_TRUE(wait_state(sock, "state=idle", 60s));
+    modbus_close(ctx);
+    modbus_free(ctx);
+    daemon.signal(SIGTERM);
+    const auto code = daemon.wait(60s);
+    ASSERT_TRUE(code.has_value());
+    log = test::slurp(tmp_.file("stderr.log"));
+    EXPECT_EQ(*code, 0) << log;
+    const auto dirs = test::session_dirs(sessions);
+    ASSERT_EQ(dirs.size(), 1u) << log;
+    EXPECT_EQ(test::quoted_value(test::slurp(dirs[0] / "manifest.yaml"), "model:"), (models / "ana.fcm").string());
+    EXPECT_GT(number(summary_of(dirs[0]), "frames_tracked"), 0);
+}
+
 // Hardening issue, defect 12: the control socket's thread calls the controller, pipeline and model catalog.
 // Commands keep arriving while SIGTERM takes the daemon down: the socket must stop before any of them is
 // destroyed (under ASan a late command was a use after scope or free). Three shutdowns, two clients each.

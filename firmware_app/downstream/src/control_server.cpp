@@ -77,10 +77,7 @@ struct ControlServer::Impl {
 
     const ControlServerConfig config;
     ControlHandler& handler;
-    struct Net {
-        std::uint32_t network = 0, mask = 0;  // host order
-    };
-    std::vector<Net> allowed;
+    AllowList allowed;
     int listen_fd = -1;
     int wake_read = -1, wake_write = -1;
     int bound_port = 0;
@@ -198,10 +195,7 @@ void ControlServer::Impl::accept_client() {
         ::accept4(listen_fd, reinterpret_cast<sockaddr*>(&peer), &length, SOCK_NONBLOCK | SOCK_CLOEXEC);
     if (fd < 0) return;
     const std::uint32_t peer_ip = ntohl(peer.sin_addr.s_addr);
-    const bool on_list = allowed.empty() ||
-                         (peer.sin_family == AF_INET &&
-                          std::any_of(allowed.begin(), allowed.end(),
-                                      [&](const Net& n) { return (peer_ip & n.mask) == n.network; }));
+    const bool on_list = peer.sin_family == AF_INET && allowed.admits(peer_ip);
     if (on_list && static_cast<int>(clients.size()) >= config.max_clients) evict_idle_client();
     if (!on_list || static_cast<int>(clients.size()) >= config.max_clients) {
         count(&ControlServerStats::refused);
@@ -383,6 +377,7 @@ void ControlServer::Impl::fill_input(std::array<std::uint16_t, status_reg::kCoun
     put_f32(&input[status_reg::kLastResidual], status.last_residual);
     put_u32(&input[status_reg::kFreeDiskMib], status.free_disk_bytes >> 20);
     input[status_reg::kTakeKind] = status.take_kind;
+    input[status_reg::kModelState] = status.no_model ? status_reg::kModelStateNone : status_reg::kModelStateReady;
     input[status_reg::kModelCount] = static_cast<std::uint16_t>(models.size());
     input[status_reg::kActiveModel] =
         status.active_model < 0 ? 0xFFFF : static_cast<std::uint16_t>(std::min(status.active_model, 0xFFFE));
@@ -438,15 +433,8 @@ std::uint8_t ControlServer::Impl::write_registers(int address, std::span<const s
 
 // ---- public ----
 
-ControlServer::ControlServer(ControlServerConfig config, ControlHandler& handler)
-    : impl_(std::make_unique<Impl>(std::move(config), handler)) {
-    const auto& c = impl_->config;
-    if (c.port < 0 || c.port > 65535)
-        throw std::invalid_argument("control server: port " + std::to_string(c.port) + " is not 0..65535");
-    if (c.max_clients < 1) throw std::invalid_argument("control server: max_clients must be at least 1");
-    if (c.frame_timeout.count() <= 0 || c.idle_timeout.count() <= 0)
-        throw std::invalid_argument("control server: frame_timeout and idle_timeout must be positive");
-    for (const std::string& entry : c.allow_list) {
+AllowList::AllowList(const std::vector<std::string>& entries) {
+    for (const std::string& entry : entries) {
         const std::size_t slash = entry.find('/');
         const std::string ip = entry.substr(0, slash);
         int prefix = 32;
@@ -463,11 +451,31 @@ ControlServer::ControlServer(ControlServerConfig config, ControlHandler& handler
         if (inet_pton(AF_INET, ip.c_str(), &address) != 1)
             throw std::invalid_argument("control server: allow_list entry '" + entry +
                                         "' is not an IPv4 address or ADDRESS/PREFIX network");
-        Impl::Net n;
+        Net n;
         n.mask = prefix == 0 ? 0u : ~std::uint32_t{0} << (32 - prefix);
         n.network = ntohl(address.s_addr) & n.mask;
-        impl_->allowed.push_back(n);
+        nets_.push_back(n);
     }
+}
+
+bool AllowList::admits(std::uint32_t address) const {
+    return nets_.empty() ||
+           std::any_of(nets_.begin(), nets_.end(), [&](const Net& n) { return (address & n.mask) == n.network; });
+}
+
+bool AllowList::admits_everyone() const {
+    return nets_.empty() || std::any_of(nets_.begin(), nets_.end(), [](const Net& n) { return n.mask == 0; });
+}
+
+ControlServer::ControlServer(ControlServerConfig config, ControlHandler& handler)
+    : impl_(std::make_unique<Impl>(std::move(config), handler)) {
+    const auto& c = impl_->config;
+    if (c.port < 0 || c.port > 65535)
+        throw std::invalid_argument("control server: port " + std::to_string(c.port) + " is not 0..65535");
+    if (c.max_clients < 1) throw std::invalid_argument("control server: max_clients must be at least 1");
+    if (c.frame_timeout.count() <= 0 || c.idle_timeout.count() <= 0)
+        throw std::invalid_argument("control server: frame_timeout and idle_timeout must be positive");
+    impl_->allowed = AllowList(c.allow_list);
     impl_->holding[control_reg::kSelectModel] = 0xFFFF;
     impl_->listen_or_throw();
     impl_->thread = std::thread([impl = impl_.get()] { impl->run(); });

@@ -45,12 +45,15 @@ inline constexpr int kFreeDiskMib = 18;   // u32, MiB (saturating)
 inline constexpr int kModelCount = 20;    // u16
 inline constexpr int kActiveModel = 21;   // u16, 0xFFFF none
 inline constexpr int kTakeKind = 22;      // u16, 0 tracking take, 1 training take (current or last take)
+inline constexpr int kModelState = 23;    // u16, kModelStateReady or kModelStateNone
 inline constexpr int kModelNames =
     32;  // model i's name at kModelNames + 16 * i, 32 bytes like the text fields
 inline constexpr int kModelNameRegisters = 16;
 inline constexpr int kMaxModels = 16;
 inline constexpr int kCount = kModelNames + kMaxModels * kModelNameRegisters;  // 288
 inline constexpr std::uint16_t kMapVersionValue = 1;
+inline constexpr std::uint16_t kModelStateReady = 0;  // a model is loaded or selected: takes track
+inline constexpr std::uint16_t kModelStateNone = 1;   // no model yet: tracking takes are refused
 }  // namespace status_reg
 
 // Modbus exception codes the server answers with.
@@ -75,6 +78,7 @@ struct StatusSnapshot {
     std::uint64_t free_disk_bytes = 0;
     int active_model = -1;  // index into the set_models() list, -1 none
     std::uint16_t take_kind = 0;  // 0 tracking take, 1 training take
+    bool no_model = false;        // the unit has no model yet (register MODEL_STATE)
 };
 
 // Receives accepted control writes. Called ON THE SERVER THREAD, one call at a time, while the client waits
@@ -90,6 +94,23 @@ class ControlHandler {
     virtual bool on_select_model(int index) = 0;
     // COMMAND 3. Default: refused (exception 04).
     virtual bool on_start_training() { return false; }
+};
+
+// The IPv4 clients a ControlServer admits: addresses or networks ("192.168.1.7", "192.168.1.0/24", any prefix
+// 0..32). An empty list admits every client.
+class AllowList {
+  public:
+    AllowList() = default;
+    // Throws std::invalid_argument naming a bad entry.
+    explicit AllowList(const std::vector<std::string>& entries);
+    bool admits(std::uint32_t ipv4_host_order) const;
+    bool admits_everyone() const;  // empty, or an entry with prefix 0 (0.0.0.0/0)
+
+  private:
+    struct Net {
+        std::uint32_t network = 0, mask = 0;  // host order
+    };
+    std::vector<Net> nets_;
 };
 
 struct ControlServerConfig {
