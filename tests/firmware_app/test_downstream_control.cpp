@@ -272,8 +272,8 @@ TEST(DownstreamControl, DefaultAllowListAdmitsPrivateNetworksOnly) {
                             "192.169.0.0", "169.253.255.255", "169.255.0.0", "100.64.0.1", "0.0.0.0", "255.255.255.255"})
         EXPECT_FALSE(list.admits(ip(out))) << out;
     EXPECT_FALSE(list.admits_everyone());
-    EXPECT_TRUE(ds::AllowList({}).admits_everyone());
-    EXPECT_TRUE(ds::AllowList({}).admits(ip("8.8.8.8")));
+    EXPECT_TRUE(ds::AllowList(std::vector<std::string>{}).admits_everyone());
+    EXPECT_TRUE(ds::AllowList(std::vector<std::string>{}).admits(ip("8.8.8.8")));
     EXPECT_TRUE(ds::AllowList({"10.0.0.0/8", "0.0.0.0/0"}).admits_everyone());
     EXPECT_FALSE(ds::AllowList({"0.0.0.0/1"}).admits_everyone());
     EXPECT_FALSE(ds::AllowList({"0.0.0.0/1"}).admits(ip("128.0.0.1")));
