@@ -10,32 +10,27 @@ facecap_warnings(facecap_tool_common)
 # tools only, found with pkg-config. Never in a cross build (the arm64 `facecap` and the unit's package do not
 # link them); where they are absent the sequence reader refuses a video or PNG frames with a message naming the
 # packages, and `track --overlay` writes JPEGs only.
-option(FACECAP_WITH_FFMPEG "Read and write video files in the host tools where FFmpeg is found" ON)
-option(FACECAP_WITH_PNG "Read PNG frames in the host tools where libspng is found" ON)
-if(FACECAP_WITH_FFMPEG AND NOT CMAKE_CROSSCOMPILING)
-  pkg_check_modules(FFMPEG QUIET IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
-endif()
-if(FACECAP_WITH_PNG AND NOT CMAKE_CROSSCOMPILING)
-  pkg_check_modules(SPNG QUIET IMPORTED_TARGET spng)
-endif()
-if(FFMPEG_FOUND)
-  target_link_libraries(facecap_tool_common PRIVATE PkgConfig::FFMPEG)
-  target_compile_definitions(facecap_tool_common PRIVATE FACECAP_HAVE_FFMPEG=1)
-  set(FACECAP_HAVE_FFMPEG ON CACHE INTERNAL "the host tools read and write video files")
-  message(STATUS "facecap: video files enabled (libavformat ${FFMPEG_libavformat_VERSION})")
-else()
-  set(FACECAP_HAVE_FFMPEG OFF CACHE INTERNAL "the host tools read and write video files")
-  message(STATUS "facecap: video files not supported (needs libavformat-dev, libavcodec-dev, libswscale-dev; host build only)")
-endif()
-if(SPNG_FOUND)
-  target_link_libraries(facecap_tool_common PRIVATE PkgConfig::SPNG)
-  target_compile_definitions(facecap_tool_common PRIVATE FACECAP_HAVE_PNG=1)
-  set(FACECAP_HAVE_PNG ON CACHE INTERNAL "the host tools read PNG frames")
-  message(STATUS "facecap: PNG frames enabled (libspng ${SPNG_VERSION})")
-else()
-  set(FACECAP_HAVE_PNG OFF CACHE INTERNAL "the host tools read PNG frames")
-  message(STATUS "facecap: PNG frames not supported (needs libspng-dev; host build only)")
-endif()
+# facecap_tool_feature(NAME WHAT PACKAGES MODULE...): with FACECAP_WITH_<NAME> (default ON) and not cross-compiling,
+# looks for the pkg-config MODULEs; found, facecap_tool_common links them and is built with FACECAP_HAVE_<NAME>=1.
+# Sets the cache entry FACECAP_HAVE_<NAME> (the tests read it) and says in the configure log which it is.
+function(facecap_tool_feature name what packages)
+  option(FACECAP_WITH_${name} "${what} in the host tools where ${packages} are found" ON)
+  if(FACECAP_WITH_${name} AND NOT CMAKE_CROSSCOMPILING)
+    pkg_check_modules(FEATURE_${name} QUIET IMPORTED_TARGET ${ARGN})
+  endif()
+  if(FEATURE_${name}_FOUND)
+    target_link_libraries(facecap_tool_common PRIVATE PkgConfig::FEATURE_${name})
+    target_compile_definitions(facecap_tool_common PRIVATE FACECAP_HAVE_${name}=1)
+    list(GET ARGN 0 _first)
+    message(STATUS "facecap: ${what} enabled (${_first} ${FEATURE_${name}_${_first}_VERSION}${FEATURE_${name}_VERSION})")
+  else()
+    message(STATUS "facecap: ${what} not supported (needs ${packages}; host build only)")
+  endif()
+  set(FACECAP_HAVE_${name} ${FEATURE_${name}_FOUND} CACHE INTERNAL "${what} in the host tools")
+endfunction()
+facecap_tool_feature(FFMPEG "video files" "libavformat-dev, libavcodec-dev, libswscale-dev"
+                     libavformat libavcodec libswscale libavutil)
+facecap_tool_feature(PNG "PNG frames" "libspng-dev" spng)
 
 add_executable(facecap
   facecap/main.cpp
