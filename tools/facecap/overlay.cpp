@@ -66,7 +66,11 @@ void draw_caption(cv::Mat& bgr, const std::vector<std::string>& lines) {
 OverlayWriter::OverlayWriter(const fs::path& out, const std::string& codec, int fps_num, int fps_den)
     : out_(out), codec_(codec), fps_num_(fps_num), fps_den_(fps_den), video_file_(is_video_file(out)) {
     if (video_file_) {
-        if (!video_supported()) throw std::runtime_error("--overlay " + video_unsupported_message(out));
+        if (!video_supported())
+            throw std::runtime_error("--overlay " + out.string() +
+                                     ": overlay videos need FFmpeg, and this facecap is built without it (a host build "
+                                     "with libavformat-dev, libavcodec-dev and libswscale-dev has it); give a folder "
+                                     "for JPEG overlays");
         if (out.has_parent_path()) fs::create_directories(out.parent_path());
     } else {
         if (!codec.empty())
