@@ -10,11 +10,19 @@ facecap_warnings(facecap_tool_common)
 # tools only, found with pkg-config. Never in a cross build (the arm64 `facecap` and the unit's package do not
 # link them); where they are absent the sequence reader refuses a video or PNG frames with a message naming the
 # packages, and `track --overlay` writes JPEGs only.
-# facecap_tool_feature(NAME WHAT PACKAGES MODULE...): with FACECAP_WITH_<NAME> (default ON) and not cross-compiling,
-# looks for the pkg-config MODULEs; found, facecap_tool_common links them and is built with FACECAP_HAVE_<NAME>=1.
+# An arm64 build (the unit's: cross, or native on a Pi with toolchain/build-packages.sh) has every host-only library
+# off by default, the studio's too (below): the unit's programs never link one (docs/daemon.md, "Packaging").
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64)$")
+  set(_host_libs_default OFF)
+else()
+  set(_host_libs_default ON)
+endif()
+# facecap_tool_feature(NAME WHAT PACKAGES MODULE...): with FACECAP_WITH_<NAME> (default ON, OFF for arm64) and not
+# cross-compiling, looks for the pkg-config MODULEs; found, facecap_tool_common links them and is built with FACECAP_HAVE_<NAME>=1.
 # Sets the cache entry FACECAP_HAVE_<NAME> (the tests read it) and says in the configure log which it is.
 function(facecap_tool_feature name what packages)
-  option(FACECAP_WITH_${name} "${what} in the host tools where ${packages} are found" ON)
+  option(FACECAP_WITH_${name} "${what} in the host tools where ${packages} are found (default OFF for arm64)"
+         ${_host_libs_default})
   if(FACECAP_WITH_${name} AND NOT CMAKE_CROSSCOMPILING)
     pkg_check_modules(FEATURE_${name} QUIET IMPORTED_TARGET ${ARGN})
   endif()
@@ -90,15 +98,9 @@ endif()
 # `facecap studio` (browser tool, host only): Debian's cpp-httplib (libcpp-httplib-dev, a header plus a shared
 # library built with OpenSSL/zlib/brotli support, so its pkg-config flags are used) and nlohmann-json. Without
 # them the rest of the tool builds and the command is absent.
-# FACECAP_BUILD_STUDIO=OFF leaves it out where no test of it runs (the trixie stage). An arm64 build (the unit's,
-# cross or native on a Pi) has it off by default: the unit's programs never link a host-only library
-# (docs/daemon.md, "Packaging"; the package test checks every binary's NEEDED entries).
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64)$")
-  set(_studio_default OFF)
-else()
-  set(_studio_default ON)
-endif()
-option(FACECAP_BUILD_STUDIO "Build `facecap studio` where cpp-httplib is found (default OFF for arm64)" ${_studio_default})
+# FACECAP_BUILD_STUDIO=OFF leaves it out where no test of it runs (the trixie stage); OFF by default for arm64
+# (above; the package test checks every unit binary's NEEDED entries).
+option(FACECAP_BUILD_STUDIO "Build `facecap studio` where cpp-httplib is found (default OFF for arm64)" ${_host_libs_default})
 if(FACECAP_BUILD_STUDIO AND NOT CMAKE_CROSSCOMPILING)
   pkg_check_modules(CPPHTTPLIB QUIET IMPORTED_TARGET cpp-httplib)
 endif()
