@@ -18,8 +18,8 @@ else()
   set(_host_libs_default ON)
 endif()
 # facecap_tool_feature(NAME WHAT PACKAGES MODULE...): with FACECAP_WITH_<NAME> (default ON, OFF for arm64) and not
-# cross-compiling, looks for the pkg-config MODULEs; found, facecap_tool_common links them and is built with FACECAP_HAVE_<NAME>=1.
-# Sets the cache entry FACECAP_HAVE_<NAME> (the tests read it) and says in the configure log which it is.
+# cross-compiling, looks for the pkg-config MODULEs; found, facecap_tool_common links them and is built with
+# FACECAP_HAVE_<NAME>=1. Sets the cache entry FACECAP_HAVE_<NAME> (the tests read it) and says in the configure log which it is.
 function(facecap_tool_feature name what packages)
   option(FACECAP_WITH_${name} "${what} in the host tools where ${packages} are found (default OFF for arm64)"
          ${_host_libs_default})
