@@ -53,6 +53,7 @@ void validate_camera_controls(const BoardConfig& b) {
         for (const char* key : {"camera.frame_step", "camera.max_frames"})
             if (b.integer(key) != (std::string_view(key) == "camera.frame_step" ? 1 : 0))
                 throw BoardError(f, key, "needs camera.backend: libcamera");
+        if (b.boolean("camera.paced")) throw BoardError(f, "camera.paced", "needs camera.backend: libcamera");
     }
 }
 

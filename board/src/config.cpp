@@ -84,6 +84,9 @@ std::vector<KeySpec> make_table() {
         range(def("camera.frame_step", T::integer, "1",
                   "libcamera: keep one frame in N (the virtual camera shows each image 4 times)"),
               1, 64),
+        def("camera.paced", T::boolean, "false",
+            "libcamera: queue requests at camera.fps x camera.frame_step (a camera without frame timing of its "
+            "own, such as the virtual camera)"),
         range(def("camera.max_frames", T::integer, "0",
                   "libcamera: end of stream after N kept frames (0: endless; for test sources)"),
               0, 1'000'000'000),

@@ -75,6 +75,7 @@ hal::CameraOptions camera_options(const BoardConfig& board, hal::Clock& clock,
     o.pacing = board.text("camera.sim.pacing") == "asfast" ? hal::SimPacing::asfast : hal::SimPacing::clock;
     o.frame_step = static_cast<std::uint32_t>(board.integer("camera.frame_step"));
     o.max_frames = static_cast<std::uint64_t>(board.integer("camera.max_frames"));
+    if (board.boolean("camera.paced")) o.request_rate_hz = board.number("camera.fps") * o.frame_step;
     return o;
 }
 

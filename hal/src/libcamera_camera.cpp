@@ -2,7 +2,9 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <condition_variable>
@@ -54,6 +56,10 @@ struct Session {
     std::mutex mu;
     std::condition_variable cv;
     std::deque<libcamera::Request*> completed;
+    // Paced (interval > 0): released requests wait here until next() queues them, one per interval.
+    std::deque<libcamera::Request*> parked;
+    std::chrono::steady_clock::duration interval{0};
+    std::chrono::steady_clock::time_point next_queue{};
     bool running = false;
     bool disconnected = false;
 
@@ -75,9 +81,28 @@ struct Session {
     void requeue(libcamera::Request* request) {
         std::lock_guard lock(mu);
         if (!running) return;
+        if (interval.count() > 0) {
+            parked.push_back(request);
+            cv.notify_all();
+            return;
+        }
+        queue(request);
+    }
+    void queue(libcamera::Request* request) {
         lc::reuse_request(*request);
         lc::prepare_buffers(*request);
         camera->queueRequest(request);
+    }
+    // Paced: queues the parked requests whose time has come (mu held); the time the next one is due.
+    std::chrono::steady_clock::time_point queue_due() {
+        const auto now = std::chrono::steady_clock::now();
+        while (!parked.empty() && now >= next_queue) {
+            queue(parked.front());
+            parked.pop_front();
+            // Steady at `interval`, without a burst to catch up after the consumer held its frames.
+            next_queue = std::max(next_queue + interval, now - interval);
+        }
+        return parked.empty() ? std::chrono::steady_clock::time_point::max() : next_queue;
     }
 };
 
@@ -85,7 +110,7 @@ class LibcameraCamera final : public Camera {
   public:
     explicit LibcameraCamera(const CameraOptions& o)
         : manager_(libcamera_manager()), frame_step_(std::max<std::uint32_t>(1, o.frame_step)),
-          max_frames_(o.max_frames) {
+          max_frames_(o.max_frames), request_rate_hz_(o.request_rate_hz) {
         const auto cameras = manager_->cameras();
         if (cameras.empty())
             throw CameraError(
@@ -168,6 +193,10 @@ class LibcameraCamera final : public Camera {
         auto s = std::make_shared<Session>();
         s->manager = manager_;
         s->camera = camera_;
+        if (request_rate_hz_ > 0)
+            s->interval = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                std::chrono::duration<double>(1.0 / request_rate_hz_));
+        s->next_queue = std::chrono::steady_clock::now();
         allocate_buffers(*s, name);
         camera_->requestCompleted.connect(s.get(), &Session::on_complete);
         camera_->disconnected.connect(s.get(), &Session::on_disconnect);
@@ -343,10 +372,19 @@ class LibcameraCamera final : public Camera {
                                libcamera::Request*& request) {
         std::unique_lock lock(s.mu);
         auto ready = [&] { return !s.completed.empty() || s.disconnected; };
-        if (timeout_ns < 0)
-            s.cv.wait(lock, ready);
-        else if (!s.cv.wait_until(lock, deadline, ready))
-            return CaptureStatus::timeout;
+        for (;;) {
+            const auto due = s.queue_due();  // paced: requests are queued from here
+            if (ready()) break;
+            const std::size_t parked = s.parked.size();
+            auto woken = [&] { return ready() || s.parked.size() != parked; };
+            const auto until = timeout_ns < 0 ? due : std::min(due, deadline);
+            if (until == std::chrono::steady_clock::time_point::max())
+                s.cv.wait(lock, woken);
+            else
+                s.cv.wait_until(lock, until, woken);
+            if (ready()) break;
+            if (timeout_ns >= 0 && std::chrono::steady_clock::now() >= deadline) return CaptureStatus::timeout;
+        }
         if (s.disconnected) {
             last_error_ = "libcamera camera " + camera_->id() + " disconnected (unplugged, or its pipeline "
                           "went away)";
@@ -420,6 +458,7 @@ class LibcameraCamera final : public Camera {
     std::shared_ptr<libcamera::Camera> camera_;
     const std::uint32_t frame_step_;
     const std::uint64_t max_frames_;
+    const double request_rate_hz_;
     bool acquired_ = false;
     std::unique_ptr<libcamera::CameraConfiguration> config_object_;
     libcamera::Stream* stream_ = nullptr;

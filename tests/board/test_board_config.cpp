@@ -382,4 +382,5 @@ TEST(BoardFiles, CameraControlKeys) {
     refused({"camera.backend=libcamera", "camera.sensor_mode=2028x1520:99"}, "camera.sensor_mode");
     refused({"camera.frame_step=4"}, "camera.frame_step: needs camera.backend: libcamera");
     refused({"camera.backend=v4l2", "camera.max_frames=500"}, "camera.max_frames: needs camera.backend: libcamera");
+    refused({"camera.paced=true"}, "camera.paced: needs camera.backend: libcamera");
 }

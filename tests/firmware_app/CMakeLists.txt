@@ -86,6 +86,18 @@ target_compile_definitions(test_facecap_replay PRIVATE
   FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
   FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
 add_dependencies(test_facecap_replay facecapd facecap)
+# facecapd with camera.backend: libcamera against libcamera's virtual camera (libcamera >= 0.4: the trixie stage).
+if(LIBCAMERA_VERSION VERSION_GREATER_EQUAL 0.4)
+  facecap_add_test(test_facecapd_libcamera
+    SOURCES test_facecapd_libcamera.cpp child_process.cpp
+    LIBS facecapd_core facecap::hal PkgConfig::LIBCAMERA
+    LABELS "trixie;data")
+  target_compile_definitions(test_facecapd_libcamera PRIVATE
+    FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
+    FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
+  add_dependencies(test_facecapd_libcamera facecapd facecap)
+  facecap_test_needs(trixie facecapd facecap)
+endif()
 # The Debian packages facecap and facecap-host from this tree (cpack on the built binaries, a few seconds). In the aarch64 build it is
 # labelled qemu so the project's test command checks the arm64 package.
 if(CMAKE_CROSSCOMPILING)

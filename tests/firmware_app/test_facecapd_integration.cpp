@@ -153,6 +153,28 @@ TEST_F(Facecapd, VirtualTimeRunEndsByItselfAndMatchesFacecapTrack) {
         EXPECT_LE(std::abs(rr - tr), 1e-6 * std::abs(tr) + 1e-12) << r.at("stem");
     }
     std::printf("largest parameter difference to facecap track: %.3g\n", worst);
+
+    // `facecap eval --session` scores the take (rows matched by stem, vertices from the manifest's bundle) as
+    // `facecap eval --track` scores facecap track's folder, and as the daemon's own error measure did.
+    const fs::path every5 = subset("every5").parent_path();
+    const auto eval_s = test::run_command({kFacecap, "eval", "--sequence", every5.string(), "--session",
+                                           dirs[0].string(), "--json", tmp_.file("session.json")},
+                                          300s);
+    ASSERT_EQ(eval_s.exit_code, 0) << eval_s.output;
+    EXPECT_NE(eval_s.output.find("100 rows of " + (dirs[0] / "frames.csv").string() +
+                                 " matched to the sequence by stem"),
+              std::string::npos)
+        << eval_s.output;
+    const auto eval_t = test::run_command({kFacecap, "eval", "--sequence", every5.string(), "--track",
+                                           track_out.string(), "--json", tmp_.file("track.json")},
+                                          300s);
+    ASSERT_EQ(eval_t.exit_code, 0) << eval_t.output;
+    const std::string js = test::slurp(tmp_.file("session.json")), jt = test::slurp(tmp_.file("track.json"));
+    EXPECT_EQ(number(js, "frames"), 100);
+    EXPECT_EQ(number(js, "missing"), 0);
+    EXPECT_NEAR(number(js, "mean"), number(jt, "mean"), 1e-6);
+    EXPECT_NEAR(number(js, "max"), number(jt, "max"), 1e-6);
+    EXPECT_NEAR(number(js, "mean"), number(s, "error_mean"), 1e-6);
 }
 
 // On the system clock the sim camera sleeps until each frame's time and facecapd drops the oldest waiting

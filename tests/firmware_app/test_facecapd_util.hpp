@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
+
 namespace facecap::test {
 
 // A TCP port on 127.0.0.1 that was free a moment ago.
@@ -40,6 +42,13 @@ inline std::optional<double> json_number(const std::string& json, const std::str
     const std::string rest = json.substr(at + k.size(), 40);
     if (rest.rfind("null", 0) == 0) return std::numeric_limits<double>::quiet_NaN();
     return std::strtod(rest.c_str(), nullptr);
+}
+
+// json_number that must be there: a test failure naming the key when it is absent (-1 then).
+inline double required_number(const std::string& json, const std::string& key) {
+    const auto v = json_number(json, key);
+    EXPECT_TRUE(v.has_value()) << "no " << key << " in " << json;
+    return v.value_or(-1);
 }
 
 // "key": "text" in a summary.json or a manifest line `key: "text"` (first match).

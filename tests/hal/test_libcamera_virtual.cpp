@@ -1,14 +1,10 @@
 // The libcamera backend against libcamera's own `virtual` pipeline handler (libcamera >= 0.4, the trixie
 // stage): Talking Face JPEGs played as NV12 frames through memfd buffers (no dma-heap here), in order, one
 // kept in four (the handler shows each image 4 times), the stream ending after camera.max_frames; three
-// start/stop cycles; a disconnection is a clear status; list_cameras names the camera and its modes.
-#include <sys/file.h>
-
-#include <fcntl.h>
-#include <unistd.h>
-
+// start/stop cycles; requests paced at a given rate; a disconnection is a clear status; list_cameras names the
+// camera and its modes.
+#include <chrono>
 #include <cmath>
-#include <fstream>
 
 #include <gtest/gtest.h>
 
@@ -19,6 +15,7 @@
 #include "facecap/hal/internal/libcamera_backend.hpp"
 #include "hal_test_util.hpp"
 #include "test_data.hpp"
+#include "virtual_camera.hpp"
 
 using namespace facecap::hal;
 namespace fs = std::filesystem;
@@ -26,36 +23,22 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr int kImages = 12;
-const fs::path kConfig = "/usr/share/libcamera/pipeline/virtual/virtual.yaml";
 
-// Writes the handler's configuration for one camera playing DIR/0.jpg.. and removes it again; one process
-// at a time (flock), since libcamera reads it from this fixed path when the camera manager starts.
+// The first kImages Talking Face JPEGs as the handler's frames (test::VirtualCameraConfig holds the file).
 class VirtualCamera : public ::testing::Test {
   protected:
     void SetUp() override {
         FACECAP_REQUIRE_DATA("talking_face/images/franck_00000.jpg");
         dir_ = facecap::test::fresh_temp_dir();
-        const auto images = list_image_files(facecap::test::data_dir() / "talking_face/images");
+        auto images = list_image_files(facecap::test::data_dir() / "talking_face/images");
         ASSERT_GE(images.size(), static_cast<std::size_t>(kImages));
-        fs::create_directories(dir_ / "frames");
-        for (int i = 0; i < kImages; ++i) {
-            fs::copy_file(images[static_cast<std::size_t>(i)], dir_ / "frames" / (std::to_string(i) + ".jpg"));
-            expected_.push_back(read_luma(images[static_cast<std::size_t>(i)]));
-        }
-        lock_ = ::open("/run/facecap-libcamera-virtual.lock", O_CREAT | O_RDWR | O_CLOEXEC, 0644);
-        ASSERT_GE(lock_, 0);
-        ::flock(lock_, LOCK_EX);
-        fs::create_directories(kConfig.parent_path());
-        std::ofstream(kConfig) << "%YAML 1.1\n---\n\"Virtual0\":\n  supported_formats:\n  - width: 720\n"
-                                  "    height: 576\n    frame_rates:\n    - 25\n  frames:\n    path: \""
-                               << (dir_ / "frames").string() << "/\"\n  model: \"facecap test face\"\n";
+        images.resize(kImages);
+        facecap::test::number_frames(images, dir_ / "frames");
+        for (const auto& image : images) expected_.push_back(read_luma(image));
+        config_ = std::make_unique<facecap::test::VirtualCameraConfig>(dir_ / "frames");
     }
     void TearDown() override {
-        if (lock_ >= 0) {
-            fs::remove(kConfig);
-            ::flock(lock_, LOCK_UN);
-            ::close(lock_);
-        }
+        config_.reset();
         fs::remove_all(dir_);
     }
     static CameraConfig nv12() {
@@ -82,7 +65,7 @@ class VirtualCamera : public ::testing::Test {
 
     fs::path dir_;
     std::vector<cv::Mat> expected_;
-    int lock_ = -1;
+    std::unique_ptr<facecap::test::VirtualCameraConfig> config_;
 };
 
 }  // namespace
@@ -111,6 +94,37 @@ TEST_F(VirtualCamera, PlaysTheFramesInOrderAndEnds) {
     EXPECT_EQ(camera->next(f, 1'000'000'000LL), CaptureStatus::end_of_stream);
     EXPECT_EQ(camera->stats().delivered, static_cast<std::uint64_t>(kImages));
     EXPECT_EQ(camera->stats().dropped, 0u);
+    camera->stop();
+}
+
+// The virtual camera completes a request as soon as it is queued; paced, the backend queues them at the rate
+// asked for (here 4 x 25 per second: 25 kept frames per second). start() queues every buffer's request at
+// once, then one goes per interval, so frame i (request 4 i) cannot come before (4 i - buffers) intervals after
+// the first is queued: on the wall clock, and in capture timestamps less one interval (frame 0 is stamped when
+// the handler gets to it). Only the lower bound is a property: a loaded machine is slower.
+TEST_F(VirtualCamera, PacedRequestsGiveTheRateAskedFor) {
+    CameraOptions o = options(kImages);
+    o.request_rate_hz = 25.0 * o.frame_step;
+    auto camera = create_camera("libcamera", o);
+    const int buffers = camera->configure(nv12()).buffer_count;
+    const auto t0 = std::chrono::steady_clock::now();
+    camera->start();
+    std::vector<std::int64_t> stamps;
+    for (int i = 0; i < kImages; ++i) {
+        Frame f;
+        ASSERT_EQ(camera->next(f, 5'000'000'000LL), CaptureStatus::ok) << i << ": " << camera->last_error();
+        EXPECT_EQ(f.sequence, static_cast<std::uint64_t>(i));
+        EXPECT_LT(mad(f.luma, expected_[static_cast<std::size_t>(i)]), 2.0) << "frame " << i;
+        stamps.push_back(f.monotonic_ns);
+    }
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double span = static_cast<double>(stamps.back() - stamps.front()) / 1e9;
+    const double least = (4.0 * (kImages - 1) - buffers) / o.request_rate_hz;
+    EXPECT_GE(span, least - 1.0 / o.request_rate_hz) << "timestamps span " << span << " s";
+    EXPECT_GE(wall, least) << "delivered in " << wall << " s";
+    EXPECT_EQ(camera->stats().dropped, 0u);
+    std::printf("paced at 25 fps: %d frames, timestamps span %.3f s, %.3f s on the wall clock\n", kImages, span,
+                wall);
     camera->stop();
 }
 

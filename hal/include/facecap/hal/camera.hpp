@@ -160,6 +160,9 @@ struct CameraOptions {
     // end the stream after `max_frames` kept frames (0: endless). For test sources such as the virtual camera.
     std::uint32_t frame_step = 1;
     std::uint64_t max_frames = 0;
+    // libcamera: queue capture requests at most this often per second (0: as soon as a buffer is free), for a
+    // camera with no frame timing of its own: libcamera's virtual camera completes a request when it is queued.
+    double request_rate_hz = 0;
 };
 
 // One camera as `facecapd --list-cameras` prints it: id, model and the modes it offers.
