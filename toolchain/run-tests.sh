@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # All tests: installs dependencies, then builds and tests host-asan (every test but the slow data runs,
-# natively with ASan+UBSan), host-release (the 'slow' data runs, natively at full speed) and aarch64-release
-# (the 'qemu' subset, with every bit-exactness test, as ARM code under qemu-aarch64-static), and the fuzz
-# stage (every libFuzzer target, fixed seed and run count: toolchain/run-fuzz.sh). Logs each stage's time.
-# (The Debian 13 stage, toolchain/run-trixie-tests.sh, is not part of it yet: its full build has not been
-# timed within the budget.)
+# natively with ASan+UBSan), the fuzz stage (every libFuzzer target, fixed seed and run count:
+# toolchain/run-fuzz.sh), host-release (the 'slow' data runs, natively at full speed), aarch64-release
+# (the 'qemu' subset, with every bit-exactness test, as ARM code under qemu-aarch64-static) and trixie (the
+# Debian 13 chroot, made on first use: `unit`, `trixie` and the daemon's tests built with GCC 14 against
+# libcamera 0.4 and libgpiod 2; toolchain/run-trixie-tests.sh). Logs each stage's time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -32,4 +32,5 @@ stage host-asan cmake --workflow --preset host-asan
 stage fuzz ./toolchain/run-fuzz.sh
 stage host-release-slow cmake --workflow --preset host-release-slow
 stage aarch64-release cmake --workflow --preset aarch64-release
+stage trixie ./toolchain/run-trixie-tests.sh
 echo "==== all stages passed in $((SECONDS - total0)) s"
