@@ -53,6 +53,8 @@ envs=(PATH=/usr/sbin:/usr/bin:/sbin:/bin HOME=/root LANG=C.UTF-8 TERM="${TERM:-d
   CTEST_PARALLEL_LEVEL="${CTEST_PARALLEL_LEVEL:-2}" CMAKE_BUILD_PARALLEL_LEVEL="${CMAKE_BUILD_PARALLEL_LEVEL:-2}")
 if [ -n "$require_data" ]; then envs+=(FACECAP_REQUIRE_DATA=1); fi
 if [ -n "${CI:-}" ]; then envs+=(CI="$CI"); fi
+# CCACHE_DISABLE=1 measures a build as on a fresh machine, whose chroot has an empty ccache.
+if [ -n "${CCACHE_DISABLE:-}" ]; then envs+=(CCACHE_DISABLE="$CCACHE_DISABLE"); fi
 for v in $(compgen -e | grep '^FACECAP_' | grep -v -e '^FACECAP_DATA$' -e '^FACECAP_TRIXIE_INNER$' -e '^FACECAP_REQUIRE_DATA$'); do
   envs+=("$v=${!v}")
 done

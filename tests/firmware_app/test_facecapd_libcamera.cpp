@@ -36,7 +36,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const std::string test::kBoard = std::string(FACECAP_SOURCE_DIR) + "/board/boards/host-sim.yaml";
 const std::string kVirtualBoard = std::string(FACECAP_SOURCE_DIR) + "/tests/firmware_app/boards/virtual-camera.yaml";
 constexpr int kFrames = 500;
 
