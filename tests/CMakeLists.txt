@@ -1,6 +1,9 @@
 # Tests: unit tests per library, data tests on ../shared data, integration tests; labelled for ctest.
 #   unit  - fast, no data files            data - needs FACECAP_DATA
 #   slow  - long data runs (native only)    qemu - the subset also run as ARM code (every bit-exactness test)
+#   trixie - only on Debian 13 (libcamera's virtual camera)
+#   platform - code that differs with the platform's library versions; bitexact - fixed-point digests
+#   (these two are what the trixie stage runs again as arm64 code under qemu)
 
 add_library(facecap_testmain STATIC common/test_data.cpp)
 target_include_directories(facecap_testmain PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/common)
@@ -68,7 +71,7 @@ add_subdirectory(tools)
 add_subdirectory(studio)
 
 # tests_<label>: every target the tests of a label run (facecap_test_needs).
-foreach(label unit data qemu slow trixie)
+foreach(label unit data qemu slow trixie platform bitexact)
   get_property(_needs GLOBAL PROPERTY FACECAP_TESTS_NEED_${label})
   list(REMOVE_DUPLICATES _needs)
   add_custom_target(tests_${label})

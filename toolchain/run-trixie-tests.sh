@@ -26,4 +26,15 @@ stage trixie-ctest-unit ctest --test-dir "$B" --output-on-failure --no-tests=err
   --timeout 900
 stage trixie-ctest-daemon ctest --test-dir "$B" --output-on-failure --no-tests=error -R '^Facecapd\.' \
   --timeout 900
+
+# The unit's architecture: the arm64 cross build with trixie's aarch64 GCC 14 against the arm64 multiarch
+# libraries, its `platform` tests (libgpiod 2, libcamera 0.4, yaml-cpp 0.8) and bit-exactness digests
+# (against the native trixie build above) under qemu-aarch64-static, and its packages.
+A=build/trixie-aarch64
+stage trixie-arm64-configure cmake -S . -B "$A" -G Ninja -DCMAKE_TOOLCHAIN_FILE=toolchain/aarch64-linux-gnu.cmake \
+  -DCMAKE_BUILD_TYPE=Release -DFACECAP_BUILD_BENCH=OFF -DFACECAP_BUILD_STUDIO=OFF \
+  -DCMAKE_SKIP_INSTALL_ALL_DEPENDENCY=ON -DFACECAP_DATA="$FACECAP_DATA" -DFACECAP_HOST_BUILD_DIR="$PWD/$B"
+stage trixie-arm64-build cmake --build "$A" --target tests_platform tests_bitexact facecapd facecap
+stage trixie-arm64-ctest ctest --test-dir "$A" --output-on-failure --no-tests=error -L '^(platform|bitexact)$' \
+  --timeout 900
 ccache -s 2> /dev/null | grep -iE 'hits|misses' || true

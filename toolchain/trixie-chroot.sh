@@ -17,6 +17,13 @@ TRIXIE_PACKAGES=(
   libyaml-cpp-dev liblo-dev liblo-tools libcpp-httplib-dev nlohmann-json3-dev
   python3 python3-pymodbus python3-serial python3-yaml mbpoll socat
   dpkg-dev debhelper fakeroot udev systemd
+  # The arm64 cross build (the Pi's architecture; tests under the host's qemu-aarch64-static, which
+  # trixie-run.sh binds in): trixie's aarch64 GCC 14 and the arm64 multiarch libraries. yaml-cpp: the
+  # headers of the native -dev package with the arm64 runtime library (toolchain/cmake/FacecapDeps.cmake).
+  g++-aarch64-linux-gnu
+  libopencv-core-dev:arm64 libopencv-imgproc-dev:arm64 libgtest-dev:arm64 libgmock-dev:arm64
+  libmodbus-dev:arm64 libgpiod-dev:arm64 libcamera-dev:arm64 libturbojpeg0-dev:arm64
+  libsystemd-dev:arm64 zlib1g-dev:arm64 libyaml-cpp0.8:arm64
 )
 
 ROOT="${FACECAP_TRIXIE_ROOT:-/var/cache/facecap/trixie}"
@@ -85,6 +92,10 @@ fi
 
 $SUDO cp /etc/resolv.conf "$ROOT/etc/resolv.conf" 2> /dev/null || true
 log "installing ${#TRIXIE_PACKAGES[@]} packages"
+if printf '%s\n' "${TRIXIE_PACKAGES[@]}" | grep -q ':arm64$' &&
+  ! in_chroot dpkg --print-foreign-architectures | grep -qx arm64; then
+  in_chroot dpkg --add-architecture arm64
+fi
 in_chroot apt-get update -q >&2
 in_chroot apt-get install -y -q "${TRIXIE_PACKAGES[@]}" >&2
 in_chroot apt-get clean >&2

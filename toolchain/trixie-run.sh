@@ -41,13 +41,19 @@ mount -t proc proc "$ROOT/proc" && mounts+=("$ROOT/proc")
 mount -t sysfs sysfs "$ROOT/sys" && mounts+=("$ROOT/sys")
 bind /dev "$ROOT/dev"
 bind "$SRC" "$ROOT$SRC"
+# The host's qemu-aarch64-static runs the arm64 cross build's tests (as in the Debian 12 aarch64 stage).
+if [ -x /usr/bin/qemu-aarch64-static ]; then
+  touch "$ROOT/usr/local/bin/qemu-aarch64-static"
+  mount --bind /usr/bin/qemu-aarch64-static "$ROOT/usr/local/bin/qemu-aarch64-static"
+  mounts+=("$ROOT/usr/local/bin/qemu-aarch64-static")
+fi
 require_data=""
 if [ -d "$FACECAP_DATA" ]; then
   bind "$FACECAP_DATA" "$ROOT$FACECAP_DATA" ro
   require_data=1
 fi
 
-envs=(PATH=/usr/sbin:/usr/bin:/sbin:/bin HOME=/root LANG=C.UTF-8 TERM="${TERM:-dumb}"
+envs=(PATH=/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin HOME=/root LANG=C.UTF-8 TERM="${TERM:-dumb}"
   FACECAP_DATA="$FACECAP_DATA" CCACHE_DIR=/var/cache/ccache CCACHE_BASEDIR="$(dirname "$SRC")"
   CMAKE_C_COMPILER_LAUNCHER=ccache CMAKE_CXX_COMPILER_LAUNCHER=ccache
   CTEST_PARALLEL_LEVEL="${CTEST_PARALLEL_LEVEL:-2}" CMAKE_BUILD_PARALLEL_LEVEL="${CMAKE_BUILD_PARALLEL_LEVEL:-2}")

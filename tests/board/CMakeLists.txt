@@ -6,7 +6,7 @@ facecap_add_test(test_board_expand
 facecap_add_test(test_board_config
   SOURCES test_board_config.cpp
   LIBS facecap::board
-  LABELS "unit;data")
+  LABELS "unit;data;platform")
 facecap_add_test(test_board_calibration
   SOURCES test_calibration.cpp
   LIBS facecap::board
