@@ -20,7 +20,13 @@ set(CMAKE_FIND_ROOT_PATH_MODE_INCLUDE BOTH)
 set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE ONLY)
 set(CMAKE_IGNORE_PATH /usr/lib/x86_64-linux-gnu /usr/lib/x86_64-linux-gnu/cmake /usr/include/x86_64-linux-gnu)
 
-set(ENV{PKG_CONFIG_LIBDIR} "/usr/lib/aarch64-linux-gnu/pkgconfig:/usr/share/pkgconfig")
+# FACECAP_PKG_CONFIG_PREPEND: pkg-config folders searched first (the trixie stage's unpacked arm64
+# libcamera-dev, which cannot be installed beside the amd64 one: toolchain/trixie-unpack-libcamera.sh).
+set(_facecap_pc "/usr/lib/aarch64-linux-gnu/pkgconfig:/usr/share/pkgconfig")
+if(FACECAP_PKG_CONFIG_PREPEND)
+  set(_facecap_pc "${FACECAP_PKG_CONFIG_PREPEND}:${_facecap_pc}")
+endif()
+set(ENV{PKG_CONFIG_LIBDIR} "${_facecap_pc}")
 set(ENV{PKG_CONFIG_PATH} "")
 
 # Never pass -L /usr/aarch64-linux-gnu: with it every thread start hangs under qemu-user.

@@ -27,13 +27,23 @@ stage trixie-ctest-unit ctest --test-dir "$B" --output-on-failure --no-tests=err
 stage trixie-ctest-daemon ctest --test-dir "$B" --output-on-failure --no-tests=error -R '^Facecapd\.' \
   --timeout 900
 
+# A newer libcamera (trixie-backports', unpacked by trixie-chroot.sh into /opt/libcamera-backports; Raspberry Pi
+# OS ships its own, newer than Debian's): the HAL compiled against it with -Werror. Not linked or run: its
+# runtime needs EGL and GLES, which the chroot does not have.
+BPO=/opt/libcamera-backports/usr/lib/x86_64-linux-gnu/pkgconfig
+echo "[trixie] the HAL against libcamera $(PKG_CONFIG_PATH="$BPO" pkg-config --modversion libcamera) (trixie-backports)"
+stage trixie-libcamera-backports-configure env PKG_CONFIG_PATH="$BPO" cmake -S . -B build/trixie-libcamera-backports \
+  -G Ninja -DCMAKE_BUILD_TYPE=Release -DFACECAP_BUILD_TESTS=OFF -DFACECAP_BUILD_BENCH=OFF -DFACECAP_BUILD_STUDIO=OFF
+stage trixie-libcamera-backports-build cmake --build build/trixie-libcamera-backports --target facecap_hal
+
 # The unit's architecture: the arm64 cross build with trixie's aarch64 GCC 14 against the arm64 multiarch
 # libraries, its `platform` tests (libgpiod 2, libcamera 0.4, yaml-cpp 0.8) and bit-exactness digests
 # (against the native trixie build above) under qemu-aarch64-static, and its packages.
 A=build/trixie-aarch64
 stage trixie-arm64-configure cmake -S . -B "$A" -G Ninja -DCMAKE_TOOLCHAIN_FILE=toolchain/aarch64-linux-gnu.cmake \
   -DCMAKE_BUILD_TYPE=Release -DFACECAP_BUILD_BENCH=OFF -DFACECAP_BUILD_STUDIO=OFF \
-  -DCMAKE_SKIP_INSTALL_ALL_DEPENDENCY=ON -DFACECAP_DATA="$FACECAP_DATA" -DFACECAP_HOST_BUILD_DIR="$PWD/$B"
+  -DCMAKE_SKIP_INSTALL_ALL_DEPENDENCY=ON -DFACECAP_DATA="$FACECAP_DATA" -DFACECAP_HOST_BUILD_DIR="$PWD/$B" \
+  -DFACECAP_PKG_CONFIG_PREPEND=/opt/libcamera-arm64/usr/lib/aarch64-linux-gnu/pkgconfig
 stage trixie-arm64-build cmake --build "$A" --target tests_platform tests_bitexact facecapd facecap
 stage trixie-arm64-ctest ctest --test-dir "$A" --output-on-failure --no-tests=error -L '^(platform|bitexact)$' \
   --timeout 900

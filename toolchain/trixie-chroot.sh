@@ -22,8 +22,13 @@ TRIXIE_PACKAGES=(
   # headers of the native -dev package with the arm64 runtime library (toolchain/cmake/FacecapDeps.cmake).
   g++-aarch64-linux-gnu
   libopencv-core-dev:arm64 libopencv-imgproc-dev:arm64 libgtest-dev:arm64 libgmock-dev:arm64
-  libmodbus-dev:arm64 libgpiod-dev:arm64 libcamera-dev:arm64 libturbojpeg0-dev:arm64
+  libmodbus-dev:arm64 libgpiod-dev:arm64 libcamera0.4:arm64 libturbojpeg0-dev:arm64
   libsystemd-dev:arm64 zlib1g-dev:arm64 libyaml-cpp0.8:arm64
+)
+# libcamera-dev trees unpacked beside the installed one (toolchain/trixie-unpack-libcamera.sh): ARCH SUITE DEST.
+TRIXIE_LIBCAMERA_UNPACK=(
+  "arm64 trixie /opt/libcamera-arm64"
+  "amd64 trixie-backports /opt/libcamera-backports"
 )
 
 ROOT="${FACECAP_TRIXIE_ROOT:-/var/cache/facecap/trixie}"
@@ -39,7 +44,8 @@ if ! command -v debootstrap > /dev/null; then
 fi
 
 want="$(printf '%s\n' "${TRIXIE_PACKAGES[@]}" | sort -u)"
-want_hash="$(printf '%s' "$want" | sha256sum | cut -d' ' -f1)"
+want_hash="$( (printf '%s' "$want"; printf '%s\n' "${TRIXIE_LIBCAMERA_UNPACK[@]}"; cat "$(dirname "$0")/trixie-unpack-libcamera.sh") |
+  sha256sum | cut -d' ' -f1)"
 
 $SUDO mkdir -p "$(dirname "$ROOT")"
 exec 9> "$ROOT.lock"
@@ -99,6 +105,11 @@ fi
 in_chroot apt-get update -q >&2
 in_chroot apt-get install -y -q "${TRIXIE_PACKAGES[@]}" >&2
 in_chroot apt-get clean >&2
+$SUDO cp "$(dirname "$0")/trixie-unpack-libcamera.sh" "$ROOT/usr/local/bin/facecap-unpack-libcamera"
+for u in "${TRIXIE_LIBCAMERA_UNPACK[@]}"; do
+  # shellcheck disable=SC2086 # "ARCH SUITE DEST"
+  in_chroot /usr/local/bin/facecap-unpack-libcamera $u >&2
+done
 echo "$want_hash" | $SUDO tee "$STAMP" > /dev/null
 log "chroot ready in $((SECONDS - t0)) s"
 echo "$ROOT"
