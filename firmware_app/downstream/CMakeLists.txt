@@ -9,5 +9,5 @@ add_library(facecap_downstream
 add_library(facecap::downstream ALIAS facecap_downstream)
 target_include_directories(facecap_downstream PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # Free of face code on purpose: the packet is a plain struct the daemon fills from the tracker's result.
-target_link_libraries(facecap_downstream PUBLIC Threads::Threads PRIVATE PkgConfig::LIBMODBUS)
+target_link_libraries(facecap_downstream PUBLIC facecap::common Threads::Threads PRIVATE PkgConfig::LIBMODBUS)
 facecap_warnings(facecap_downstream)

@@ -13,4 +13,5 @@ add_library(facecap_session
 )
 add_library(facecap::session ALIAS facecap_session)
 target_include_directories(facecap_session PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(facecap_session PUBLIC facecap::common)
 facecap_warnings(facecap_session)

@@ -15,6 +15,11 @@ namespace facecap::daemon {
 
 namespace ft = facecap::tracker;
 
+// The tracker's states are the first FrameStates, value for value.
+static_assert(static_cast<int>(ft::TrackState::Tracking) == static_cast<int>(FrameState::Tracking));
+static_assert(static_cast<int>(ft::TrackState::Lost) == static_cast<int>(FrameState::Lost));
+static_assert(static_cast<int>(ft::TrackState::Recovering) == static_cast<int>(FrameState::Recovering));
+
 tracker::FaceParams read_gsa_params(const tracker::ModelBundle& bundle, const std::filesystem::path& file) {
     return ft::face_params_from_gsa(bundle.model, bundle.selection, ft::read_gsa(file), file.string());
 }
@@ -173,7 +178,7 @@ tracker::FaceParams TrackingStage::initial_params(const cv::Mat& first) {
     return best.params;
 }
 
-void TrackingStage::fill_packet(downstream::ParamPacket& packet, const Eigen::VectorXd& p, std::uint8_t state,
+void TrackingStage::fill_packet(downstream::ParamPacket& packet, const Eigen::VectorXd& p, FrameState state,
                                 int view, double residual, int iterations) const {
     packet.state = state;
     packet.view_id = static_cast<std::uint8_t>(view);
@@ -200,9 +205,8 @@ void TrackingStage::track(const cv::Mat& luma, session::FrameRow& row, std::vect
     }
     tracker_->track(luma, result_);  // the allocation-free entry point: result_ is reused every frame
     const ft::TrackResult& r = result_;
-    std::uint8_t state = static_cast<std::uint8_t>(r.state);
-    if (options_.lost_residual && r.residual > *options_.lost_residual)
-        state = static_cast<std::uint8_t>(session::FrameState::Lost);
+    FrameState state = static_cast<FrameState>(r.state);
+    if (options_.lost_residual && r.residual > *options_.lost_residual) state = FrameState::Lost;
 
     const Eigen::VectorXd p = r.params.to_vector();
     row.state = state;
@@ -220,11 +224,11 @@ void TrackingStage::track(const cv::Mat& luma, session::FrameRow& row, std::vect
 
     // Live output: smoothed while tracking, provisional raw values while recovering, the last good
     // values when lost (docs/protocol.md: lost repeats the last good values).
-    if (state == static_cast<std::uint8_t>(session::FrameState::Tracking)) {
+    if (state == FrameState::Tracking) {
         last_sent_ = options_.smoothing ? smoother_.push(p) : p;
         last_view_ = r.view;
         fill_packet(packet, last_sent_, state, r.view, r.residual, r.iterations);
-    } else if (state == static_cast<std::uint8_t>(session::FrameState::Recovering)) {
+    } else if (state == FrameState::Recovering) {
         fill_packet(packet, p, state, r.view, r.residual, r.iterations);
     } else {
         fill_packet(packet, last_sent_, state, last_view_, r.residual, r.iterations);
@@ -232,7 +236,7 @@ void TrackingStage::track(const cv::Mat& luma, session::FrameRow& row, std::vect
 }
 
 void TrackingStage::fill_dropped(downstream::ParamPacket& packet) {
-    fill_packet(packet, last_sent_, downstream::FrameState::Dropped, last_view_, 0.0, 0);
+    fill_packet(packet, last_sent_, FrameState::Dropped, last_view_, 0.0, 0);
 }
 
 LandmarkErrorMeasure::LandmarkErrorMeasure(const tracker::ModelBundle& bundle,

@@ -88,7 +88,7 @@ class TrackingStage final : public FrameProcessor {
 
   private:
     tracker::FaceParams initial_params(const cv::Mat& first);
-    void fill_packet(downstream::ParamPacket& packet, const Eigen::VectorXd& p, std::uint8_t state, int view,
+    void fill_packet(downstream::ParamPacket& packet, const Eigen::VectorXd& p, FrameState state, int view,
                      double residual, int iterations) const;
 
     const tracker::ModelBundle& bundle_;

@@ -11,9 +11,7 @@ namespace {
 
 constexpr std::int64_t kSecond = 1'000'000'000;
 
-bool is(const session::FrameRow& row, session::FrameState s) {
-    return row.state == static_cast<std::uint8_t>(s);
-}
+bool is(const session::FrameRow& row, FrameState s) { return row.state == s; }
 
 
 }  // namespace
@@ -148,7 +146,7 @@ void TrackingWorker::keep_image(const cv::Mat& luma, RecordRow& r, std::size_t l
 
 // Recorded losslessly, not tracked, nothing sent downstream.
 void TrackingWorker::training_frame(CapturedFrame& f, RecordRow& r) {
-    r.row.state = static_cast<std::uint8_t>(f.dropped ? session::FrameState::Dropped : session::FrameState::NotTracked);
+    r.row.state = f.dropped ? FrameState::Dropped : FrameState::NotTracked;
     if (!f.dropped) keep_image(f.luma, r, opt_.training_luma_in_flight);
     f.drop_image();
 }
@@ -164,7 +162,7 @@ std::optional<std::int64_t> TrackingWorker::tracking_frame(CapturedFrame& f, Rec
     packet.real_ns = f.real_ns;
     const bool was_dropped = f.dropped;
     if (was_dropped) {
-        r.row.state = static_cast<std::uint8_t>(session::FrameState::Dropped);
+        r.row.state = FrameState::Dropped;
         processor_.fill_dropped(packet);
     } else {
         processor_.track(f.luma, r.row, r.params, packet);

@@ -62,7 +62,7 @@ class TakeStatistics {
     session::LatencyStats latency_;
     std::uint64_t tracked_ = 0, dropped_ = 0, frames_ = 0;
     std::int64_t first_mono_ = 0, last_mono_ = 0, next_quantiles_ = 0;
-    std::uint8_t state_ = downstream::FrameState::Lost;
+    FrameState state_ = FrameState::Lost;
     std::optional<float> residual_;  // of the latest tracked frame
 };
 

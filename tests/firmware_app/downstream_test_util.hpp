@@ -24,7 +24,7 @@ inline ParamPacket make_packet(std::uint64_t seq, std::uint32_t session = 4242, 
     p.frame_seq = seq;
     p.mono_ns = static_cast<std::int64_t>(1'000'000'000ULL + seq * 40'000'000ULL);  // wraps for huge seq
     p.real_ns = static_cast<std::int64_t>(1'717'171'717'000'000'000ULL + seq * 40'000'123ULL);
-    p.state = static_cast<std::uint8_t>(seq % 4);
+    p.state = static_cast<downstream::FrameState>(seq % 4);
     p.view_id = static_cast<std::uint8_t>(seq % 3);
     const float s = static_cast<float>(seq);
     p.rx = -10.0f + 0.25f * s;
@@ -76,7 +76,7 @@ inline std::string canonical(const ParamPacket& p) {
     std::ostringstream out;
     out << "seq=" << p.frame_seq << " unit=" << p.unit_id << " session=" << p.session_id
         << " mono=" << p.mono_ns << " real=" << p.real_ns
-        << " state=" << (p.state < 4 ? kStates[p.state] : "?") << " view=" << int{p.view_id}
+        << " state=" << kStates[static_cast<int>(p.state) % 4] << " view=" << int{p.view_id}
         << " pose=" << bits(p.rx) << ',' << bits(p.ry) << ',' << bits(p.rz) << ',' << bits(p.scale) << ','
         << bits(p.tx) << ',' << bits(p.ty) << " aus=";
     for (std::size_t i = 0; i < p.au_count; ++i) out << (i ? "," : "") << bits(p.au[i]);

@@ -64,7 +64,7 @@ TEST(DownstreamPacket, LayoutIsBigEndianAsDocumented) {
     EXPECT_EQ(be(b, 12, 8), 0x0102030405060708ULL);
     EXPECT_EQ(static_cast<std::int64_t>(be(b, 20, 8)), p.mono_ns);
     EXPECT_EQ(static_cast<std::int64_t>(be(b, 28, 8)), p.real_ns);
-    EXPECT_EQ(b[36], p.state);
+    EXPECT_EQ(b[36], static_cast<std::uint8_t>(p.state));
     EXPECT_EQ(b[37], p.view_id);
     const float pose[6] = {p.rx, p.ry, p.rz, p.scale, p.tx, p.ty};
     for (int i = 0; i < 6; ++i) EXPECT_EQ(be_float(b, 38 + 4 * i), pose[i]) << "pose " << i;
@@ -106,7 +106,7 @@ TEST(DownstreamPacket, RoundTripIsExact) {
         p.frame_seq = rng();
         p.mono_ns = static_cast<std::int64_t>(rng());
         p.real_ns = static_cast<std::int64_t>(rng());
-        p.state = static_cast<std::uint8_t>(rng() % 4);
+        p.state = static_cast<ds::FrameState>(rng() % 4);
         p.view_id = static_cast<std::uint8_t>(rng());
         p.rx = any(rng), p.ry = any(rng), p.rz = any(rng), p.scale = any(rng), p.tx = any(rng),
         p.ty = any(rng);

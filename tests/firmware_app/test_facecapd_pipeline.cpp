@@ -38,13 +38,13 @@ class FakeProcessor final : public FrameProcessor {
                downstream::ParamPacket& packet) override {
         std::this_thread::sleep_for(delay_);
         const double v = luma.at<std::uint8_t>(0, 0);
-        row.state = 0;
+        row.state = session::FrameState::Tracking;
         row.rx = v;
         row.scale = 100;
         row.au = {static_cast<float>(v / 10), 0.5f};
         row.iterations = 3;
         params = {v, 0, 0, 100, 0, 0, v / 10, 0.5};
-        packet.state = 0;
+        packet.state = downstream::FrameState::Tracking;
         packet.rx = static_cast<float>(v);
         last_ = static_cast<float>(v);
     }
@@ -231,7 +231,7 @@ TEST(FacecapdPipeline, SlowTrackerDropsFramesButEveryFrameGetsARow) {
         const auto& row = r.rows[i];
         EXPECT_EQ(row.seq, i);
         EXPECT_EQ(row.mono_ns, 1'000'000'000 + static_cast<std::int64_t>(i) * 40'000'000);
-        if (row.state == 3) {
+        if (row.state == session::FrameState::Dropped) {
             ++dropped_rows;
             EXPECT_EQ(row.done_ns, 0);  // dropped rows are no latency samples
         } else {
@@ -247,7 +247,7 @@ TEST(FacecapdPipeline, SlowTrackerDropsFramesButEveryFrameGetsARow) {
         EXPECT_EQ(r.packets[i].frame_seq, i);
         EXPECT_EQ(r.packets[i].unit_id, 9);
         EXPECT_EQ(r.packets[i].session_id, 1u);
-        EXPECT_EQ(r.packets[i].state == downstream::FrameState::Dropped, r.rows[i].state == 3);
+        EXPECT_EQ(r.packets[i].state == downstream::FrameState::Dropped, r.rows[i].state == session::FrameState::Dropped);
     }
     ASSERT_EQ(r.summary.transports.count("memory"), 1u);
     EXPECT_EQ(r.summary.transports.at("memory").sent, static_cast<std::uint64_t>(kFrames));
@@ -288,9 +288,9 @@ TEST(FacecapdPipeline, UnreadableFramesGetARowAPacketAndACount) {
         std::snprintf(stem, sizeof stem, "frame_%05zu", i);
         EXPECT_EQ(r.rows[i].stem, stem);
         if (std::find(corrupt.begin(), corrupt.end(), static_cast<int>(i)) != corrupt.end()) {
-            EXPECT_EQ(r.rows[i].state, 3) << i;
+            EXPECT_EQ(r.rows[i].state, session::FrameState::Dropped) << i;
         } else {
-            EXPECT_EQ(r.rows[i].state, 0) << i;
+            EXPECT_EQ(r.rows[i].state, session::FrameState::Tracking) << i;
             EXPECT_EQ(r.rows[i].rx, static_cast<double>(i));
         }
     }
@@ -315,7 +315,7 @@ TEST(FacecapdPipeline, UnreadableFramesCountForTheSimScript) {
     ASSERT_EQ(r.rows.size(), 6u);
     for (std::size_t i = 0; i < r.rows.size(); ++i) {
         EXPECT_EQ(r.rows[i].seq, i + 3);
-        EXPECT_EQ(r.rows[i].state, i == 0 ? 3 : 0) << i;
+        EXPECT_EQ(r.rows[i].state, i == 0 ? session::FrameState::Dropped : session::FrameState::Tracking) << i;
     }
     EXPECT_EQ(extra(r.summary, "camera_unreadable"), 1.0);
 }
@@ -459,7 +459,7 @@ TEST(FacecapdTraining, LongPressInTheSimTimelineRecordsATrainingTake) {
     ASSERT_FALSE(r.rows.empty());
     EXPECT_EQ(r.rows.front().stem, "frame_00025");
     EXPECT_EQ(r.rows.back().stem, "frame_00039");
-    for (const auto& row : r.rows) EXPECT_EQ(row.state, static_cast<std::uint8_t>(session::FrameState::NotTracked));
+    for (const auto& row : r.rows) EXPECT_EQ(row.state, session::FrameState::NotTracked);
     EXPECT_EQ(r.summary.frames_not_tracked, 15u);
     EXPECT_EQ(r.summary.frames_tracked, 0u);
     EXPECT_EQ(r.packets, 0u) << "a training take sends nothing downstream";
@@ -480,7 +480,7 @@ TEST(FacecapdTraining, ShortPressStillStartsATrackingTake) {
     const TrainingRun r = run_training(tmp, 30, "go@frame:0+500ms, stop@frame:20");
     ASSERT_FALSE(r.rows.empty());
     EXPECT_EQ(r.rows.front().stem, "frame_00013");
-    EXPECT_EQ(r.rows.front().state, 0);
+    EXPECT_EQ(r.rows.front().state, session::FrameState::Tracking);
     EXPECT_EQ(r.processor_takes, 1);
     EXPECT_GT(r.packets, 0u);
     EXPECT_FALSE(fs::exists(r.dir / "training"));

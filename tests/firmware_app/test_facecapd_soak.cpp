@@ -436,8 +436,8 @@ void FacecapdSoak::soak(std::uint64_t frames) {
     std::uint64_t tracked_rows = 0, dropped_rows = 0;
     for (std::uint64_t i = 0; i < rows.size(); ++i) {
         ASSERT_EQ(rows[i].seq, i);
-        tracked_rows += rows[i].state == 0;
-        dropped_rows += rows[i].state == 3;
+        tracked_rows += rows[i].state == session::FrameState::Tracking;
+        dropped_rows += rows[i].state == session::FrameState::Dropped;
     }
     EXPECT_EQ(dropped_rows, 0u) << "a virtual-time replay drops nothing";
     const std::string summary = test::slurp(dirs[0] / "summary.json");

@@ -60,7 +60,7 @@ void expect_same_row(const FrameRow& want, const FrameRow& got) {
     EXPECT_EQ(got.real_ns, want.real_ns);
     EXPECT_EQ(got.done_ns, want.done_ns);
     ASSERT_EQ(got.au.size(), want.au.size());
-    if (want.state == 3) {  // dropped: no parameters recorded
+    if (want.state == FrameState::Dropped) {  // dropped: no parameters recorded
         EXPECT_TRUE(std::isnan(got.rx) && std::isnan(got.scale) && std::isnan(got.residual));
         EXPECT_TRUE(std::isnan(got.au[0]));
         EXPECT_EQ(got.iterations, 0);
@@ -130,8 +130,8 @@ TEST(SessionRecorder, RecordsRowsManifestEventsAndSummary) {
     // Counters, computed here from the inputs.
     std::uint64_t tracked = 0, dropped = 0;
     for (const auto& r : rows) {
-        tracked += r.state == 0;
-        dropped += r.state == 3;
+        tracked += r.state == FrameState::Tracking;
+        dropped += r.state == FrameState::Dropped;
     }
     EXPECT_EQ(sum.status, "closed");
     EXPECT_EQ(sum.frames_captured, 100u);

@@ -63,7 +63,7 @@ inline session::FrameRow test_row(std::uint64_t seq, std::size_t au_count = 4) {
     r.stem = seq % 7 == 3   ? "take,\"odd\"_" + std::to_string(seq)
              : seq % 5 == 0 ? ""
                             : "franck_" + std::to_string(seq);
-    r.state = static_cast<std::uint8_t>(seq % 11 == 4 ? 3 : seq % 13 == 6 ? 1 : seq % 17 == 9 ? 2 : 0);
+    r.state = static_cast<session::FrameState>(seq % 11 == 4 ? 3 : seq % 13 == 6 ? 1 : seq % 17 == 9 ? 2 : 0);
     r.view = static_cast<std::uint8_t>(seq % 3);
     r.rx = std::sin(0.1 * static_cast<double>(seq)) * 20.0;
     r.ry = -1.0 / 3.0 + static_cast<double>(seq);

@@ -148,7 +148,7 @@ Vertices read_session_vertices(const Options& o, const Sequence& seq) {
         if (out.count(stem))
             throw std::runtime_error(rows_path.string() + ": two rows for frame " + stem + " (seq " +
                                      std::to_string(r.seq) + ")");
-        const auto state = static_cast<session::FrameState>(r.state);
+        const auto state = r.state;
         if (state == session::FrameState::Dropped || state == session::FrameState::NotTracked || !std::isfinite(r.rx))
             continue;
         tracker::FaceParams p;

@@ -91,7 +91,7 @@ class RecordedFrames {
             } else {  // no index: the frames of the rows that were tracked, in order
                 note_ = "no frame index: frame k is taken to be the k-th row that is not dropped";
                 for (const auto& r : rows)
-                    if (r.state != static_cast<std::uint8_t>(session::FrameState::Dropped)) seqs_.push_back(r.seq);
+                    if (r.state != session::FrameState::Dropped) seqs_.push_back(r.seq);
             }
         } else {
             jpeg_dir_ = f;
@@ -164,7 +164,7 @@ struct Difference {
 // The first field (in frames.csv's column order) whose value differs; nullopt when all are identical.
 std::optional<Difference> compare(const session::FrameRow& s, const session::FrameRow& r,
                                   const std::vector<std::string>& au_names) {
-    if (s.state != r.state) return Difference{"state", std::to_string(s.state), std::to_string(r.state)};
+    if (s.state != r.state) return Difference{"state", std::to_string(static_cast<unsigned>(s.state)), std::to_string(static_cast<unsigned>(r.state))};
     if (s.view != r.view) return Difference{"view", std::to_string(s.view), std::to_string(r.view)};
     const std::pair<const char*, std::pair<double, double>> pose[] = {
         {"rx", {s.rx, r.rx}}, {"ry", {s.ry, r.ry}}, {"rz", {s.rz, r.rz}},
@@ -268,7 +268,7 @@ Tally replay_take(RecordedFrames& frames, const std::vector<session::FrameRow>& 
             continue;
         }
         const session::FrameRow& row = rows[r++];
-        if (row.state == static_cast<std::uint8_t>(session::FrameState::Dropped)) {
+        if (row.state == session::FrameState::Dropped) {
             ++t.dropped;  // dropped on the unit before tracking: the tracker never saw it, nor does the replay
             if (report) report << row.seq << ',' << row.stem << ",dropped,,,\n";
             continue;

@@ -367,7 +367,7 @@ void ControlServer::Impl::fill_input(std::array<std::uint16_t, status_reg::kCoun
     input[status_reg::kMapVersion] = status_reg::kMapVersionValue;
     input[status_reg::kUnitId] = config.unit_id;
     input[status_reg::kRunning] = status.running ? 1 : 0;
-    input[status_reg::kFrameState] = status.frame_state;
+    input[status_reg::kFrameState] = static_cast<std::uint16_t>(status.frame_state);
     put_u32(&input[status_reg::kSessionId], status.session_id);
     put_u32(&input[status_reg::kFramesTracked], status.frames_tracked);
     put_u32(&input[status_reg::kFramesDropped], status.frames_dropped);

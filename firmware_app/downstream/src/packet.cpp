@@ -56,7 +56,7 @@ void encode_into(const ParamPacket& packet, std::span<std::uint8_t, kPacketSize>
     store_be<std::uint64_t>(p + offset::frame_seq, packet.frame_seq);
     store_be<std::uint64_t>(p + offset::mono_ns, static_cast<std::uint64_t>(packet.mono_ns));
     store_be<std::uint64_t>(p + offset::real_ns, static_cast<std::uint64_t>(packet.real_ns));
-    p[offset::state] = packet.state;
+    p[offset::state] = static_cast<std::uint8_t>(packet.state);
     p[offset::view_id] = packet.view_id;
     const float pose[6] = {packet.rx, packet.ry, packet.rz, packet.scale, packet.tx, packet.ty};
     for (int i = 0; i < 6; ++i) store_f32_be(p + offset::rx + 4 * i, pose[i]);
@@ -103,9 +103,8 @@ std::optional<ParamPacket> decode(std::span<const std::uint8_t> bytes, std::stri
         set_error(error, "au_count %llu exceeds the maximum %llu", packet.au_count, kMaxAus);
         return std::nullopt;
     }
-    packet.state = p[offset::state];
-    if (packet.state > FrameState::Dropped) {
-        set_error(error, "unknown frame state %llu", packet.state);
+    if (!frame_state_from(p[offset::state], packet.state, kLastPacketState)) {
+        set_error(error, "unknown frame state %llu", p[offset::state]);
         return std::nullopt;
     }
     packet.version = version;

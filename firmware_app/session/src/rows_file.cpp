@@ -155,9 +155,8 @@ bool parse_row(std::string_view line, std::size_t au_count, std::vector<std::str
     unsigned state = 0, view = 0, iterations = 0;
     if (!parse_int(f[0], row.seq)) return false;
     row.stem = f[1];
-    if (!parse_int(f[2], state) || state > 4) return false;
+    if (!parse_int(f[2], state) || !frame_state_from(state, row.state)) return false;
     if (!parse_int(f[3], view) || view > 255) return false;
-    row.state = static_cast<std::uint8_t>(state);
     row.view = static_cast<std::uint8_t>(view);
     if (!parse_int(f[4], row.mono_ns) || !parse_int(f[5], row.real_ns)) return false;
     double* pose[] = {&row.rx, &row.ry, &row.rz, &row.scale, &row.tx, &row.ty};
@@ -201,8 +200,7 @@ std::string rows_header(const std::vector<std::string>& au_names) {
 }
 
 void append_row(std::string& out, const FrameRow& row, std::size_t au_count) {
-    const bool dropped = row.state == static_cast<std::uint8_t>(FrameState::Dropped) ||
-                         row.state == static_cast<std::uint8_t>(FrameState::NotTracked);
+    const bool dropped = row.state == FrameState::Dropped || row.state == FrameState::NotTracked;
     constexpr double nan = std::numeric_limits<double>::quiet_NaN();
     put_int(out, row.seq);
     out += ',';

@@ -93,7 +93,7 @@ void RowTally::add(const FrameRow& row) {
     last_seq = row.seq;
     last_mono = row.mono_ns;
     last_real = row.real_ns;
-    switch (static_cast<FrameState>(row.state)) {
+    switch (row.state) {
         case FrameState::Tracking:
             ++tracked;
             break;

@@ -67,7 +67,7 @@ inline constexpr std::uint8_t kServerDeviceFailure = 0x04;  // the ControlHandle
 // What the app publishes; copied into the input registers at every read.
 struct StatusSnapshot {
     bool running = false;
-    std::uint8_t frame_state = FrameState::Lost;  // of the latest frame
+    FrameState frame_state = FrameState::Lost;  // of the latest frame
     std::uint32_t session_id = 0;
     std::uint64_t frames_tracked = 0;
     std::uint64_t frames_dropped = 0;

@@ -9,10 +9,12 @@
 #include <string>
 #include <vector>
 
+#include "facecap/frame_state.hpp"
+
 namespace facecap::downstream {
 
-// Tracking state of one frame, as sent in the packet's state byte.
-enum FrameState : std::uint8_t { Tracking = 0, Lost = 1, Recovering = 2, Dropped = 3 };
+// The packet's state byte: Tracking..Dropped (kLastPacketState).
+using facecap::FrameState;
 
 inline constexpr std::size_t kMaxAus = 16;
 inline constexpr std::uint32_t kPacketMagic = 0x46434150;  // "FCAP"
@@ -36,7 +38,7 @@ struct ParamPacket {
     std::uint64_t frame_seq = 0;
     std::int64_t mono_ns = 0;  // capture time, CLOCK_MONOTONIC
     std::int64_t real_ns = 0;  // capture time, CLOCK_REALTIME (PTP/NTP disciplined on the unit)
-    std::uint8_t state = FrameState::Lost;
+    FrameState state = FrameState::Lost;
     std::uint8_t view_id = 0;
     float rx = 0, ry = 0, rz = 0, scale = 0, tx = 0, ty = 0;
     std::uint8_t au_count = 0;  // values au[0..au_count) are meaningful, the rest are sent as 0

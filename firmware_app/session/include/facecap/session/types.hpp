@@ -8,11 +8,12 @@
 #include <utility>
 #include <vector>
 
+#include "facecap/frame_state.hpp"
+
 namespace facecap::session {
 
-// Tracking state of one frame, as recorded in the rows file.
-// NotTracked: a frame of a training take (recorded for enrolment, never tracked; no parameters).
-enum class FrameState : std::uint8_t { Tracking = 0, Lost = 1, Recovering = 2, Dropped = 3, NotTracked = 4 };
+// The rows file's state column: every FrameState (Dropped and NotTracked record no parameters).
+using facecap::FrameState;
 
 // One frame as the recorder stores it (the app converts tracker/hal results into this).
 struct FrameRow {
@@ -20,7 +21,7 @@ struct FrameRow {
     std::int64_t mono_ns = 0;       // capture time, CLOCK_MONOTONIC
     std::int64_t real_ns = 0;       // capture time, CLOCK_REALTIME
     std::string stem;               // source frame name (replay from files); may be empty
-    std::uint8_t state = 0;         // FrameState; 3 (dropped) records no parameters
+    FrameState state = FrameState::Tracking;
     std::uint8_t view = 0;          // view (face model) index
     double rx = 0, ry = 0, rz = 0;  // pose, degrees
     double scale = 0;               // pixels per model unit
