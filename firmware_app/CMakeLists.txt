@@ -1,6 +1,7 @@
 # firmware_app: facecapd, the capture-unit daemon that wires tracker, hal and board together.
 add_subdirectory(downstream)
 add_subdirectory(session)
+add_subdirectory(control)
 
 # The daemon's tracking stage and model store (tracker, take initialisation, live output, the manifest's model
 # and tracker maps): also linked by the host's `facecap replay`, which re-tracks a recorded take with exactly
@@ -30,7 +31,8 @@ add_library(facecapd_core STATIC
 )
 target_include_directories(facecapd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(facecapd_core
-  PUBLIC facecapd_tracking facecap::session facecap::downstream facecap::tracker facecap::hal facecap::board
+  PUBLIC facecapd_tracking facecap::session facecap::downstream facecap::control facecap::tracker facecap::hal
+         facecap::board
   PRIVATE PkgConfig::LIBSYSTEMD)
 facecap_warnings(facecapd_core)
 

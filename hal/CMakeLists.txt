@@ -13,7 +13,6 @@ add_library(facecap_hal
   src/gpio.cpp
   src/sim_gpio.cpp
   src/sim_timeline.cpp
-  src/control_socket.cpp
   src/gpiod_gpio.cpp
   src/gpiod_chip.cpp
 )

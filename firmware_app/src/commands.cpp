@@ -21,7 +21,7 @@ std::string ok_or_refused(bool ok, const Controller& c) {
     return ok ? std::string("ok") : "refused " + c.status_line();
 }
 
-void add_button_commands(hal::ControlSocket& s, const CommandTargets& t) {
+void add_button_commands(control::ControlSocket& s, const CommandTargets& t) {
     hal::Gpio& gpio = t.gpio;
     s.add_command("status", [&gpio](std::string_view) {
         return "led=" + std::string(hal::led_state_name(gpio.led())) + " presses=" + std::to_string(gpio.press_count());
@@ -43,7 +43,7 @@ void add_button_commands(hal::ControlSocket& s, const CommandTargets& t) {
     });
 }
 
-void add_take_commands(hal::ControlSocket& s, Controller& c) {
+void add_take_commands(control::ControlSocket& s, Controller& c) {
     s.add_command("take", [&c](std::string_view a) {
         try {
             const session::TakeMetadata t = parse_take_arguments(a, c.next_take());
@@ -68,7 +68,7 @@ void add_take_commands(hal::ControlSocket& s, Controller& c) {
     });
 }
 
-void add_model_commands(hal::ControlSocket& s, ModelCatalog& models) {
+void add_model_commands(control::ControlSocket& s, ModelCatalog& models) {
     s.add_command("models", [&models](std::string_view) {
         models.refresh();
         const std::string active = models.active_name();
@@ -103,7 +103,7 @@ hal::Nanos parse_hold_seconds(std::string_view args) {
     return static_cast<hal::Nanos>(std::llround(seconds * 1e9));
 }
 
-std::string register_socket_commands(hal::ControlSocket& socket, const CommandTargets& t) {
+std::string register_socket_commands(control::ControlSocket& socket, const CommandTargets& t) {
     add_button_commands(socket, t);
     add_take_commands(socket, t.controller);
     add_model_commands(socket, t.models);

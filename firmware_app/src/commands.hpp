@@ -7,7 +7,7 @@
 
 #include "controller.hpp"
 #include "facecap/downstream/control_server.hpp"
-#include "facecap/hal/control_socket.hpp"
+#include "facecap/control/control_socket.hpp"
 #include "facecap/hal/gpio.hpp"
 #include "facecap/hal/sim_gpio.hpp"
 #include "model_store.hpp"
@@ -41,7 +41,7 @@ class ModbusControl final : public downstream::ControlHandler {
 
 // Adds the daemon's commands to the control socket (docs/daemon.md "Control socket"); returns the list of
 // commands for the log.
-std::string register_socket_commands(hal::ControlSocket& socket, const CommandTargets& t);
+std::string register_socket_commands(control::ControlSocket& socket, const CommandTargets& t);
 
 // `hold` argument: SECONDS in 0..3600 -> nanoseconds; throws std::invalid_argument with the reply text.
 hal::Nanos parse_hold_seconds(std::string_view args);

@@ -187,7 +187,7 @@ void Daemon::open_control() {
                  std::to_string(control_server_->port()));
     }
     if (cfg_.control_socket) {
-        socket_ = startup_step("control socket: ", [&] { return std::make_unique<hal::ControlSocket>(*cfg_.control_socket); });
+        socket_ = startup_step("control socket: ", [&] { return std::make_unique<control::ControlSocket>(*cfg_.control_socket); });
         const std::string commands = register_socket_commands(*socket_, targets);
         log_line("control socket " + socket_->path().string() + ": " + commands);
     }

@@ -13,7 +13,7 @@
 #include "facecap/downstream/control_server.hpp"
 #include "facecap/hal/camera.hpp"
 #include "facecap/hal/clock.hpp"
-#include "facecap/hal/control_socket.hpp"
+#include "facecap/control/control_socket.hpp"
 #include "facecap/hal/gpio.hpp"
 #include "model_store.hpp"
 #include "pipeline.hpp"
@@ -73,7 +73,7 @@ class Daemon {
     std::unique_ptr<ModelCatalog> models_;
     std::unique_ptr<ModbusControl> modbus_handler_;
     std::unique_ptr<downstream::ControlServer> control_server_;  // control.modbus.enabled
-    std::unique_ptr<hal::ControlSocket> socket_;                 // gpio.sim.socket; stopped first
+    std::unique_ptr<control::ControlSocket> socket_;                 // gpio.sim.socket; stopped first
 };
 
 // Runs facecapd; returns the process exit code (0 ok, 1 configuration or start-up error, 2 a host-sim run

@@ -13,6 +13,10 @@ facecap_add_test(test_downstream_sender
   SOURCES test_downstream_sender.cpp
   LIBS facecap::downstream
   LABELS "unit;qemu")
+facecap_add_test(test_control_socket
+  SOURCES test_control_socket.cpp child_process.cpp
+  LIBS facecap::control
+  LABELS "unit;qemu")
 facecap_add_test(test_downstream_control
   SOURCES test_downstream_control.cpp
   LIBS facecap::downstream PkgConfig::LIBMODBUS

@@ -22,7 +22,7 @@
 
 #include "child_process.hpp"
 #include "facecap/downstream/packet.hpp"
-#include "facecap/hal/control_socket.hpp"
+#include "facecap/control/control_socket.hpp"
 #include "test_data.hpp"
 #include "test_facecapd_util.hpp"
 
@@ -36,7 +36,7 @@ inline const std::string kFacecap = FACECAP_CLI;
 inline const std::string kBoard = std::string(FACECAP_SOURCE_DIR) + "/board/boards/host-sim.yaml";
 
 inline std::string hal_reply(const fs::path& sock, const std::string& line) {
-    return hal::control_socket_request(sock, line, 5000);
+    return control::control_socket_request(sock, line, 5000);
 }
 
 // The fixture's model, trained once per build tree (every test is its own process): under a lock, reused

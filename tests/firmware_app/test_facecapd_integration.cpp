@@ -23,7 +23,7 @@
 #include "child_process.hpp"
 #include "facecap/downstream/control_server.hpp"
 #include "facecap/downstream/packet.hpp"
-#include "facecap/hal/control_socket.hpp"
+#include "facecap/control/control_socket.hpp"
 #include "facecap/hal/image_io.hpp"
 #include "facecapd_harness.hpp"
 #include "test_data.hpp"

@@ -181,7 +181,7 @@ class BadClients {
             try {
                 std::string line(1 + rng() % 80, 'x');
                 for (char& c : line) c = static_cast<char>(32 + rng() % 95);
-                hal::control_socket_request(socket_, rng() % 3 ? line : "take scene=\"\x1b[2J" + line, 500);
+                control::control_socket_request(socket_, rng() % 3 ? line : "take scene=\"\x1b[2J" + line, 500);
                 ++garbage_sent_;
             } catch (const std::exception&) {
             }

@@ -37,9 +37,9 @@ facecap_fuzz_library(fuzz_lib_tracker facecap_tracker
           src/tracker_float.cpp src/tracker_fixed.cpp src/view_policy.cpp src/kernels.cpp src/span_warp.cpp
           src/triangle_warp.cpp src/fixed_dot.cpp src/smoothing.cpp src/model_name.cpp
   LIBS Eigen3::Eigen facecap::opencv ZLIB::ZLIB)
-# Image and Y4M decoding, the control socket.
+# Image and Y4M decoding.
 facecap_fuzz_library(fuzz_lib_hal facecap_hal
-  SOURCES src/image_io.cpp src/y4m.cpp src/file_util.cpp src/control_socket.cpp
+  SOURCES src/image_io.cpp src/y4m.cpp src/file_util.cpp
   LIBS Threads::Threads facecap::opencv PkgConfig::LIBTURBOJPEG)
 # Board files: YAML, the key table, ${VAR} expansion, camera controls.
 facecap_fuzz_library(fuzz_lib_board facecap_board
@@ -57,7 +57,7 @@ facecap_fuzz(fuzz_jpeg LIBS fuzz_lib_hal)
 facecap_fuzz(fuzz_board LIBS fuzz_lib_board)
 facecap_fuzz(fuzz_packet LIBS facecap::downstream)
 facecap_fuzz(fuzz_control_server LIBS facecap::downstream)
-facecap_fuzz(fuzz_control_socket LIBS fuzz_lib_hal fuzz_lib_daemon)
+facecap_fuzz(fuzz_control_socket LIBS facecap::control fuzz_lib_daemon)
 facecap_fuzz(fuzz_recovery LIBS facecap::session)
 # The studio's HTTP API over its session (facecap_studio's and facecap_tool_common's sources, the embedded
 # page), on the tracker code a fit, a save and a model check reach.

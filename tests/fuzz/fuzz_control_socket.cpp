@@ -4,7 +4,7 @@
 #include <cstdlib>
 
 #include "controller.hpp"
-#include "facecap/hal/control_socket.hpp"
+#include "facecap/control/control_socket.hpp"
 #include "fuzz_util.hpp"
 
 namespace fd = facecap::daemon;
@@ -24,8 +24,8 @@ std::string take_command(std::string_view args) {
     return "ok " + logged;
 }
 
-facecap::hal::ControlSocket& socket_under_test() {
-    static facecap::hal::ControlSocket s(facecap::fuzz::scratch_dir() / "control.sock");
+facecap::control::ControlSocket& socket_under_test() {
+    static facecap::control::ControlSocket s(facecap::fuzz::scratch_dir() / "control.sock");
     static const bool added = [] {
         s.add_command("take", take_command);
         s.add_command("start", [](std::string_view) { return std::string("ok"); });

@@ -1,10 +1,7 @@
 // GPIO: debouncing, LED patterns, the sim timeline (frame n, time t, end of stream, presses from the
-// application), the control socket, and the gpiod backend's errors when no chip is present.
-#include <fstream>
-
+// application), and the gpiod backend's errors when no chip is present.
 #include <gtest/gtest.h>
 
-#include "facecap/hal/control_socket.hpp"
 #include "facecap/hal/gpio.hpp"
 #include "facecap/hal/internal/gpiod_compat.hpp"
 #include "facecap/hal/sim_gpio.hpp"
@@ -313,43 +310,6 @@ TEST(SimGpio, BouncingInjectedEdgesGiveOnePress) {
     EXPECT_EQ(e->origin, "edge");
     EXPECT_FALSE(gpio->poll_event());
     EXPECT_EQ(gpio->press_count(), 1u);
-}
-
-TEST(ControlSocket, CommandsHelpAndRemoval) {
-    const auto dir = facecap::test::fresh_temp_dir();
-    const auto sock = dir / "ctl.sock";
-    auto s = std::make_unique<ControlSocket>(sock);
-    s->add_command("start-training", [](std::string_view args) { return "training " + std::string(args); });
-    EXPECT_EQ(control_socket_request(sock, "start-training  take 3"), "training take 3");
-    EXPECT_EQ(control_socket_request(sock, "jump"), "error unknown command 'jump' (try help)");
-    s->add_command("status", [](std::string_view) { return std::string("fine"); });
-    EXPECT_EQ(control_socket_request(sock, "help"), "commands: help start-training status");
-    s.reset();
-    EXPECT_FALSE(std::filesystem::exists(sock));
-    EXPECT_THROW(control_socket_request(sock, "status"), ControlSocketError);
-}
-
-TEST(ControlSocket, SeveralLinesOnOneConnectionAndBadPaths) {
-    const auto dir = facecap::test::fresh_temp_dir();
-    {
-        ControlSocket s(dir / "a.sock");
-        int count = 0;
-        s.add_command("inc", [&](std::string_view) { return std::to_string(++count); });
-        // A stale socket file from a crashed run is replaced.
-        EXPECT_EQ(control_socket_request(dir / "a.sock", "inc"), "1");
-        EXPECT_EQ(control_socket_request(dir / "a.sock", "inc"), "2");
-        EXPECT_THROW(s.add_command("Bad Name", nullptr), std::invalid_argument);
-    }
-    std::ofstream(dir / "file") << "important";
-    try {
-        ControlSocket s(dir / "file");
-        FAIL();
-    } catch (const ControlSocketError& e) {
-        EXPECT_NE(std::string(e.what()).find("not a socket"), std::string::npos) << e.what();
-    }
-    EXPECT_TRUE(std::filesystem::exists(dir / "file"));
-    EXPECT_THROW(ControlSocket(dir / "no" / "dir.sock"), ControlSocketError);
-    EXPECT_THROW(ControlSocket(std::string(200, 'x')), ControlSocketError);
 }
 
 TEST(GpiodGpio, NoChipGivesAClearError) {

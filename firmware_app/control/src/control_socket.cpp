@@ -1,5 +1,5 @@
 // The AF_UNIX control socket: one thread polls the listener, its clients and a wake-up eventfd.
-#include "facecap/hal/control_socket.hpp"
+#include "facecap/control/control_socket.hpp"
 
 #include <poll.h>
 #include <sys/eventfd.h>
@@ -13,7 +13,7 @@
 #include <cstring>
 #include <vector>
 
-namespace facecap::hal {
+namespace facecap::control {
 namespace {
 
 constexpr std::size_t kMaxLine = 1024;
@@ -212,4 +212,4 @@ std::string control_socket_request(const std::filesystem::path& path, const std:
     throw ControlSocketError("control socket " + path.string() + ": connection closed before a reply");
 }
 
-}  // namespace facecap::hal
+}  // namespace facecap::control

@@ -1,4 +1,6 @@
-// A Unix-domain control socket with a line protocol: "<command> [args]\n" in, one reply line out.
+// A Unix-domain control socket with a line protocol: "<command> [args]\n" in, one reply line out. facecapd's
+// operator channel on the simulated board (gpio.sim.socket): the daemon owns it and registers its commands
+// (commands.cpp); the HAL knows nothing of it.
 #pragma once
 
 #include <filesystem>
@@ -11,9 +13,7 @@
 #include <string_view>
 #include <thread>
 
-#include "facecap/hal/clock.hpp"
-
-namespace facecap::hal {
+namespace facecap::control {
 
 class ControlSocketError : public std::runtime_error {
   public:
@@ -57,4 +57,4 @@ class ControlSocket {
 std::string control_socket_request(const std::filesystem::path& path, const std::string& line,
                                    int timeout_ms = 2000);
 
-}  // namespace facecap::hal
+}  // namespace facecap::control
