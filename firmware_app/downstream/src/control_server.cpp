@@ -100,6 +100,14 @@ struct ControlServer::Impl {
     bool read_client(Client& client);  // false: close it
     bool serve_frame(Client& client, std::span<const std::uint8_t> frame);
     std::size_t answer_frame(std::span<const std::uint8_t> frame, std::array<std::uint8_t, kMaxAduSize>& reply);
+    // One function code's answer: the PDU after the function byte goes into `reply` from kMbapSize + 1, its
+    // size into `reply_pdu`; returns the Modbus exception code, 0 for none.
+    std::uint8_t read_registers(std::uint8_t function, std::span<const std::uint8_t> pdu,
+                                std::array<std::uint8_t, kMaxAduSize>& reply, std::size_t& reply_pdu);
+    std::uint8_t write_single(std::span<const std::uint8_t> pdu, std::array<std::uint8_t, kMaxAduSize>& reply,
+                              std::size_t& reply_pdu);
+    std::uint8_t write_multiple(std::span<const std::uint8_t> pdu, std::array<std::uint8_t, kMaxAduSize>& reply,
+                                std::size_t& reply_pdu);
     bool consume(std::vector<std::uint8_t>& buffer, const std::function<bool(std::span<const std::uint8_t>)>& serve);
     void fill_input(std::array<std::uint16_t, status_reg::kCount>& input);
     std::uint8_t write_registers(int address, std::span<const std::uint16_t> values);
@@ -275,72 +283,71 @@ bool ControlServer::Impl::serve_frame(Client& client, std::span<const std::uint8
     return ::send(client.fd, reply.data(), size, MSG_DONTWAIT | MSG_NOSIGNAL) == static_cast<ssize_t>(size);
 }
 
+std::uint8_t ControlServer::Impl::read_registers(std::uint8_t function, std::span<const std::uint8_t> pdu,
+                                                std::array<std::uint8_t, kMaxAduSize>& reply,
+                                                std::size_t& reply_pdu) {
+    const int limit = function == 0x03 ? control_reg::kCount : status_reg::kCount;
+    if (pdu.size() != 5) return modbus_exception::kIllegalDataValue;
+    const int address = load_be<std::uint16_t>(&pdu[1]), quantity = load_be<std::uint16_t>(&pdu[3]);
+    if (quantity < 1 || quantity > 125) return modbus_exception::kIllegalDataValue;
+    if (address + quantity > limit) return modbus_exception::kIllegalDataAddress;
+    std::array<std::uint16_t, status_reg::kCount> input;
+    const std::uint16_t* source = holding.data();
+    if (function == 0x04) {
+        fill_input(input);
+        source = input.data();
+    }
+    reply[kMbapSize + 1] = static_cast<std::uint8_t>(2 * quantity);
+    for (int i = 0; i < quantity; ++i) store_be<std::uint16_t>(&reply[kMbapSize + 2 + 2 * i], source[address + i]);
+    reply_pdu = 2 + 2 * static_cast<std::size_t>(quantity);
+    return 0;
+}
+
+std::uint8_t ControlServer::Impl::write_single(std::span<const std::uint8_t> pdu,
+                                              std::array<std::uint8_t, kMaxAduSize>& reply, std::size_t& reply_pdu) {
+    if (pdu.size() != 5) return modbus_exception::kIllegalDataValue;
+    const std::uint16_t value = load_be<std::uint16_t>(&pdu[3]);
+    const std::uint8_t exception = write_registers(load_be<std::uint16_t>(&pdu[1]), std::span(&value, 1));
+    std::memcpy(&reply[kMbapSize + 1], &pdu[1], 4);  // echo address and value
+    reply_pdu = 5;
+    return exception;
+}
+
+std::uint8_t ControlServer::Impl::write_multiple(std::span<const std::uint8_t> pdu,
+                                                std::array<std::uint8_t, kMaxAduSize>& reply,
+                                                std::size_t& reply_pdu) {
+    const int quantity = pdu.size() >= 6 ? load_be<std::uint16_t>(&pdu[3]) : 0;
+    if (pdu.size() < 6 || quantity < 1 || quantity > 123 || pdu[5] != 2 * quantity ||
+        pdu.size() != 6 + static_cast<std::size_t>(2 * quantity))
+        return modbus_exception::kIllegalDataValue;
+    std::array<std::uint16_t, 123> values;
+    for (int i = 0; i < quantity; ++i) values[i] = load_be<std::uint16_t>(&pdu[6 + 2 * static_cast<std::size_t>(i)]);
+    const std::uint8_t exception = write_registers(load_be<std::uint16_t>(&pdu[1]),
+                                                   std::span(values.data(), static_cast<std::size_t>(quantity)));
+    std::memcpy(&reply[kMbapSize + 1], &pdu[1], 4);  // echo address and quantity
+    reply_pdu = 5;
+    return exception;
+}
+
 std::size_t ControlServer::Impl::answer_frame(std::span<const std::uint8_t> frame,
                                               std::array<std::uint8_t, kMaxAduSize>& reply) {
-    const std::uint8_t* pdu = frame.data() + kMbapSize;
-    const std::size_t pdu_size = frame.size() - kMbapSize;
+    const std::span<const std::uint8_t> pdu = frame.subspan(kMbapSize);
     const std::uint8_t function = pdu[0];
 
     std::memcpy(reply.data(), frame.data(), kMbapSize);  // same transaction id, protocol 0, unit id
     std::size_t reply_pdu = 0;
     std::uint8_t exception = 0;
-
-    auto field = [&](std::size_t at) { return load_be<std::uint16_t>(pdu + at); };
     switch (function) {
-        case 0x03:    // read holding registers
-        case 0x04: {  // read input registers
-            const int limit = function == 0x03 ? control_reg::kCount : status_reg::kCount;
-            if (pdu_size != 5) {
-                exception = modbus_exception::kIllegalDataValue;
-                break;
-            }
-            const int address = field(1), quantity = field(3);
-            if (quantity < 1 || quantity > 125) {
-                exception = modbus_exception::kIllegalDataValue;
-                break;
-            }
-            if (address + quantity > limit) {
-                exception = modbus_exception::kIllegalDataAddress;
-                break;
-            }
-            std::array<std::uint16_t, status_reg::kCount> input;
-            const std::uint16_t* source = holding.data();
-            if (function == 0x04) {
-                fill_input(input);
-                source = input.data();
-            }
-            reply[kMbapSize + 1] = static_cast<std::uint8_t>(2 * quantity);
-            for (int i = 0; i < quantity; ++i)
-                store_be<std::uint16_t>(&reply[kMbapSize + 2 + 2 * i], source[address + i]);
-            reply_pdu = 2 + 2 * static_cast<std::size_t>(quantity);
+        case 0x03:  // read holding registers
+        case 0x04:  // read input registers
+            exception = read_registers(function, pdu, reply, reply_pdu);
             break;
-        }
-        case 0x06: {  // write single register
-            if (pdu_size != 5) {
-                exception = modbus_exception::kIllegalDataValue;
-                break;
-            }
-            const std::uint16_t value = field(3);
-            exception = write_registers(field(1), std::span(&value, 1));
-            std::memcpy(&reply[kMbapSize + 1], pdu + 1, 4);  // echo address and value
-            reply_pdu = 5;
+        case 0x06:  // write single register
+            exception = write_single(pdu, reply, reply_pdu);
             break;
-        }
-        case 0x10: {  // write multiple registers
-            const int quantity = pdu_size >= 6 ? field(3) : 0;
-            if (pdu_size < 6 || quantity < 1 || quantity > 123 || pdu[5] != 2 * quantity ||
-                pdu_size != 6 + static_cast<std::size_t>(2 * quantity)) {
-                exception = modbus_exception::kIllegalDataValue;
-                break;
-            }
-            std::array<std::uint16_t, 123> values;
-            for (int i = 0; i < quantity; ++i) values[i] = field(6 + 2 * static_cast<std::size_t>(i));
-            exception =
-                write_registers(field(1), std::span(values.data(), static_cast<std::size_t>(quantity)));
-            std::memcpy(&reply[kMbapSize + 1], pdu + 1, 4);  // echo address and quantity
-            reply_pdu = 5;
+        case 0x10:  // write multiple registers
+            exception = write_multiple(pdu, reply, reply_pdu);
             break;
-        }
         default:
             exception = modbus_exception::kIllegalFunction;
     }

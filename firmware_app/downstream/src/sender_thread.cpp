@@ -128,9 +128,64 @@ SenderStats SenderThread::stats() const {
     return copy;
 }
 
+void SenderThread::connect_once(std::unique_lock<std::mutex>& lock, TimePoint& retry_at) {
+    lock.unlock();
+    const bool ok = transport_->connect();
+    const std::string error = ok ? std::string() : transport_->last_error();
+    lock.lock();
+    if (ok) {
+        ++stats_.connects;  // up, but not healthy again before a packet went through
+    } else {
+        ++stats_.connect_failures;
+        stats_.last_error = error;
+        retry_at = Clock::now() + backoff_delay(++failures_, config_.backoff_initial, config_.backoff_max);
+        stats_.down = true;
+        room_cv_.notify_all();
+    }
+    stats_.connected = ok;
+}
+
+std::size_t SenderThread::take_next(bool newest_only) {
+    const std::size_t capacity = ring_.size();
+    std::size_t index;
+    if (newest_only) {
+        index = (head_ + count_ - 1) % capacity;
+        stats_.decimated += count_ - 1;
+        head_ = 0;
+        count_ = 0;
+    } else {
+        index = head_;
+        head_ = (head_ + 1) % capacity;
+        --count_;
+    }
+    return index;
+}
+
+void SenderThread::record_send(bool ok, bool still_up, const std::string& error, TimePoint started,
+                               Clock::duration interval, TimePoint& retry_at, TimePoint& next_slot) {
+    next_slot = started + interval;
+    if (ok) {
+        ++stats_.sent;
+        failures_ = 0;
+        stats_.down = false;
+        return;
+    }
+    ++stats_.lost;
+    stats_.last_error = error;
+    stats_.connected = still_up;
+    stats_.down = true;
+    room_cv_.notify_all();
+    // A link that just broke is retried at once; a peer failing again and again (timeouts: accepts but never
+    // answers) only after the backoff, for the reconnect and for the next send alike.
+    const auto hold = ++failures_ == 1 ? Clock::duration::zero()
+                                        : std::chrono::duration_cast<Clock::duration>(backoff_delay(
+                                              failures_ - 1, config_.backoff_initial, config_.backoff_max));
+    retry_at = Clock::now() + hold;
+    next_slot = std::max(next_slot, retry_at);
+}
+
 void SenderThread::run() {
     std::vector<std::uint8_t> buffer(kPacketSize);
-    const std::size_t capacity = ring_.size();
     const auto interval = config_.max_rate_hz > 0
                               ? std::chrono::duration_cast<Clock::duration>(
                                     std::chrono::duration<double>(1.0 / config_.max_rate_hz))
@@ -147,28 +202,12 @@ void SenderThread::run() {
             break;
 
         if (!up) {
-            if (Clock::now() < retry_at) {
+            if (Clock::now() < retry_at)
                 cv_.wait_until(lock, retry_at, [this] { return stopping_; });
-                continue;
-            }
-            lock.unlock();
-            const bool ok = transport_->connect();
-            const std::string error = ok ? std::string() : transport_->last_error();
-            lock.lock();
-            if (ok) {
-                ++stats_.connects;  // up, but not healthy again before a packet went through
-            } else {
-                ++stats_.connect_failures;
-                stats_.last_error = error;
-                retry_at =
-                    Clock::now() + backoff_delay(++failures_, config_.backoff_initial, config_.backoff_max);
-                stats_.down = true;
-                room_cv_.notify_all();
-            }
-            stats_.connected = ok;
+            else
+                connect_once(lock, retry_at);
             continue;
         }
-
         if (count_ == 0) {
             cv_.wait(lock, [this] { return stopping_ || count_ > 0; });
             continue;
@@ -180,17 +219,7 @@ void SenderThread::run() {
             continue;
         }
 
-        std::size_t index;
-        if (interval > Clock::duration::zero()) {  // the newest; everything older is superseded
-            index = (head_ + count_ - 1) % capacity;
-            stats_.decimated += count_ - 1;
-            head_ = 0;
-            count_ = 0;
-        } else {  // the oldest, in order
-            index = head_;
-            head_ = (head_ + 1) % capacity;
-            --count_;
-        }
+        const std::size_t index = take_next(interval > Clock::duration::zero());
         std::memcpy(buffer.data(), ring_[index].data(), kPacketSize);
         lock.unlock();
         room_cv_.notify_all();
@@ -201,25 +230,7 @@ void SenderThread::run() {
         const std::string error = ok ? std::string() : transport_->last_error();
 
         lock.lock();
-        next_slot = started + interval;
-        if (ok) {
-            ++stats_.sent;
-            failures_ = 0;
-            stats_.down = false;
-        } else {
-            ++stats_.lost;
-            stats_.last_error = error;
-            stats_.connected = still_up;
-            stats_.down = true;
-            room_cv_.notify_all();
-            // A link that just broke is retried at once; a peer failing again and again (timeouts: accepts
-            // but never answers) only after the backoff, for the reconnect and for the next send alike.
-            const auto hold = ++failures_ == 1 ? Clock::duration::zero()
-                                                : std::chrono::duration_cast<Clock::duration>(backoff_delay(
-                                                      failures_ - 1, config_.backoff_initial, config_.backoff_max));
-            retry_at = Clock::now() + hold;
-            next_slot = std::max(next_slot, retry_at);
-        }
+        record_send(ok, still_up, error, started, interval, retry_at, next_slot);
     }
     stats_.lost += count_;  // never sent: link down or drain time over
     head_ = 0;

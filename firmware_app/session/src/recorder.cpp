@@ -66,6 +66,29 @@ void check_sections(const SessionInfo& info) {
     }
 }
 
+// A new take's description: unit and AU names, camera setting names and manifest sections.
+void check_info(const SessionInfo& info) {
+    if (!valid_unit_name(info.unit))
+        throw SessionError("session: unit name '" + info.unit + "' must be 1-32 characters of A-Z a-z 0-9 _");
+    std::set<std::string> seen;
+    for (const auto& n : info.au_names) {
+        if (!valid_au_name(n))
+            throw SessionError("session: AU name '" + n + "' must be 1-32 characters of A-Z a-z 0-9 _ . -");
+        if (!seen.insert(n).second) throw SessionError("session: AU name '" + n + "' appears twice");
+    }
+    for (const auto& [k, v] : info.camera)
+        if (k.empty()) throw SessionError("session: camera setting with an empty name");
+    check_sections(info);
+}
+
+// Name/value pairs as a manifest map of strings.
+template <class Pairs>
+YamlNode string_map(const Pairs& pairs) {
+    YamlNode map = YamlNode::new_map();
+    for (const auto& [k, v] : pairs) map.set(k, YamlNode::str(v));
+    return map;
+}
+
 void json_number(std::string& out, double v) {
     if (!std::isfinite(v)) {
         out += "null";
@@ -287,6 +310,109 @@ struct SessionRecorder::Impl {
         manifest.set(name, std::move(sec));
     }
 
+    // The take's folder under `root`: a fresh session id (another writer may take one at the same time).
+    void make_dir(const fs::path& root) {
+        for (int attempt = 0;; ++attempt) {
+            id = next_session_id(root, info.unit, info.start_real_ns);
+            dir = root / id;
+            if (::mkdir(dir.c_str(), 0755) == 0) return;
+            if (errno != EEXIST || attempt >= 100)
+                throw SessionError(internal::errno_message(dir, "cannot create the session folder", errno));
+        }
+    }
+
+    internal::Fd create(const char* name) const {
+        internal::Fd fd(::open((dir / name).c_str(), O_WRONLY | O_CREAT | O_EXCL | O_APPEND | O_CLOEXEC, 0644));
+        if (!fd.valid()) throw SessionError(internal::errno_message(dir / name, "cannot create", errno));
+        return fd;
+    }
+    void put(const internal::Fd& fd, const char* name, std::string_view text) const {
+        if (int err = internal::write_all(io, fd.get(), text))
+            throw SessionError(internal::errno_message(dir / name, "write failed", err));
+        if (int err = internal::fsync_fd(io, fd.get()))
+            throw SessionError(internal::errno_message(dir / name, "fsync failed", err));
+    }
+
+    // The space reserve that lets a take close when the disk fills up.
+    void write_reserve() {
+        if (opt.reserve_bytes == 0) return;
+        internal::Fd fd = create(internal::kReserveFile);
+        reserve_present = true;
+        const std::string zeros(64 * 1024, '\0');
+        for (std::uint64_t left = opt.reserve_bytes; left > 0;) {
+            std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(left, zeros.size()));
+            put(fd, internal::kReserveFile, std::string_view(zeros).substr(0, n));
+            left -= n;
+        }
+    }
+
+    // The manifest of an open take (docs/sessions.md "manifest.yaml").
+    void build_manifest(const std::string& frames_file) {
+        YamlNode& m = manifest;
+        m = YamlNode::new_map();
+        m.set("format", YamlNode::plain("1"));
+        m.set("session_id", YamlNode::str(id));
+        m.set("status", YamlNode::plain("open"));
+        m.set("unit", YamlNode::str(info.unit));
+        m.set("board", YamlNode::str(info.board));
+        m.set("kind", YamlNode::plain(info.kind == "training" ? "training" : "track"));
+        m.set("model", YamlNode::str(info.model));
+        if (!info.model_info.empty()) m.set("model_info", string_map(info.model_info));
+        m.set("camera", string_map(info.camera));
+        for (const auto& [name, values] : info.sections) m.set(name, string_map(values));
+        YamlNode take = YamlNode::new_map();
+        take.set("scene", YamlNode::str(info.take.scene));
+        take.set("take", YamlNode::str(info.take.take));
+        take.set("actor", YamlNode::str(info.take.actor));
+        m.set("take", std::move(take));
+        m.set("au_names", YamlNode::new_list(info.au_names));
+        m.set("rows_file", YamlNode::str(internal::kRowsFile));
+        m.set("frames_file", YamlNode::str(frames_file));
+        YamlNode start = YamlNode::new_map();
+        start.set("realtime_ns", YamlNode::integer(info.start_real_ns));
+        start.set("utc", YamlNode::str(format_utc(info.start_real_ns)));
+        start.set("mono_ns", YamlNode::integer(info.start_mono_ns));
+        m.set("start", std::move(start));
+        m.set("free_disk_bytes", YamlNode::uinteger(free_at_start));
+        YamlNode policy = YamlNode::new_map();
+        policy.set("every_frames", YamlNode::uinteger(opt.sync_every_frames));
+        policy.set("every_ns", YamlNode::integer(opt.sync_every_ns));
+        m.set("fsync", std::move(policy));
+        put_writer_section();
+    }
+
+    // Everything of a new take on disk and synced: reserve, frames file, manifest, rows/events/transports
+    // files with their headers, the folder entries.
+    void write_opening_files(const fs::path& root) {
+        write_reserve();
+        std::string frames_file;
+        if (opt.frame_writer) frames_file = opt.frame_writer->begin(dir);
+        build_manifest(frames_file);
+        std::string problem;
+        if (internal::atomic_write(io, dir / internal::kManifestFile, internal::emit_yaml(manifest), &problem) != 0)
+            throw SessionError(problem);
+
+        rows_fd = create(internal::kRowsFile);
+        const std::string header = rows_header(info.au_names) + "\n";
+        put(rows_fd, internal::kRowsFile, header);
+        rows_offset = header.size();
+
+        events_fd = create(internal::kEventsFile);
+        const std::string opened = "session open " + id + ": board=" + info.board + " model=" + info.model +
+                                   " free_disk_bytes=" + std::to_string(free_at_start) +
+                                   " scene=" + info.take.scene + " take=" + info.take.take +
+                                   " actor=" + info.take.actor;
+        put(events_fd, internal::kEventsFile, internal::event_line(now_real(), now_mono(), opened));
+
+        transports_fd = create(internal::kTransportsFile);
+        put(transports_fd, internal::kTransportsFile, std::string(internal::kTransportsHeader) + "\n");
+
+        if (int err = internal::fsync_dir(dir))
+            throw SessionError(internal::errno_message(dir, "fsync of folder failed", err));
+        if (int err = internal::fsync_dir(root))
+            throw SessionError(internal::errno_message(root, "fsync of folder failed", err));
+    }
+
     Summary close(const std::vector<std::pair<std::string, double>>& extra) {
         Summary s;
         s.session_id = id;
@@ -366,17 +492,7 @@ SessionRecorder::~SessionRecorder() {
 
 SessionRecorder SessionRecorder::open_new(const fs::path& sessions_root, SessionInfo info,
                                           RecorderOptions options) {
-    if (!valid_unit_name(info.unit))
-        throw SessionError("session: unit name '" + info.unit + "' must be 1-32 characters of A-Z a-z 0-9 _");
-    std::set<std::string> seen;
-    for (const auto& n : info.au_names) {
-        if (!valid_au_name(n))
-            throw SessionError("session: AU name '" + n + "' must be 1-32 characters of A-Z a-z 0-9 _ . -");
-        if (!seen.insert(n).second) throw SessionError("session: AU name '" + n + "' appears twice");
-    }
-    for (const auto& [k, v] : info.camera)
-        if (k.empty()) throw SessionError("session: camera setting with an empty name");
-    check_sections(info);
+    check_info(info);
     if (options.sync_every_frames == 0) options.sync_every_frames = 1;
 
     auto impl = std::make_unique<Impl>();
@@ -395,116 +511,17 @@ SessionRecorder SessionRecorder::open_new(const fs::path& sessions_root, Session
     if (impl->free_at_start < impl->opt.min_free_bytes)
         throw SessionError(sessions_root.string() + ": only " + std::to_string(impl->free_at_start) +
                            " bytes free, a take needs at least " + std::to_string(impl->opt.min_free_bytes));
-
-    for (int attempt = 0;; ++attempt) {
-        impl->id = next_session_id(sessions_root, info.unit, info.start_real_ns);
-        impl->dir = sessions_root / impl->id;
-        if (::mkdir(impl->dir.c_str(), 0755) == 0) break;
-        if (errno != EEXIST || attempt >= 100)
-            throw SessionError(internal::errno_message(impl->dir, "cannot create the session folder", errno));
-    }
     impl->info = std::move(info);
-    Impl& r = *impl;
-    const internal::Io& io = r.io;
+    impl->make_dir(sessions_root);
     try {
-        auto create = [&](const char* name) {
-            internal::Fd fd(
-                ::open((r.dir / name).c_str(), O_WRONLY | O_CREAT | O_EXCL | O_APPEND | O_CLOEXEC, 0644));
-            if (!fd.valid())
-                throw SessionError(internal::errno_message(r.dir / name, "cannot create", errno));
-            return fd;
-        };
-        auto put = [&](const internal::Fd& fd, const char* name, std::string_view text) {
-            if (int err = internal::write_all(io, fd.get(), text))
-                throw SessionError(internal::errno_message(r.dir / name, "write failed", err));
-            if (int err = internal::fsync_fd(io, fd.get()))
-                throw SessionError(internal::errno_message(r.dir / name, "fsync failed", err));
-        };
-        if (r.opt.reserve_bytes > 0) {
-            internal::Fd fd = create(internal::kReserveFile);
-            r.reserve_present = true;
-            const std::string zeros(64 * 1024, '\0');
-            for (std::uint64_t left = r.opt.reserve_bytes; left > 0;) {
-                std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(left, zeros.size()));
-                put(fd, internal::kReserveFile, std::string_view(zeros).substr(0, n));
-                left -= n;
-            }
-        }
-        std::string frames_file;
-        if (r.opt.frame_writer) frames_file = r.opt.frame_writer->begin(r.dir);
-
-        YamlNode& m = r.manifest;
-        m = YamlNode::new_map();
-        m.set("format", YamlNode::plain("1"));
-        m.set("session_id", YamlNode::str(r.id));
-        m.set("status", YamlNode::plain("open"));
-        m.set("unit", YamlNode::str(r.info.unit));
-        m.set("board", YamlNode::str(r.info.board));
-        m.set("kind", YamlNode::plain(r.info.kind == "training" ? "training" : "track"));
-        m.set("model", YamlNode::str(r.info.model));
-        if (!r.info.model_info.empty()) {
-            YamlNode mi = YamlNode::new_map();
-            for (const auto& [k, v] : r.info.model_info) mi.set(k, YamlNode::str(v));
-            m.set("model_info", std::move(mi));
-        }
-        YamlNode camera = YamlNode::new_map();
-        for (const auto& [k, v] : r.info.camera) camera.set(k, YamlNode::str(v));
-        m.set("camera", std::move(camera));
-        for (const auto& [name, values] : r.info.sections) {
-            YamlNode sec = YamlNode::new_map();
-            for (const auto& [k, v] : values) sec.set(k, YamlNode::str(v));
-            m.set(name, std::move(sec));
-        }
-        YamlNode take = YamlNode::new_map();
-        take.set("scene", YamlNode::str(r.info.take.scene));
-        take.set("take", YamlNode::str(r.info.take.take));
-        take.set("actor", YamlNode::str(r.info.take.actor));
-        m.set("take", std::move(take));
-        m.set("au_names", YamlNode::new_list(r.info.au_names));
-        m.set("rows_file", YamlNode::str(internal::kRowsFile));
-        m.set("frames_file", YamlNode::str(frames_file));
-        YamlNode start = YamlNode::new_map();
-        start.set("realtime_ns", YamlNode::integer(r.info.start_real_ns));
-        start.set("utc", YamlNode::str(format_utc(r.info.start_real_ns)));
-        start.set("mono_ns", YamlNode::integer(r.info.start_mono_ns));
-        m.set("start", std::move(start));
-        m.set("free_disk_bytes", YamlNode::uinteger(r.free_at_start));
-        YamlNode policy = YamlNode::new_map();
-        policy.set("every_frames", YamlNode::uinteger(r.opt.sync_every_frames));
-        policy.set("every_ns", YamlNode::integer(r.opt.sync_every_ns));
-        m.set("fsync", std::move(policy));
-        r.put_writer_section();
-        std::string problem;
-        if (internal::atomic_write(io, r.dir / internal::kManifestFile, internal::emit_yaml(m), &problem) !=
-            0)
-            throw SessionError(problem);
-
-        r.rows_fd = create(internal::kRowsFile);
-        std::string header = rows_header(r.info.au_names) + "\n";
-        put(r.rows_fd, internal::kRowsFile, header);
-        r.rows_offset = header.size();
-
-        r.events_fd = create(internal::kEventsFile);
-        std::string opened = "session open " + r.id + ": board=" + r.info.board + " model=" + r.info.model +
-                             " free_disk_bytes=" + std::to_string(r.free_at_start) +
-                             " scene=" + r.info.take.scene + " take=" + r.info.take.take +
-                             " actor=" + r.info.take.actor;
-        put(r.events_fd, internal::kEventsFile, internal::event_line(r.now_real(), r.now_mono(), opened));
-
-        r.transports_fd = create(internal::kTransportsFile);
-        put(r.transports_fd, internal::kTransportsFile, std::string(internal::kTransportsHeader) + "\n");
-
-        if (int err = internal::fsync_dir(r.dir))
-            throw SessionError(internal::errno_message(r.dir, "fsync of folder failed", err));
-        if (int err = internal::fsync_dir(sessions_root))
-            throw SessionError(internal::errno_message(sessions_root, "fsync of folder failed", err));
+        impl->write_opening_files(sessions_root);
     } catch (...) {
         // A take that never started leaves nothing behind for recovery to find.
-        r.rows_fd.reset();
-        r.events_fd.reset();
-        r.transports_fd.reset();
-        r.closed = true;
-        fs::remove_all(r.dir, ec);
+        impl->rows_fd.reset();
+        impl->events_fd.reset();
+        impl->transports_fd.reset();
+        impl->closed = true;
+        fs::remove_all(impl->dir, ec);
         throw;
     }
     return SessionRecorder(std::move(impl));

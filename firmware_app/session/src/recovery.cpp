@@ -133,14 +133,11 @@ std::optional<std::uint64_t> recover_training(const internal::Io& io, const fs::
     return keep;
 }
 
-bool recover_dir(const fs::path& dir, RecoveredSession& out) {
-    const internal::Io io = internal::Io::system();
-    out = RecoveredSession{};
-    out.dir = dir;
-    out.session_id = dir.filename().string();
+// The manifest, or its complete temporary copy, as a map (empty when neither can be read); nullopt when the
+// session is already closed or recovered, so there is nothing to do. Removes the unfinished temporary files
+// and the space reserve, and keeps the folder's name as the session id.
+std::optional<YamlNode> read_manifest(const fs::path& dir, RecoveredSession& out) {
     auto& notes = out.notes;
-
-    // The manifest decides whether there is anything to do.
     const fs::path manifest_path = dir / internal::kManifestFile;
     fs::path manifest_tmp = manifest_path;
     manifest_tmp += ".tmp";
@@ -148,7 +145,7 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
     bool have_manifest = internal::read_file(manifest_path, text);
     internal::YamlParse mp = have_manifest ? internal::parse_yaml(text) : internal::YamlParse{};
     const std::string status = mp.root.get("status");
-    if (mp.complete && (status == "closed" || status == "recovered")) return false;
+    if (mp.complete && (status == "closed" || status == "recovered")) return std::nullopt;
     if (!mp.complete) {
         // A crash while the manifest was first written can leave only its complete temporary copy.
         std::string tmp_text;
@@ -177,21 +174,20 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
     ::unlink((dir / internal::kReserveFile).c_str());  // free the reserved space for the writes below
     YamlNode manifest = std::move(mp.root);
     if (manifest.kind != YamlNode::Kind::Map) manifest = YamlNode::new_map();
-    std::string id = manifest.get("session_id");
-    if (!id.empty() && id == out.session_id) {
-        out.session_id = id;
-    } else if (!id.empty()) {
+    const std::string id = manifest.get("session_id");
+    if (!id.empty() && id != out.session_id)
         notes.push_back("manifest names session " + id + ", folder is " + out.session_id +
                         ": kept the folder name");
-    }
+    return manifest;
+}
 
-    // Rows: keep every complete, valid row; cut off or rewrite the rest.
+// Keeps every complete, valid row of frames.csv and cuts off or rewrites the rest (or creates the file);
+// counts the kept rows in `tally`. Returns the AU column names the rows file now has.
+std::vector<std::string> recover_rows(const internal::Io& io, const fs::path& dir,
+                                      const std::optional<std::vector<std::string>>& manifest_aus,
+                                      internal::RowTally& tally, RecoveredSession& out) {
+    auto& notes = out.notes;
     const fs::path rows_path = dir / internal::kRowsFile;
-    internal::RowTally tally;
-    // A damaged header leaves the AU columns unknown: the manifest's au_names give them, if they can name
-    // columns (a damaged manifest's name may hold a comma or a quote and write a header that reads back as
-    // other columns: found by fuzz_recovery).
-    const std::optional<std::vector<std::string>> manifest_aus = column_names(manifest.find("au_names"));
     RowsScan scan = scan_rows_file(
         rows_path, [&](const FrameRow& row, std::string_view) { tally.add(row); },
         manifest_aus ? &*manifest_aus : nullptr);
@@ -221,7 +217,58 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
             notes.push_back("created an empty frames.csv");
         }
     }
+    return au_names;
+}
 
+// The manifest's stop and frames maps from the last recorded frame (nothing when no row survived).
+void put_frames_in_manifest(YamlNode& manifest, const internal::RowTally& tally) {
+    if (!tally.rows) return;
+    YamlNode stop = YamlNode::new_map();
+    stop.set("realtime_ns", YamlNode::integer(tally.last_real));
+    stop.set("utc", YamlNode::str(format_utc(tally.last_real)));
+    stop.set("mono_ns", YamlNode::integer(tally.last_mono));
+    stop.set("source", YamlNode::str("last recorded frame"));
+    manifest.set("stop", std::move(stop));
+    YamlNode frames = YamlNode::new_map();
+    frames.set("first_seq", YamlNode::uinteger(tally.first_seq));
+    frames.set("last_seq", YamlNode::uinteger(tally.last_seq));
+    frames.set("first_mono_ns", YamlNode::integer(tally.first_mono));
+    frames.set("last_mono_ns", YamlNode::integer(tally.last_mono));
+    frames.set("last_realtime_ns", YamlNode::integer(tally.last_real));
+    manifest.set("frames", std::move(frames));
+}
+
+// The manifest's recovery map: when, what was kept and dropped, and the notes.
+YamlNode recovery_record(const RecoveredSession& out, std::int64_t now_real) {
+    YamlNode rec = YamlNode::new_map();
+    rec.set("realtime_ns", YamlNode::integer(now_real));
+    rec.set("utc", YamlNode::str(format_utc(now_real)));
+    rec.set("rows_kept", YamlNode::uinteger(out.rows_kept));
+    rec.set("lines_dropped", YamlNode::uinteger(out.lines_dropped));
+    rec.set("bytes_dropped", YamlNode::uinteger(out.bytes_dropped));
+    rec.set("manifest_damaged", YamlNode::plain(out.manifest_damaged ? "true" : "false"));
+    rec.set("notes", YamlNode::new_list(out.notes));
+    return rec;
+}
+
+bool recover_dir(const fs::path& dir, RecoveredSession& out) {
+    const internal::Io io = internal::Io::system();
+    out = RecoveredSession{};
+    out.dir = dir;
+    out.session_id = dir.filename().string();
+    auto& notes = out.notes;
+
+    // The manifest decides whether there is anything to do.
+    std::optional<YamlNode> read = read_manifest(dir, out);
+    if (!read) return false;
+    YamlNode& manifest = *read;
+
+    // Rows. A damaged header leaves the AU columns unknown: the manifest's au_names give them, if they can
+    // name columns (a damaged manifest's name may hold a comma or a quote and write a header that reads back
+    // as other columns: found by fuzz_recovery).
+    internal::RowTally tally;
+    const std::optional<std::vector<std::string>> manifest_aus = column_names(manifest.find("au_names"));
+    const std::vector<std::string> au_names = recover_rows(io, dir, manifest_aus, tally, out);
     const std::optional<std::uint64_t> training_frames = recover_training(io, dir, notes);
 
     // Summary from what survived.
@@ -252,21 +299,7 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
     manifest.set("session_id", YamlNode::str(out.session_id));
     manifest.set("status", YamlNode::plain("recovered"));
     if (!manifest_aus) manifest.set("au_names", YamlNode::new_list(au_names));
-    if (tally.rows) {
-        YamlNode stop = YamlNode::new_map();
-        stop.set("realtime_ns", YamlNode::integer(tally.last_real));
-        stop.set("utc", YamlNode::str(format_utc(tally.last_real)));
-        stop.set("mono_ns", YamlNode::integer(tally.last_mono));
-        stop.set("source", YamlNode::str("last recorded frame"));
-        manifest.set("stop", std::move(stop));
-        YamlNode frames = YamlNode::new_map();
-        frames.set("first_seq", YamlNode::uinteger(tally.first_seq));
-        frames.set("last_seq", YamlNode::uinteger(tally.last_seq));
-        frames.set("first_mono_ns", YamlNode::integer(tally.first_mono));
-        frames.set("last_mono_ns", YamlNode::integer(tally.last_mono));
-        frames.set("last_realtime_ns", YamlNode::integer(tally.last_real));
-        manifest.set("frames", std::move(frames));
-    }
+    put_frames_in_manifest(manifest, tally);
     if (training_frames) {
         // What the take's folder holds now, whatever the crashed writer had (or had not) written.
         YamlNode* t = manifest.find("training");
@@ -274,17 +307,9 @@ bool recover_dir(const fs::path& dir, RecoveredSession& out) {
         t->set("frames", YamlNode::uinteger(*training_frames));
     }
     put_summary_in_manifest(manifest, s);
-    YamlNode rec = YamlNode::new_map();
-    rec.set("realtime_ns", YamlNode::integer(now_real));
-    rec.set("utc", YamlNode::str(format_utc(now_real)));
-    rec.set("rows_kept", YamlNode::uinteger(out.rows_kept));
-    rec.set("lines_dropped", YamlNode::uinteger(out.lines_dropped));
-    rec.set("bytes_dropped", YamlNode::uinteger(out.bytes_dropped));
-    rec.set("manifest_damaged", YamlNode::plain(out.manifest_damaged ? "true" : "false"));
-    rec.set("notes", YamlNode::new_list(notes));
-    manifest.set("recovery", std::move(rec));
+    manifest.set("recovery", recovery_record(out, now_real));
     if (s.files_ok &&
-        internal::atomic_write(io, manifest_path, internal::emit_yaml(manifest), &problem) != 0) {
+        internal::atomic_write(io, dir / internal::kManifestFile, internal::emit_yaml(manifest), &problem) != 0) {
         s.files_ok = false;  // still open: tried again at the next start
         notes.push_back(problem);
     }

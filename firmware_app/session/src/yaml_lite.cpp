@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "facecap/expected.hpp"
+
 namespace facecap::session::internal {
 
 YamlNode::YamlNode() = default;
@@ -272,6 +274,70 @@ std::string emit_yaml(const YamlNode& root) {
     return out;
 }
 
+namespace {
+
+// The key of an entry line from column `p` (quoted or plain) up to its ':'; `p` ends past the ':'.
+Expected<std::string> parse_key(std::string_view line, std::size_t& p) {
+    std::string key;
+    if (p < line.size() && line[p] == '"') {
+        if (!parse_quoted(line, p, key)) return Unexpected{"bad quoted key"};
+        if (p >= line.size() || line[p] != ':') return Unexpected{"missing ':' after key"};
+    } else {
+        const std::size_t colon = line.find(':', p);
+        if (colon == std::string_view::npos) return Unexpected{"missing ':'"};
+        key = std::string(trim(line.substr(p, colon - p)));
+        if (key.empty()) return Unexpected{"empty key"};
+        p = colon;
+    }
+    ++p;  // past ':'
+    return key;
+}
+
+// A flow list of quoted strings: [], ["a", "b"].
+Expected<YamlNode> parse_list(std::string_view rest) {
+    YamlNode value = YamlNode::new_list({});
+    std::size_t q = 1;
+    skip_spaces(rest, q);
+    if (q < rest.size() && rest[q] == ']') {
+        ++q;
+    } else {
+        for (;;) {
+            std::string item;
+            if (!parse_quoted(rest, q, item)) return Unexpected{"bad list item"};
+            value.list.push_back(std::move(item));
+            skip_spaces(rest, q);
+            if (q < rest.size() && rest[q] == ',') {
+                ++q;
+                skip_spaces(rest, q);
+                continue;
+            }
+            if (q < rest.size() && rest[q] == ']') {
+                ++q;
+                break;
+            }
+            return Unexpected{"unterminated list"};
+        }
+    }
+    if (!trim(rest.substr(q)).empty()) return Unexpected{"text after a list"};
+    return value;
+}
+
+// The value after "key: " (not empty: an empty rest opens a map, which the caller handles).
+Expected<YamlNode> parse_value(std::string_view rest) {
+    if (rest == "{}") return YamlNode::new_map();
+    if (rest.front() == '"') {
+        std::size_t q = 0;
+        std::string s;
+        if (!parse_quoted(rest, q, s)) return Unexpected{"bad quoted string"};
+        if (!trim(rest.substr(q)).empty()) return Unexpected{"text after a quoted string"};
+        return YamlNode::str(std::move(s));
+    }
+    if (rest.front() == '[') return parse_list(rest);
+    return YamlNode::plain(std::string(rest));
+}
+
+}  // namespace
+
 YamlParse parse_yaml(std::string_view text) {
     YamlParse result;
     result.root = YamlNode::new_map();
@@ -315,62 +381,19 @@ YamlParse parse_yaml(std::string_view text) {
         if (stack.back().indent != indent) return fail("unexpected indentation");
         YamlNode& target = *stack.back().node;
 
-        std::string key;
         std::size_t p = static_cast<std::size_t>(indent);
-        if (p < line.size() && line[p] == '"') {
-            if (!parse_quoted(line, p, key)) return fail("bad quoted key");
-            if (p >= line.size() || line[p] != ':') return fail("missing ':' after key");
-        } else {
-            std::size_t colon = line.find(':', p);
-            if (colon == std::string_view::npos) return fail("missing ':'");
-            key = std::string(trim(line.substr(p, colon - p)));
-            if (key.empty()) return fail("empty key");
-            p = colon;
-        }
-        ++p;  // past ':'
+        Expected<std::string> key = parse_key(line, p);
+        if (!key) return fail(key.error());
         skip_spaces(line, p);
-        std::string_view rest = trim(line.substr(p));
-        YamlNode value;
+        const std::string_view rest = trim(line.substr(p));
         if (rest.empty()) {
-            value = YamlNode::new_map();
+            target.map.emplace_back(std::move(key).value(), YamlNode::new_map());
             pending_child_indent = indent + 2;
-        } else if (rest == "{}") {
-            value = YamlNode::new_map();
-        } else if (rest.front() == '"') {
-            std::size_t q = 0;
-            std::string s;
-            if (!parse_quoted(rest, q, s)) return fail("bad quoted string");
-            if (!trim(rest.substr(q)).empty()) return fail("text after a quoted string");
-            value = YamlNode::str(std::move(s));
-        } else if (rest.front() == '[') {
-            value = YamlNode::new_list({});
-            std::size_t q = 1;
-            skip_spaces(rest, q);
-            if (q < rest.size() && rest[q] == ']') {
-                ++q;
-            } else {
-                for (;;) {
-                    std::string item;
-                    if (!parse_quoted(rest, q, item)) return fail("bad list item");
-                    value.list.push_back(std::move(item));
-                    skip_spaces(rest, q);
-                    if (q < rest.size() && rest[q] == ',') {
-                        ++q;
-                        skip_spaces(rest, q);
-                        continue;
-                    }
-                    if (q < rest.size() && rest[q] == ']') {
-                        ++q;
-                        break;
-                    }
-                    return fail("unterminated list");
-                }
-            }
-            if (!trim(rest.substr(q)).empty()) return fail("text after a list");
-        } else {
-            value = YamlNode::plain(std::string(rest));
+            continue;
         }
-        target.map.emplace_back(std::move(key), std::move(value));
+        Expected<YamlNode> value = parse_value(rest);
+        if (!value) return fail(value.error());
+        target.map.emplace_back(std::move(key).value(), std::move(value).value());
     }
     if (!end_seen) return fail("end marker '# end' missing (file cut short)");
     result.complete = true;

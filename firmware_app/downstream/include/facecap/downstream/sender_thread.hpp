@@ -80,7 +80,16 @@ class SenderThread {
 
   private:
     using Image = std::array<std::uint8_t, kPacketSize>;
+    using TimePoint = std::chrono::steady_clock::time_point;
     void run();
+    // The pieces of run(), each called with mu_ held through `lock`:
+    // one connect attempt of a link that is down (mu_ released while connecting);
+    void connect_once(std::unique_lock<std::mutex>& lock, TimePoint& retry_at);
+    // the ring slot to send next: the newest when rate-limited (everything older superseded), else the oldest;
+    std::size_t take_next(bool newest_only);
+    // the outcome of one send started at `started`.
+    void record_send(bool ok, bool still_up, const std::string& error, TimePoint started,
+                     std::chrono::steady_clock::duration interval, TimePoint& retry_at, TimePoint& next_slot);
 
     std::unique_ptr<Transport> transport_;
     const SenderConfig config_;
