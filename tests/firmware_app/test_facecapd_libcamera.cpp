@@ -128,7 +128,7 @@ TEST_F(FacecapdLibcamera, TalkingFaceThroughTheVirtualCameraScoresAsTheSimCamera
     ASSERT_EQ(rows.size(), static_cast<std::size_t>(kFrames));
     for (std::size_t i = 0; i < rows.size(); ++i) {
         EXPECT_EQ(rows[i].seq, i);
-        EXPECT_NE(rows[i].state, static_cast<std::uint8_t>(session::FrameState::Dropped)) << i;
+        EXPECT_NE(rows[i].state, session::FrameState::Dropped) << i;
     }
 
     // The same frames through the sim camera (virtual time: every frame tracked), same board defaults.
@@ -173,7 +173,7 @@ TEST_F(FacecapdLibcamera, ThreeTakesOnOneCamera) {
         ASSERT_EQ(rows.size(), 40u) << "take " << t << "\n" << run.output;
         for (std::size_t i = 0; i < rows.size(); ++i) {
             EXPECT_EQ(rows[i].seq, first[t] + i) << "take " << t;
-            EXPECT_NE(rows[i].state, static_cast<std::uint8_t>(session::FrameState::Dropped)) << t << "/" << i;
+            EXPECT_NE(rows[i].state, session::FrameState::Dropped) << t << "/" << i;
         }
     }
 }
