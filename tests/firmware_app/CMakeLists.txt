@@ -54,7 +54,7 @@ add_dependencies(test_facecapd_cli facecapd)
 # A model is trained once per build tree by the first test that needs it (about 2 s in release).
 facecap_add_test(test_facecapd_integration
   SOURCES test_facecapd_integration.cpp child_process.cpp
-  LIBS facecap::downstream facecap::hal PkgConfig::LIBMODBUS
+  LIBS facecap::downstream facecap::control facecap::hal PkgConfig::LIBMODBUS
   LABELS "data;slow")
 target_compile_definitions(test_facecapd_integration PRIVATE
   FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
@@ -66,7 +66,7 @@ facecap_test_needs("data;slow" facecapd facecap)
 # docs/sessions.md "Soak test").
 facecap_add_test(test_facecapd_soak
   SOURCES test_facecapd_soak.cpp child_process.cpp
-  LIBS facecap::downstream facecap::hal facecap::session PkgConfig::LIBMODBUS
+  LIBS facecap::downstream facecap::control facecap::hal facecap::session PkgConfig::LIBMODBUS
   LABELS "")
 target_compile_definitions(test_facecapd_soak PRIVATE
   FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
@@ -84,7 +84,7 @@ set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${_soak_labels_file}"
 # changed, no frames (label data: about 30 s under ASan, so in host-asan).
 facecap_add_test(test_facecap_replay
   SOURCES test_facecap_replay.cpp child_process.cpp
-  LIBS facecap::downstream facecap::hal
+  LIBS facecap::downstream facecap::control facecap::hal
   LABELS "data")
 target_compile_definitions(test_facecap_replay PRIVATE
   FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
