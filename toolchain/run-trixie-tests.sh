@@ -4,7 +4,9 @@
 # labelled `trixie` (tests that only make sense on trixie: the libcamera backend and facecapd against
 # libcamera's virtual camera), and the daemon's end-to-end tests (Facecapd.*). Only what those tests run is
 # built (the tests_unit and tests_trixie targets, test_facecapd_integration; no benchmarks, no studio).
-# Logs each step's time.
+# Then: the HAL compiled against trixie-backports' libcamera; the arm64 cross build with its platform and
+# bit-exactness tests under qemu and its package (dependencies resolved by apt for arm64); the amd64 packages
+# installed in a throwaway overlay (toolchain/package-test.sh). Logs each step's time.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -12,7 +14,10 @@ source toolchain/stage.sh
 if [ ! -f /.facecap-bootstrapped ]; then
   # On a fresh machine this makes the chroot (debootstrap + packages); afterwards it only checks the stamp.
   stage trixie-chroot ./toolchain/trixie-chroot.sh
-  exec ./toolchain/trixie-run.sh ./toolchain/run-trixie-tests.sh "$@"
+  ./toolchain/trixie-run.sh ./toolchain/run-trixie-tests.sh "$@"
+  # The amd64 packages installed in a throwaway overlay over the chroot (docs/daemon.md, "Packaging").
+  stage trixie-package ./toolchain/package-test.sh build/trixie-release
+  exit 0
 fi
 
 B=build/trixie-release
@@ -47,4 +52,11 @@ stage trixie-arm64-configure cmake -S . -B "$A" -G Ninja -DCMAKE_TOOLCHAIN_FILE=
 stage trixie-arm64-build cmake --build "$A" --target tests_platform tests_bitexact facecapd facecap
 stage trixie-arm64-ctest ctest --test-dir "$A" --output-on-failure --no-tests=error -L '^(platform|bitexact)$' \
   --timeout 900
+# The arm64 unit package (Depends from trixie's dpkg-shlibdeps for arm64), and its dependencies resolved by apt
+# for arm64 in the chroot.
+stage trixie-arm64-package sh -c 'cmake --build "$0" --target man_facecapd > /dev/null &&
+  cd "$0" && rm -rf packages && cpack -G DEB -D CPACK_COMPONENTS_ALL=unit > cpack.log' "$A"
+deb="$(ls "$A"/packages/facecap_*_arm64.deb)"
+echo "[trixie] $(basename "$deb") Depends: $(dpkg-deb -f "$deb" Depends)"
+stage trixie-arm64-package-resolve apt-get install --simulate -q "$PWD/$deb"
 ccache -s 2> /dev/null | grep -iE 'hits|misses' || true
