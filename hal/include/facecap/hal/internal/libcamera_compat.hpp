@@ -110,9 +110,11 @@ inline bool set_sensor_mode(libcamera::CameraConfiguration& config, const Sensor
 #endif
 }
 
-// The camera's model name (property Model), or "".
+// The camera's model name (property Model), or "". The property is a std::string in 0.0.3 and 0.4 and a
+// std::string_view in 0.7 (found by the trixie stage compiling against trixie-backports' 0.7.1).
 inline std::string camera_model(const libcamera::Camera& camera) {
-    return camera.properties().get(libcamera::properties::Model).value_or("");
+    const auto model = camera.properties().get(libcamera::properties::Model);
+    return model ? std::string(*model) : std::string();
 }
 
 
