@@ -23,6 +23,9 @@ set(CMAKE_IGNORE_PATH /usr/lib/x86_64-linux-gnu /usr/lib/x86_64-linux-gnu/cmake 
 # FACECAP_PKG_CONFIG_PREPEND: pkg-config folders searched first (the trixie stage's unpacked arm64
 # libcamera-dev, which cannot be installed beside the amd64 one: toolchain/trixie-unpack-libcamera.sh).
 set(_facecap_pc "/usr/lib/aarch64-linux-gnu/pkgconfig:/usr/share/pkgconfig")
+# try_compile re-reads this file in the same process: it gets the variable too, or it would reset the
+# environment below without it.
+list(APPEND CMAKE_TRY_COMPILE_PLATFORM_VARIABLES FACECAP_PKG_CONFIG_PREPEND)
 if(FACECAP_PKG_CONFIG_PREPEND)
   set(_facecap_pc "${FACECAP_PKG_CONFIG_PREPEND}:${_facecap_pc}")
 endif()
