@@ -28,6 +28,8 @@ set(_facecap_pc "/usr/lib/aarch64-linux-gnu/pkgconfig:/usr/share/pkgconfig")
 list(APPEND CMAKE_TRY_COMPILE_PLATFORM_VARIABLES FACECAP_PKG_CONFIG_PREPEND)
 if(FACECAP_PKG_CONFIG_PREPEND)
   set(_facecap_pc "${FACECAP_PKG_CONFIG_PREPEND}:${_facecap_pc}")
+  # Its libraries sit outside the find roots above: let their absolute paths be found as they are.
+  list(APPEND CMAKE_FIND_ROOT_PATH /)
 endif()
 set(ENV{PKG_CONFIG_LIBDIR} "${_facecap_pc}")
 set(ENV{PKG_CONFIG_PATH} "")
