@@ -13,8 +13,10 @@ for prog in facecap facecapd; do
   grep -q '^\.SH "EXIT STATUS"' "$page" || fail "$prog.1 has no EXIT STATUS section"
   for code in 0 1 2; do grep -q "^\.B $code\$" "$page" || fail "$prog.1 does not list exit code $code"; done
   grep -q 'version' "$page" || fail "$prog.1 lacks --version"
-  # man formats bold by overstriking when its output is not a terminal: strip it before matching.
-  man -l -Tutf8 "$page" 2> "$work/$prog.man.err" | sed "s/.\x08//g" > "$work/$prog.txt" || fail "man cannot render $prog.1: $(cat "$work/$prog.man.err")"
+  # man formats bold by overstriking when its output is not a terminal (groff 1.22, Debian 12) or with SGR
+  # escapes (groff 1.23, Debian 13): strip both before matching.
+  man -l -Tutf8 "$page" 2> "$work/$prog.man.err" | sed -e "s/.\x08//g" -e "s/\x1b\[[0-9;]*m//g" > "$work/$prog.txt" ||
+    fail "man cannot render $prog.1: $(cat "$work/$prog.man.err")"
   grep -q "^NAME" "$work/$prog.txt" && grep -Eq "$prog +- " "$work/$prog.txt" || fail "$prog.1 NAME: $(head -5 "$work/$prog.txt")"
 done
 grep -q 'track' "$work/facecap.txt" || fail "facecap.1 lacks the track sub-command"
