@@ -452,15 +452,7 @@ struct SessionRecorder::Impl {
         stop.set("utc", YamlNode::str(format_utc(stop_real)));
         stop.set("mono_ns", YamlNode::integer(stop_mono));
         manifest.set("stop", std::move(stop));
-        if (tally.rows) {
-            YamlNode frames = YamlNode::new_map();
-            frames.set("first_seq", YamlNode::uinteger(tally.first_seq));
-            frames.set("last_seq", YamlNode::uinteger(tally.last_seq));
-            frames.set("first_mono_ns", YamlNode::integer(tally.first_mono));
-            frames.set("last_mono_ns", YamlNode::integer(tally.last_mono));
-            frames.set("last_realtime_ns", YamlNode::integer(tally.last_real));
-            manifest.set("frames", std::move(frames));
-        }
+        if (tally.rows) manifest.set("frames", tally.frames_map());
         manifest.set("frames_not_recorded", YamlNode::uinteger(rows_not_recorded));
         manifest.set("images_written", YamlNode::uinteger(images));
         put_summary_in_manifest(manifest, s);

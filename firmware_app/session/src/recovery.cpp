@@ -229,13 +229,7 @@ void put_frames_in_manifest(YamlNode& manifest, const internal::RowTally& tally)
     stop.set("mono_ns", YamlNode::integer(tally.last_mono));
     stop.set("source", YamlNode::str("last recorded frame"));
     manifest.set("stop", std::move(stop));
-    YamlNode frames = YamlNode::new_map();
-    frames.set("first_seq", YamlNode::uinteger(tally.first_seq));
-    frames.set("last_seq", YamlNode::uinteger(tally.last_seq));
-    frames.set("first_mono_ns", YamlNode::integer(tally.first_mono));
-    frames.set("last_mono_ns", YamlNode::integer(tally.last_mono));
-    frames.set("last_realtime_ns", YamlNode::integer(tally.last_real));
-    manifest.set("frames", std::move(frames));
+    manifest.set("frames", tally.frames_map());
 }
 
 // The manifest's recovery map: when, what was kept and dropped, and the notes.

@@ -113,6 +113,16 @@ void RowTally::add(const FrameRow& row) {
     if (row.done_ns != 0) latency.add_ns(row.done_ns - row.mono_ns);
 }
 
+YamlNode RowTally::frames_map() const {
+    YamlNode frames = YamlNode::new_map();
+    frames.set("first_seq", YamlNode::uinteger(first_seq));
+    frames.set("last_seq", YamlNode::uinteger(last_seq));
+    frames.set("first_mono_ns", YamlNode::integer(first_mono));
+    frames.set("last_mono_ns", YamlNode::integer(last_mono));
+    frames.set("last_realtime_ns", YamlNode::integer(last_real));
+    return frames;
+}
+
 void RowTally::fill(Summary& s) const {
     s.frames_captured = rows;
     s.frames_tracked = tracked;

@@ -41,6 +41,8 @@ struct RowTally {
     void add(const FrameRow& row);
     // Fills the frame counters, fps and latency fields of a summary.
     void fill(Summary& s) const;
+    // The manifest's `frames` map: first and last sequence numbers and capture times.
+    YamlNode frames_map() const;
 };
 
 // The counters, transports, latency and error of a summary as manifest sections.
