@@ -25,6 +25,7 @@ add_library(facecapd_core STATIC
   src/check_config.cpp
   src/transports.cpp
   src/commands.cpp
+  src/takes.cpp
   src/daemon.cpp
   src/log.cpp
   src/notify.cpp

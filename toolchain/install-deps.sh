@@ -16,7 +16,7 @@ NATIVE=(
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
   libmodbus-dev libgpiod-dev libcamera-dev libturbojpeg0-dev libsystemd-dev zlib1g-dev
   g++-aarch64-linux-gnu qemu-user-static
-  mbpoll python3-pymodbus python3-serial python3-serial-asyncio socat valgrind dpkg-dev file
+  mbpoll python3-pymodbus python3-serial python3-serial-asyncio socat valgrind dpkg-dev file rsync
   libcpp-httplib-dev nlohmann-json3-dev chromium help2man man-db
   libyaml-cpp-dev python3-yaml
   clang-14 libclang-rt-14-dev

@@ -15,7 +15,7 @@ TRIXIE_PACKAGES=(
   libgpiod-dev libmodbus-dev libturbojpeg0-dev libsystemd-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev libcli11-dev
   libyaml-cpp-dev liblo-dev liblo-tools libcpp-httplib-dev nlohmann-json3-dev
-  python3 python3-pymodbus python3-serial python3-yaml mbpoll socat
+  python3 python3-pymodbus python3-serial python3-yaml mbpoll socat rsync
   dpkg-dev debhelper fakeroot udev systemd help2man
   # The arm64 cross build (the Pi's architecture; tests under the host's qemu-aarch64-static, which
   # trixie-run.sh binds in): trixie's aarch64 GCC 14 and the arm64 multiarch libraries. yaml-cpp: the

@@ -10,6 +10,7 @@ add_library(facecap_session
   src/recorder.cpp
   src/recovery.cpp
   src/state_machine.cpp
+  src/catalog.cpp
 )
 add_library(facecap::session ALIAS facecap_session)
 target_include_directories(facecap_session PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -14,6 +14,7 @@
 #include "frame_writers.hpp"
 #include "log.hpp"
 #include "notify.hpp"
+#include "takes.hpp"
 
 namespace facecap::daemon {
 
@@ -40,6 +41,7 @@ struct Daemon::Loop {
     std::optional<std::chrono::microseconds> watchdog;
     std::int64_t next_watchdog = 0, next_status = 0, next_models = 0, shutdown_deadline = 0;
     std::array<std::uint64_t, 3> last_beats{};
+    std::uint64_t takes_seen = 0;  // closed takes already followed by the retention pass
     bool shutting_down = false;
     bool exit_when_done = false;
     int exit_code = 0;
@@ -58,6 +60,7 @@ Daemon::Daemon(DaemonConfig config, std::unique_ptr<ModelSlot> model)
         cfg_.sessions_root, [](std::string_view l) { log_line("recovery: " + std::string(l)); });
     log_line("recovery: " + std::to_string(recovered.size()) + " unclosed session(s) in " +
              cfg_.sessions_root.string() + " recovered");
+    apply_retention(cfg_, log_line);
     open_devices();
     transports_ = startup_step("downstream: ", [this] { return make_transports(cfg_); });
     for (const auto& s : transports_.refs) log_line("transport " + s.name + ": " + s.sender->name());
@@ -244,6 +247,10 @@ bool Daemon::tick(Loop& loop, int sig) {
         control_server_->update_status(s);
         loop.next_status = now + kSecond / 10;
     }
+    if (const std::uint64_t closed = pipeline_->takes_closed(); closed != loop.takes_seen) {
+        loop.takes_seen = closed;  // a take just closed: make room for the next one
+        apply_retention(cfg_, log_line);
+    }
     if (loop.watchdog && now >= loop.next_watchdog) {
         // Fed only while every pipeline thread is alive (their loops run at least every 100 ms).
         const auto beats = pipeline_->heartbeats();
@@ -281,6 +288,8 @@ int run_daemon(const DaemonArgs& args) {
     std::unique_ptr<ModelSlot> slot;
     try {
         cfg = resolve_config(args);
+        if (args.list_sessions) return print_takes(cfg, stdout);
+        if (args.mark_fetched) return mark_fetched_command(cfg, *args.mark_fetched);
         if (args.check_config) {
             const CheckOptions options{args.offline};
             return print_check_report(check_config(cfg, options, hal_probes()), options, stdout);

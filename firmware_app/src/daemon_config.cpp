@@ -29,6 +29,8 @@ void read_identity(const DaemonArgs& args, const board::BoardConfig& b, DaemonCo
     c.unit_id = numeric_unit_id(c.unit);
     c.record_frames = b.text("record.frames");
     c.min_free_mib = args.min_free_mib ? *args.min_free_mib : static_cast<std::uint64_t>(b.integer("sessions.min_free_mib"));
+    c.keep_free_mib = static_cast<std::uint64_t>(b.integer("sessions.keep_free_mib"));
+    c.prune_unfetched = b.boolean("sessions.prune_unfetched");
     c.models_dir = b.text("models.dir");
     c.long_press_ns = b.integer("gpio.button.long_press_ms") * 1'000'000;
     c.virtual_time = args.virtual_time;

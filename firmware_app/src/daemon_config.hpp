@@ -30,6 +30,8 @@ struct DaemonArgs {
     std::optional<std::string> init;  // --init: tracker start of each take (else tracker.init)
     std::optional<std::uint64_t> min_free_mib;  // --min-free-mib (else sessions.min_free_mib)
     std::size_t frame_queue = 16;     // frames waiting for the tracker before the oldest is dropped
+    bool list_sessions = false;       // --list-sessions: print the takes and exit
+    std::optional<std::string> mark_fetched;  // --mark-fetched ID: the host has a copy of take ID
 };
 
 // A configuration problem; what() names the file, the key and the problem.
@@ -60,6 +62,8 @@ struct DaemonConfig {
     TrackingOptions tracking;
     std::string record_frames = "none";
     std::uint64_t min_free_mib = 64;          // a take needs this much free disk space
+    std::uint64_t keep_free_mib = 0;          // sessions.keep_free_mib: retention goal, 0 = off
+    bool prune_unfetched = false;             // sessions.prune_unfetched
     std::filesystem::path models_dir;         // models.dir: <actor>.fcm bundles offered for selection
     std::int64_t long_press_ns = 2'000'000'000;  // gpio.button.long_press_ms
     bool sim_camera = false, sim_gpio = false;

@@ -35,6 +35,11 @@ int main(int argc, char** argv) {
     CLI::App app{"facecapd: marker-less facial capture unit daemon (docs/daemon.md)"};
     bool list = false;
     app.add_flag("--list-cameras", list, "print each camera's id, model and modes (libcamera, V4L2), then exit");
+    app.add_flag("--list-sessions", args.list_sessions,
+                 "print the takes in the sessions folder (status, kind, frames, size, fetched), then exit");
+    app.add_option("--mark-fetched", args.mark_fetched,
+                   "record that the host has a copy of take ID (retention may then remove it), then exit")
+        ->excludes("--list-sessions");
     app.add_option("--board", args.board_file, "board file (board/boards/*.yaml, /etc/facecap/board.yaml)")
         ->excludes("--list-cameras");
     app.add_option("--set", args.overrides, "override a board key: KEY=VALUE (repeatable)");

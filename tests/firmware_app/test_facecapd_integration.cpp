@@ -701,3 +701,64 @@ TEST_F(Facecapd, ControlSocketCommandsRacingShutdownUseNoDestroyedObject) {
         EXPECT_FALSE(fs::exists(sock)) << "the socket file outlived the daemon";
     }
 }
+
+// Takes off the unit (docs/daemon.md): --list-sessions names each take with its state, frames and fetch
+// mark; the documented fetch (rsync of the take's folder, here from a local "unit" folder) copies it exactly;
+// --mark-fetched records it; sessions.keep_free_mib then removes the fetched take, never the one not fetched.
+TEST_F(Facecapd, TakesAreListedFetchedWithRsyncAndOnlyFetchedOnesPruned) {
+    const fs::path sessions = tmp_.file("sessions"), host = tmp_.file("host");
+    for (int i = 0; i < 2; ++i) {
+        const auto run = test::run_command(args(sessions, subset("first10"), {"--virtual-time"}), 300s);
+        ASSERT_EQ(run.exit_code, 0) << run.output;
+    }
+    const auto dirs = test::session_dirs(sessions);
+    ASSERT_EQ(dirs.size(), 2u);
+    const std::string first = dirs[0].filename().string(), second = dirs[1].filename().string();
+    auto list = [&] {
+        const auto r = test::run_command({kFacecapd, "--board", kBoard, "--sessions", sessions.string(),
+                                          "--list-sessions"},
+                                         60s);
+        EXPECT_EQ(r.exit_code, 0) << r.output;
+        return r.output;
+    };
+    const std::string before = list();
+    for (const auto& id : {first, second})
+        EXPECT_NE(before.find(id + std::string(40 - id.size(), ' ') + " closed     track          10"),
+                  std::string::npos)
+            << before;
+    EXPECT_NE(before.find("2 take(s) in " + sessions.string()), std::string::npos) << before;
+    EXPECT_NE(before.find("0 fetched"), std::string::npos) << before;
+
+    // The fetch of docs/daemon.md, with a local path for unit:/var/lib/facecap/sessions.
+    fs::create_directories(host);
+    const auto rsync =
+        test::run_command({"rsync", "-a", "--partial", (sessions / first).string(), host.string() + "/"}, 120s);
+    ASSERT_EQ(rsync.exit_code, 0) << rsync.output;
+    std::size_t files = 0;
+    for (const auto& e : fs::recursive_directory_iterator(sessions / first)) {
+        if (!e.is_regular_file()) continue;
+        const fs::path copy = host / first / fs::relative(e.path(), sessions / first);
+        EXPECT_EQ(test::slurp(copy), test::slurp(e.path())) << copy;
+        ++files;
+    }
+    EXPECT_GE(files, 4u);  // manifest, frames.csv, events.log, summary.json, ...
+    const auto mark = test::run_command(
+        {kFacecapd, "--board", kBoard, "--sessions", sessions.string(), "--mark-fetched", first}, 60s);
+    ASSERT_EQ(mark.exit_code, 0) << mark.output;
+    const auto bad = test::run_command(
+        {kFacecapd, "--board", kBoard, "--sessions", sessions.string(), "--mark-fetched", "../" + first}, 60s);
+    EXPECT_EQ(bad.exit_code, 1) << bad.output;
+    EXPECT_NE(bad.output.find("is not a session id"), std::string::npos) << bad.output;
+    EXPECT_NE(list().find("1 fetched"), std::string::npos);
+
+    // A goal no disk meets: at start the fetched take goes, the other stays, and so does the new take.
+    const auto pruned = test::run_command(
+        args(sessions, subset("first10"), {"--virtual-time", "--set", "sessions.keep_free_mib=1048576"}), 300s);
+    ASSERT_EQ(pruned.exit_code, 0) << pruned.output;
+    EXPECT_NE(pruned.output.find("retention: removed " + first), std::string::npos) << pruned.output;
+    EXPECT_NE(pruned.output.find("were not fetched (sessions.prune_unfetched)"), std::string::npos)
+        << pruned.output;
+    EXPECT_FALSE(fs::exists(sessions / first));
+    EXPECT_TRUE(fs::exists(sessions / second));
+    EXPECT_EQ(test::session_dirs(sessions).size(), 2u);
+}
