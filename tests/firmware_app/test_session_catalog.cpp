@@ -69,7 +69,7 @@ TEST(SessionCatalog, MarkFetchedNeedsAClosedTakeNamedByItsId) {
     const Status still_open = mark_fetched(tmp.path(), open);
     EXPECT_FALSE(still_open);
     EXPECT_NE(still_open.error().find("still open"), std::string::npos) << still_open.error();
-    for (const std::string bad : {"", "..", "../" + a, a + "/x"}) {
+    for (const std::string& bad : std::vector<std::string>{"", "..", "../" + a, a + "/x"}) {
         const Status s = mark_fetched(tmp.path(), bad);
         EXPECT_FALSE(s) << bad;
     }
