@@ -440,8 +440,9 @@ void Pipeline::close_take(const TakeEnd& take_end) {
         std::lock_guard lock(summary_mu_);
         last_summary_ = s;
     }
-    ++takes_closed_;
+    // The controller first: whoever sees the count (tests, the daemon's retention pass) finds it idle again.
     controller_.stop_complete(id);
+    ++takes_closed_;
 }
 
 // The transports' counters in the open take (every second) and the free disk space (every 5 s).
