@@ -43,13 +43,14 @@ stage trixie-libcamera-backports-build cmake --build build/trixie-libcamera-back
 
 # The unit's architecture: the arm64 cross build with trixie's aarch64 GCC 14 against the arm64 multiarch
 # libraries, its `platform` tests (libgpiod 2, libcamera 0.4, yaml-cpp 0.8) and bit-exactness digests
-# (against the native trixie build above) under qemu-aarch64-static, and its packages.
+# (against the native trixie build above) under qemu-aarch64-static, and its packages. The host CLI `facecap` is
+# left out: the unit package does not carry it, and the Debian 12 aarch64 stage builds and checks it.
 A=build/trixie-aarch64
 stage trixie-arm64-configure cmake -S . -B "$A" -G Ninja -DCMAKE_TOOLCHAIN_FILE=toolchain/aarch64-linux-gnu.cmake \
   -DCMAKE_BUILD_TYPE=Release -DFACECAP_BUILD_BENCH=OFF -DFACECAP_BUILD_STUDIO=OFF \
   -DCMAKE_SKIP_INSTALL_ALL_DEPENDENCY=ON -DFACECAP_DATA="$FACECAP_DATA" -DFACECAP_HOST_BUILD_DIR="$PWD/$B" \
   -DFACECAP_PKG_CONFIG_PREPEND=/opt/libcamera-arm64/usr/lib/aarch64-linux-gnu/pkgconfig
-stage trixie-arm64-build cmake --build "$A" --target tests_platform tests_bitexact facecapd facecap
+stage trixie-arm64-build cmake --build "$A" --target tests_platform tests_bitexact facecapd
 stage trixie-arm64-ctest ctest --test-dir "$A" --output-on-failure --no-tests=error -L '^(platform|bitexact)$' \
   --timeout 900
 # The arm64 unit package (Depends from trixie's dpkg-shlibdeps for arm64), and its dependencies resolved by apt
