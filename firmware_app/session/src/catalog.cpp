@@ -2,6 +2,8 @@
 #include "facecap/session/catalog.hpp"
 
 #include <algorithm>
+#include <array>
+#include <fstream>
 #include <ctime>
 #include <system_error>
 
@@ -26,11 +28,15 @@ std::uint64_t folder_bytes(const fs::path& dir) {
     return total;
 }
 
-// Data rows of frames.csv: its complete lines after the header.
+// Data rows of frames.csv: its complete lines after the header, counted in 64 KiB reads (a long take's rows
+// file is never held whole: the retention pass lists every take after each take).
 std::uint64_t row_count(const fs::path& rows) {
-    std::string text;
-    if (!internal::read_file(rows, text, std::size_t{1} << 31)) return 0;
-    const auto lines = static_cast<std::uint64_t>(std::count(text.begin(), text.end(), '\n'));
+    std::ifstream in(rows, std::ios::binary);
+    if (!in) return 0;
+    std::array<char, 64 * 1024> buf;
+    std::uint64_t lines = 0;
+    while (in.read(buf.data(), buf.size()) || in.gcount() > 0)
+        lines += static_cast<std::uint64_t>(std::count(buf.data(), buf.data() + in.gcount(), '\n'));
     return lines > 0 ? lines - 1 : 0;
 }
 
