@@ -63,6 +63,12 @@ function(facecap_add_bitexact_test name target)
   facecap_test_needs("unit;data;qemu;bitexact" ${target})
 endfunction()
 
+# Tests of common/ (vocabulary types every part may use).
+facecap_add_test(test_common
+  SOURCES common/test_timecode.cpp
+  LIBS facecap::common
+  LABELS "unit;qemu")
+
 add_subdirectory(tracker)
 add_subdirectory(hal)
 add_subdirectory(board)
