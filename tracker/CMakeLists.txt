@@ -33,6 +33,7 @@ add_library(facecap_tracker
   src/pick.cpp
   src/model_name.cpp
   src/init_spec.cpp
+  src/blendshapes.cpp
 )
 add_library(facecap::tracker ALIAS facecap_tracker)
 target_include_directories(facecap_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -4,6 +4,11 @@ facecap_add_test(test_tracker_model
   LIBS facecap::tracker
   LABELS "unit;data;qemu")
 
+facecap_add_test(test_tracker_blendshapes
+  SOURCES test_blendshapes.cpp
+  LIBS facecap::tracker
+  LABELS "unit;data;qemu")
+
 facecap_add_test(test_tracker_adapt
   SOURCES test_adapt.cpp test_landmarks.cpp
   LIBS facecap::tracker
