@@ -54,6 +54,8 @@ add_executable(facecap
   facecap/cmd_pick.cpp
   facecap/cmd_enrol.cpp
   facecap/cmd_replay.cpp
+  facecap/cmd_export.cpp
+  facecap/session_input.cpp
 )
 # nlohmann-json (header only) writes the JSON outputs (eval) in every build, the cross build included.
 find_package(nlohmann_json 3 CONFIG REQUIRED)

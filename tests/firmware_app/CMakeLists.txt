@@ -91,6 +91,16 @@ target_compile_definitions(test_facecap_replay PRIVATE
   FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
   FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
 add_dependencies(test_facecap_replay facecapd facecap)
+# `facecap export` of host-sim sessions (issue 20): blendshape CSV, JSON, GSA, calibration beside the model.
+find_package(nlohmann_json 3 CONFIG REQUIRED)
+facecap_add_test(test_facecap_export
+  SOURCES test_facecap_export.cpp child_process.cpp
+  LIBS facecap::downstream facecap::control facecap::hal facecap::session facecap::tracker nlohmann_json::nlohmann_json
+  LABELS "data")
+target_compile_definitions(test_facecap_export PRIVATE
+  FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
+  FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
+add_dependencies(test_facecap_export facecapd facecap)
 # facecapd with camera.backend: libcamera against libcamera's virtual camera (libcamera >= 0.4: the trixie stage).
 if(LIBCAMERA_VERSION VERSION_GREATER_EQUAL 0.4)
   facecap_add_test(test_facecapd_libcamera

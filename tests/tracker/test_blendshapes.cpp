@@ -9,6 +9,7 @@
 #include <fstream>
 #include <limits>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -48,7 +49,12 @@ TEST(Blendshapes, EveryRuleNamesAUnitOfCandide3AndEveryNameIsUnique) {
         }
         EXPECT_TRUE(r.sign == 1 || r.sign == -1) << r.name;
         EXPECT_FALSE(r.why.empty()) << r.name;
+        const auto arkit = arkit_blendshape_names();
+        EXPECT_NE(std::find(arkit.begin(), arkit.end(), r.name), arkit.end())
+            << r.name << " is not an ARKit name";
     }
+    const auto arkit = arkit_blendshape_names();
+    EXPECT_EQ(std::set<std::string_view>(arkit.begin(), arkit.end()).size(), 52u);
 }
 
 TEST(Blendshapes, TheThesisUnitsDriveFourteenShapesInPairs) {
@@ -201,6 +207,28 @@ TEST_F(BlendFile, MalformedFilesNameTheFileAndLine) {
               std::string::npos);
     EXPECT_NE(load_error(head + "colour blue\n").find(":2: unknown entry"), std::string::npos);
     EXPECT_NE(load_error("").find("empty file"), std::string::npos);
+}
+
+// docs/blendshapes.md's table is the mapper's, row for row.
+TEST(Docs, BlendshapeTableMatchesTheMapper) {
+    const std::string doc = test::read_file(test::source_dir() / "docs/blendshapes.md");
+    const auto begin = doc.find("<!-- blendshape-table:begin -->"),
+               end = doc.find("<!-- blendshape-table:end -->");
+    ASSERT_NE(begin, std::string::npos);
+    ASSERT_NE(end, std::string::npos);
+    std::istringstream table(doc.substr(begin, end - begin));
+    std::vector<std::string> rows;
+    for (std::string line; std::getline(table, line);)
+        if (line.rfind("| `", 0) == 0) rows.push_back(line);
+    const auto rules = blendshape_rules();
+    ASSERT_EQ(rows.size(), rules.size());
+    for (std::size_t i = 0; i < rules.size(); ++i) {
+        const BlendshapeRule& r = rules[i];
+        const std::string side = r.side_unit.empty() ? "—" : "`" + std::string(r.side_unit) + "`";
+        const std::string want = "| `" + std::string(r.name) + "` | `" + std::string(r.unit) + "` | " +
+                                 (r.sign > 0 ? "+" : "-") + " | " + side + " | " + std::string(r.why) + " |";
+        EXPECT_EQ(rows[i], want) << "docs/blendshapes.md row " << i;
+    }
 }
 
 }  // namespace

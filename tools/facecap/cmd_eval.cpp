@@ -1,7 +1,5 @@
 // `facecap eval`: scores a tracking output (`facecap track`'s folder, or a session facecapd recorded) against
 // the ground truth (points.yaml measure); JSON and SVG plots.
-#include <zlib.h>
-
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -19,6 +17,7 @@
 #include "facecap/tracker/error_measure.hpp"
 #include "facecap/tracker/smoothing.hpp"
 #include "outputs.hpp"
+#include "session_input.hpp"
 #include "sequence.hpp"
 #include "track_plot.hpp"
 
@@ -76,41 +75,6 @@ std::string join(const std::vector<std::string>& v, const char* sep) {
     return s;
 }
 
-std::string file_text(const fs::path& path) {
-    std::ifstream f(path, std::ios::binary);
-    if (!f) throw std::runtime_error(path.string() + ": cannot open");
-    return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
-
-// The bundle a session was tracked with: --model, else manifest.yaml's `model`; where the manifest has the
-// model's CRC-32, the file must still have it (another bundle would give other vertices).
-tracker::ModelBundle session_bundle(const Options& o) {
-    const fs::path manifest_path = fs::path(o.session) / "manifest.yaml";
-    const auto manifest = session::internal::parse_yaml(file_text(manifest_path));
-    fs::path model = o.model;
-    if (model.empty()) {
-        model = manifest.root.get("model");
-        if (model.empty())
-            throw std::runtime_error(manifest_path.string() + ": no model recorded (give the bundle with --model)");
-        if (!fs::exists(model))
-            throw std::runtime_error(manifest_path.string() + ": model " + model.string() +
-                                     " not found (give the bundle with --model)");
-    }
-    tracker::ModelBundle b = tracker::load_bundle(model);
-    const auto* info = manifest.root.find("model_info");
-    const std::string want = info ? info->get("crc32") : std::string();
-    if (!want.empty()) {
-        const std::string bytes = file_text(model);
-        char got[16];
-        std::snprintf(got, sizeof got, "%08lx",
-                      crc32(0L, reinterpret_cast<const Bytef*>(bytes.data()), static_cast<uInt>(bytes.size())));
-        if (want != got)
-            throw std::runtime_error(model.string() + ": CRC-32 " + got + ", but the session was tracked with a bundle of CRC-32 " +
-                                     want + " (" + manifest_path.string() + ")");
-    }
-    return b;
-}
-
 // A session's frames.csv as vertices per sequence stem. A row belongs to the sequence frame of its stem when
 // every row's stem names a frame of the selection (the sim camera's file names), else to the selection's frame
 // at the row's seq (a camera that plays the selected frames in order numbers them 0, 1, ...). Dropped and
@@ -124,7 +88,7 @@ Vertices read_session_vertices(const Options& o, const Sequence& seq) {
     if (scan.lines_dropped > 0)
         std::fprintf(stderr, "eval: %s: %llu damaged line(s) skipped\n", rows_path.c_str(),
                      static_cast<unsigned long long>(scan.lines_dropped));
-    const tracker::ModelBundle b = session_bundle(o);
+    const tracker::ModelBundle b = session_bundle(o.session, o.model);
     std::vector<std::string> aus;
     for (int i : b.selection.indices()) aus.push_back(b.model.animation_units[static_cast<std::size_t>(i)].key);
     if (aus != scan.au_names)

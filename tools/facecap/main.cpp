@@ -71,6 +71,7 @@ int main(int argc, char** argv) {
     t::register_pick(app, action);
     t::register_enrol(app, action);
     t::register_replay(app, action);
+    t::register_export(app, action);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {  // help and --version are "errors" with code 0

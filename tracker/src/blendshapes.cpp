@@ -55,6 +55,26 @@ constexpr std::array kRules = {
                    "FAP 39 puffs the cheek (CANDIDE-3 moves both)"},
 };
 
+constexpr std::array<std::string_view, 52> kArkit = {
+    "eyeBlinkLeft",      "eyeLookDownLeft",    "eyeLookInLeft",
+    "eyeLookOutLeft",    "eyeLookUpLeft",      "eyeSquintLeft",
+    "eyeWideLeft",       "eyeBlinkRight",      "eyeLookDownRight",
+    "eyeLookInRight",    "eyeLookOutRight",    "eyeLookUpRight",
+    "eyeSquintRight",    "eyeWideRight",       "jawForward",
+    "jawLeft",           "jawRight",           "jawOpen",
+    "mouthClose",        "mouthFunnel",        "mouthPucker",
+    "mouthLeft",         "mouthRight",         "mouthSmileLeft",
+    "mouthSmileRight",   "mouthFrownLeft",     "mouthFrownRight",
+    "mouthDimpleLeft",   "mouthDimpleRight",   "mouthStretchLeft",
+    "mouthStretchRight", "mouthRollLower",     "mouthRollUpper",
+    "mouthShrugLower",   "mouthShrugUpper",    "mouthPressLeft",
+    "mouthPressRight",   "mouthLowerDownLeft", "mouthLowerDownRight",
+    "mouthUpperUpLeft",  "mouthUpperUpRight",  "browDownLeft",
+    "browDownRight",     "browInnerUp",        "browOuterUpLeft",
+    "browOuterUpRight",  "cheekPuff",          "cheekSquintLeft",
+    "cheekSquintRight",  "noseSneerLeft",      "noseSneerRight",
+    "tongueOut"};
+
 constexpr float kMinSpan = 0.05f;
 constexpr std::size_t kMinRows = 10;
 constexpr std::string_view kMagic = "# facecap blendshape calibration 1";
@@ -108,6 +128,9 @@ std::vector<float> column(std::span<const std::vector<float>> rows, std::size_t 
 std::span<const BlendshapeRule> blendshape_rules() {
     return kRules;
 }
+std::span<const std::string_view> arkit_blendshape_names() {
+    return kArkit;
+}
 
 const UnitRange* BlendCalibration::find(std::string_view unit) const {
     for (const UnitRange& r : units)
@@ -134,6 +157,11 @@ Expected<BlendCalibration> calibrate_blendshapes(std::span<const std::string> au
         c.units.push_back(r);
     }
     return c;
+}
+
+std::filesystem::path blend_calibration_path(const std::filesystem::path& model) {
+    std::filesystem::path p = model;
+    return p.replace_extension(".blend");
 }
 
 void save_blend_calibration(const std::filesystem::path& path, const BlendCalibration& c) {

@@ -28,6 +28,10 @@ struct BlendshapeRule {
 // The whole table, in output order (ARKit's order within each group).
 std::span<const BlendshapeRule> blendshape_rules();
 
+// ARKit's 52 blendshape names (ARFaceAnchor.BlendShapeLocation) in Apple's documented order: the columns of
+// `facecap export --format csv-blendshapes`. Every rule's name is one of them.
+std::span<const std::string_view> arkit_blendshape_names();
+
 // A unit's calibrated range in model units: `neutral` maps to 0; `high` (above neutral) and `low` (below
 // it) map to 1 for the + and - directions. Uncalibrated: neutral 0, low -1, high +1 (one CANDIDE-3 unit,
 // the unit's full displacement as the model file defines it).
@@ -59,6 +63,8 @@ Expected<BlendCalibration> calibrate_blendshapes(std::span<const std::string> au
 
 // The calibration file beside a model ("NAME.blend", text, docs/blendshapes.md). save throws on a write
 // error; load throws InputError naming the file and line of a malformed entry.
+// Where a model's calibration lives: beside it, NAME.fcm -> NAME.blend.
+std::filesystem::path blend_calibration_path(const std::filesystem::path& model);
 void save_blend_calibration(const std::filesystem::path& path, const BlendCalibration& calibration);
 BlendCalibration load_blend_calibration(const std::filesystem::path& path);
 
