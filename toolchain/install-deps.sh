@@ -9,7 +9,7 @@ set -euo pipefail
 # python3-serial(-asyncio): pymodbus 3.0's server module imports them (Debian only recommends them).
 # libavformat/libavcodec/libswscale/libavutil-dev and libspng-dev: video files and PNG frames in the host tools only
 # (never arm64: the cross build and the unit's package leave them out); ffmpeg (the CLI) and libpng-dev: their tests
-# make the videos and PNGs they read.
+# make the videos and PNGs they read. libopencv-calib3d-dev: `facecap calibrate` only (host).
 NATIVE=(
   build-essential cmake ninja-build pkg-config git ca-certificates ccache debootstrap
   libeigen3-dev libopencv-core-dev libopencv-imgproc-dev
@@ -21,6 +21,7 @@ NATIVE=(
   libyaml-cpp-dev python3-yaml
   clang-14 libclang-rt-14-dev
   libavformat-dev libavcodec-dev libswscale-dev libavutil-dev libspng-dev ffmpeg libpng-dev
+  libopencv-calib3d-dev
 )
 ARM64=(
   libopencv-core-dev:arm64 libopencv-imgproc-dev:arm64

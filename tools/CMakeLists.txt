@@ -97,6 +97,28 @@ else()
   unset(FACECAP_GENERIC_MODEL CACHE)
 endif()
 
+# `facecap calibrate` (host only): OpenCV's calib3d (libopencv-calib3d-dev), the one exception to core and
+# imgproc, in this command alone: the unit never links it. Off for arm64 builds; absent, the command is absent.
+option(FACECAP_WITH_CALIB3D "Build `facecap calibrate` where OpenCV calib3d is found (default OFF for arm64)"
+       ${_host_libs_default})
+if(FACECAP_WITH_CALIB3D AND NOT CMAKE_CROSSCOMPILING)
+  find_library(FACECAP_OPENCV_CALIB3D_LIB opencv_calib3d)
+  find_path(FACECAP_OPENCV_CALIB3D_INCLUDE opencv2/calib3d.hpp PATH_SUFFIXES opencv4)
+endif()
+if(FACECAP_OPENCV_CALIB3D_LIB AND FACECAP_OPENCV_CALIB3D_INCLUDE)
+  add_library(facecap_lens_calibration STATIC facecap/lens_calibration.cpp)
+  target_link_libraries(facecap_lens_calibration PUBLIC facecap::board facecap::opencv PRIVATE ${FACECAP_OPENCV_CALIB3D_LIB})
+  facecap_warnings(facecap_lens_calibration)
+  target_sources(facecap PRIVATE facecap/cmd_calibrate.cpp)
+  target_link_libraries(facecap PRIVATE facecap_lens_calibration)
+  target_compile_definitions(facecap PRIVATE FACECAP_HAVE_CALIB3D=1)
+  set(FACECAP_HAVE_CALIB3D ON CACHE INTERNAL "facecap calibrate is built")
+  message(STATUS "facecap: calibrate enabled (${FACECAP_OPENCV_CALIB3D_LIB})")
+else()
+  set(FACECAP_HAVE_CALIB3D OFF CACHE INTERNAL "facecap calibrate is built")
+  message(STATUS "facecap: calibrate not built (needs libopencv-calib3d-dev, host build only)")
+endif()
+
 # `facecap studio` (browser tool, host only): Debian's cpp-httplib (libcpp-httplib-dev, a header plus a shared
 # library built with OpenSSL/zlib/brotli support, so its pkg-config flags are used) and nlohmann-json. Without
 # them the rest of the tool builds and the command is absent.

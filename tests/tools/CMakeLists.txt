@@ -59,3 +59,11 @@ if(NOT CMAKE_CROSSCOMPILING AND (FACECAP_HAVE_FFMPEG OR FACECAP_HAVE_PNG))
                          FIXTURES_REQUIRED tools_cli_model SKIP_REGULAR_EXPRESSION "SKIPPED:" FAIL_REGULAR_EXPRESSION "FAIL:")
   endif()
 endif()
+# `facecap calibrate` (issue 18): chessboards rendered with a known lens, recovered within tolerances (host only).
+if(FACECAP_HAVE_CALIB3D AND NOT CMAKE_CROSSCOMPILING)
+  facecap_add_test(test_lens_calibration SOURCES test_lens_calibration.cpp
+                   LIBS facecap_lens_calibration facecap_tool_common facecap::hal LABELS "unit")
+  target_include_directories(test_lens_calibration PRIVATE ${CMAKE_SOURCE_DIR}/tools/facecap)
+  target_compile_definitions(test_lens_calibration PRIVATE FACECAP_CLI="$<TARGET_FILE:facecap>")
+  add_dependencies(test_lens_calibration facecap)
+endif()

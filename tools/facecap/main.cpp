@@ -71,6 +71,9 @@ int main(int argc, char** argv) {
     t::register_pick(app, action);
     t::register_enrol(app, action);
     t::register_replay(app, action);
+#ifdef FACECAP_HAVE_CALIB3D
+    t::register_calibrate(app, action);
+#endif
     t::register_export(app, action);
     try {
         app.parse(argc, argv);
