@@ -14,7 +14,7 @@ export FACECAP_DATA="${FACECAP_DATA:-$(cd .. && pwd)/shared/data}"
 # target runs (CI). Every target of tests/fuzz/CMakeLists.txt is here (checked below). Targets that write
 # files (recovery, board, y4m) or decode images run slower and get fewer runs; figures: docs/fuzzing.md.
 TARGETS=(
-  "fuzz_wfm 20000" "fuzz_gsa 20000" "fuzz_bundle 10000" "fuzz_landmarks 20000"
+  "fuzz_wfm 20000" "fuzz_gsa 20000" "fuzz_blend 20000" "fuzz_bundle 10000" "fuzz_landmarks 20000"
   "fuzz_y4m 10000" "fuzz_jpeg 10000" "fuzz_board 4000" "fuzz_packet 20000"
   "fuzz_control_server 20000" "fuzz_control_socket 20000" "fuzz_recovery 1000" "fuzz_studio_api 10000"
 )

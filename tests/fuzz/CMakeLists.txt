@@ -35,7 +35,7 @@ facecap_fuzz_library(fuzz_lib_tracker facecap_tracker
           src/face_model.cpp src/normalized_face.cpp src/bary_lut.cpp src/warp_float.cpp src/warp_fixed.cpp
           src/texture_model.cpp src/training.cpp src/adapt.cpp src/quantized.cpp src/enrol.cpp src/tracker.cpp
           src/tracker_float.cpp src/tracker_fixed.cpp src/view_policy.cpp src/kernels.cpp src/span_warp.cpp
-          src/triangle_warp.cpp src/fixed_dot.cpp src/smoothing.cpp src/model_name.cpp
+          src/triangle_warp.cpp src/fixed_dot.cpp src/smoothing.cpp src/model_name.cpp src/blendshapes.cpp
   LIBS Eigen3::Eigen facecap::opencv ZLIB::ZLIB)
 # Image and Y4M decoding.
 facecap_fuzz_library(fuzz_lib_hal facecap_hal
@@ -50,6 +50,7 @@ facecap_fuzz_library(fuzz_lib_daemon facecapd_core SOURCES src/controller.cpp LI
 
 facecap_fuzz(fuzz_wfm LIBS fuzz_lib_tracker)
 facecap_fuzz(fuzz_gsa LIBS fuzz_lib_tracker)
+facecap_fuzz(fuzz_blend LIBS fuzz_lib_tracker)
 facecap_fuzz(fuzz_bundle LIBS fuzz_lib_tracker ZLIB::ZLIB)
 facecap_fuzz(fuzz_landmarks LIBS fuzz_lib_tracker)
 facecap_fuzz(fuzz_y4m LIBS fuzz_lib_hal)

@@ -195,13 +195,20 @@ UnitRange parse_unit_line(const std::string& file, int line_no, const std::strin
 }  // namespace
 
 BlendCalibration load_blend_calibration(const std::filesystem::path& path) {
-    const std::string file = path.string();
     std::ifstream f(path, std::ios::binary);
-    if (!f) throw InputError(file, 0, "cannot open the blendshape calibration");
+    if (!f) throw InputError(path.string(), 0, "cannot open the blendshape calibration");
+    std::ostringstream text;
+    text << f.rdbuf();
+    if (f.bad()) throw InputError(path.string(), 0, "read error");
+    return parse_blend_calibration(text.str(), path.string());
+}
+
+BlendCalibration parse_blend_calibration(std::string_view text, const std::string& file) {
     BlendCalibration c;
+    std::istringstream in{std::string(text)};
     std::string line;
     int line_no = 0;
-    while (std::getline(f, line)) {
+    while (std::getline(in, line)) {
         ++line_no;
         if (line_no == 1) {
             if (line != kMagic)

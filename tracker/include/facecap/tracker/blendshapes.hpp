@@ -67,6 +67,8 @@ Expected<BlendCalibration> calibrate_blendshapes(std::span<const std::string> au
 std::filesystem::path blend_calibration_path(const std::filesystem::path& model);
 void save_blend_calibration(const std::filesystem::path& path, const BlendCalibration& calibration);
 BlendCalibration load_blend_calibration(const std::filesystem::path& path);
+// The same from the file's text; `source` names it in errors.
+BlendCalibration parse_blend_calibration(std::string_view text, const std::string& source);
 
 // Maps one frame's AU values (in the order of the au_names given at construction) to the blendshapes the
 // tracked units can drive. map() does not allocate.
