@@ -59,19 +59,26 @@ std::string board_value(const session::internal::YamlNode& manifest, const std::
     return board ? board->get(key) : std::string();
 }
 
-// --rate, else the board's timecode.rate, else the camera's fps when it is a timecode rate.
+// --rate, else the board's timecode.rate, else (auto or absent) the camera's fps when it is a timecode rate,
+// else 25: the unit's own rule (board key timecode.rate). The board's timecode.offset_ms as the unit applied
+// it.
 void resolve_rate(const Options& o, Take& t) {
     std::string name = o.rate, source = "--rate";
-    if (name.empty()) name = board_value(t.manifest, "timecode.rate"), source = "the board's timecode.rate";
-    if (name.empty()) name = board_value(t.manifest, "camera.fps"), source = "the camera's fps";
+    if (name.empty()) {
+        name = board_value(t.manifest, "timecode.rate"), source = "the board's timecode.rate";
+        if (name.empty() || name == "auto") {
+            name = board_value(t.manifest, "camera.fps"), source = "the camera's fps";
+            if (!parse_timecode_rate(name)) name = "25", source = "the default, 25";
+        }
+    }
     auto rate = parse_timecode_rate(name);
     if (!rate)
         throw std::runtime_error((t.dir / "manifest.yaml").string() + ": no timecode rate (" + source + ": " +
                                  rate.error() + "); give one with --rate");
     t.rate = *rate;
     t.rate_source = source;
-    const std::string offset = board_value(t.manifest, "timecode.offset_s");
-    if (!offset.empty()) t.offset_ns = static_cast<std::int64_t>(std::llround(std::stod(offset) * 1e9));
+    const std::string offset = board_value(t.manifest, "timecode.offset_ms");
+    if (!offset.empty()) t.offset_ns = std::stoll(offset) * 1'000'000;
 }
 
 void resolve_calibration(const Options& o, Take& t) {
