@@ -101,6 +101,17 @@ target_compile_definitions(test_facecap_export PRIVATE
   FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
   FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
 add_dependencies(test_facecap_export facecapd facecap)
+# A lens-calibration take: chessboard frames through a training take, then `facecap calibrate --session` (issue 18).
+if(FACECAP_HAVE_CALIB3D AND NOT CMAKE_CROSSCOMPILING)
+  facecap_add_test(test_facecap_calibrate_take
+    SOURCES test_facecap_calibrate_take.cpp child_process.cpp
+    LIBS facecap::downstream facecap::control facecap::hal facecap::board
+    LABELS "data")
+  target_compile_definitions(test_facecap_calibrate_take PRIVATE
+    FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
+    FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
+  add_dependencies(test_facecap_calibrate_take facecapd facecap)
+endif()
 # facecapd with camera.backend: libcamera against libcamera's virtual camera (libcamera >= 0.4: the trixie stage).
 if(LIBCAMERA_VERSION VERSION_GREATER_EQUAL 0.4)
   facecap_add_test(test_facecapd_libcamera

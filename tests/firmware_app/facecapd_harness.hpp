@@ -21,8 +21,8 @@
 #include <vector>
 
 #include "child_process.hpp"
-#include "facecap/downstream/packet.hpp"
 #include "facecap/control/control_socket.hpp"
+#include "facecap/downstream/packet.hpp"
 #include "test_data.hpp"
 #include "test_facecapd_util.hpp"
 
@@ -37,6 +37,19 @@ inline const std::string kBoard = std::string(FACECAP_SOURCE_DIR) + "/board/boar
 
 inline std::string hal_reply(const fs::path& sock, const std::string& line) {
     return control::control_socket_request(sock, line, 5000);
+}
+
+// Waits until the control socket answers and `state` contains `what`.
+inline bool wait_state(const fs::path& sock, const std::string& what, std::chrono::seconds timeout = 120s) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+        try {
+            if (fs::exists(sock) && hal_reply(sock, "state").find(what) != std::string::npos) return true;
+        } catch (const std::exception&) {
+        }
+        std::this_thread::sleep_for(50ms);
+    }
+    return false;
 }
 
 // The fixture's model, trained once per build tree (every test is its own process): under a lock, reused

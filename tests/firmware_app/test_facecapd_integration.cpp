@@ -417,18 +417,7 @@ TEST_F(Facecapd, Y4mWithoutAFrameIsRefusedNamingTheFile) {
 
 namespace {
 
-// Waits until the control socket answers and `state` contains `what`.
-bool wait_state(const fs::path& sock, const std::string& what, std::chrono::seconds timeout = 120s) {
-    const auto deadline = std::chrono::steady_clock::now() + timeout;
-    while (std::chrono::steady_clock::now() < deadline) {
-        try {
-            if (fs::exists(sock) && hal_reply(sock, "state").find(what) != std::string::npos) return true;
-        } catch (const std::exception&) {
-        }
-        std::this_thread::sleep_for(50ms);
-    }
-    return false;
-}
+using test::wait_state;
 
 std::vector<std::string> csv_lines(const fs::path& f) {
     std::vector<std::string> lines;
