@@ -194,21 +194,26 @@ void write_csv(const Take& t, const fs::path& out) {
         for (std::size_t m = 0; m < mapper.size(); ++m)
             if (mapper.names()[m] == arkit[i]) column_of[i] = static_cast<int>(m);
     std::string s = "Timecode,BlendShapeCount";
-    for (std::string_view n : arkit) s += "," + csv_name(n);
-    for (const char* n : kPoseColumns) s += std::string(",") + n;
+    // Appends are made one piece at a time (GCC 12's -O3 -Wrestrict misreads "," + std::string temporaries).
+    for (std::string_view n : arkit) s.append(",").append(csv_name(n));
+    for (const char* n : kPoseColumns) s.append(",").append(n);
     s += ",Seq,State,TimecodeFlag\n";
     const std::size_t count = arkit.size() + std::size(kPoseColumns);
     for (const Frame& f : t.frames) {
-        s += to_string(f.tc.tc) + "," + std::to_string(count);
+        s.append(to_string(f.tc.tc)).append(",").append(std::to_string(count));
         for (int c : column_of)
-            s += "," + (c < 0 ? std::string("0") : num(f.blend[static_cast<std::size_t>(c)]));
+            s.append(",").append(c < 0 ? std::string("0") : num(f.blend[static_cast<std::size_t>(c)]));
         // Head rotation in radians: yaw = ry, pitch = rx, roll = rz (docs/export.md); the eyes are not
         // tracked.
-        for (double deg : {f.pose[1], f.pose[0], f.pose[2]}) s += "," + num(deg * kPi / 180.0);
+        for (double deg : {f.pose[1], f.pose[0], f.pose[2]}) s.append(",").append(num(deg * kPi / 180.0));
         s += ",0,0,0,0,0,0";
-        s += "," + std::to_string(f.row->seq) + "," + state_name(f.row->state) + "," +
-             (f.held ? std::string("held") : std::string(to_string(f.tc.flag)));
-        if (f.held && f.tc.flag != TimecodeFlag::Ok) s += std::string("+") + to_string(f.tc.flag);
+        s.append(",")
+            .append(std::to_string(f.row->seq))
+            .append(",")
+            .append(state_name(f.row->state))
+            .append(",");
+        s.append(f.held ? "held" : to_string(f.tc.flag));
+        if (f.held && f.tc.flag != TimecodeFlag::Ok) s.append("+").append(to_string(f.tc.flag));
         s += "\n";
     }
     std::ofstream file(out, std::ios::binary | std::ios::trunc);
