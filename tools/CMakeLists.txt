@@ -1,7 +1,8 @@
 # tools: the host command line `facecap` (on CLI11).
 # What the commands share (sequences, outputs, person files), also linked by the studio's tests and fuzzers.
 add_library(facecap_tool_common STATIC facecap/sequence.cpp facecap/outputs.cpp facecap/person_file.cpp
-                                       facecap/overlay.cpp facecap/png_io.cpp facecap/video_io.cpp)
+                                       facecap/overlay.cpp facecap/png_io.cpp facecap/video_io.cpp
+                                       facecap/svg_plot.cpp facecap/track_plot.cpp)
 target_include_directories(facecap_tool_common PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/facecap)
 target_link_libraries(facecap_tool_common PUBLIC facecap::tracker facecap::hal)
 facecap_warnings(facecap_tool_common)
@@ -49,19 +50,21 @@ add_executable(facecap
   facecap/cmd_track.cpp
   facecap/cmd_eval.cpp
   facecap/cmd_plot.cpp
-  facecap/svg_plot.cpp
-  facecap/track_plot.cpp
   facecap/cmd_pick.cpp
   facecap/cmd_enrol.cpp
   facecap/cmd_replay.cpp
   facecap/cmd_export.cpp
   facecap/session_input.cpp
 )
+# A take facecapd recorded, read with the recorder's own readers (replay, studio --session).
+add_library(facecap_recorded_take STATIC facecap/recorded_take.cpp)
+target_link_libraries(facecap_recorded_take PUBLIC facecap_tool_common facecapd_tracking facecap::session)
+facecap_warnings(facecap_recorded_take)
 # nlohmann-json (header only) writes the JSON outputs (eval) in every build, the cross build included.
 find_package(nlohmann_json 3 CONFIG REQUIRED)
 # facecap::session: `eval --session` and `replay` read a recorded session with the recorder's own readers; replay
 # re-tracks it with the daemon's own tracking stage (facecapd_tracking).
-target_link_libraries(facecap PRIVATE facecap_tool_common facecap::tracker facecap::hal facecapd_tracking facecap::session
+target_link_libraries(facecap PRIVATE facecap_tool_common facecap_recorded_take facecap::tracker facecap::hal facecapd_tracking facecap::session
                                       CLI11::CLI11 nlohmann_json::nlohmann_json ZLIB::ZLIB)
 target_compile_definitions(facecap PRIVATE FACECAP_DEFAULT_DATA="${FACECAP_DATA}" FACECAP_VERSION="${PROJECT_VERSION}")
 facecap_warnings(facecap)
@@ -141,8 +144,9 @@ if(CPPHTTPLIB_FOUND AND nlohmann_json_FOUND)
   # The embedded page on its own (a target without dependencies, so generating it waits for nothing).
   add_library(facecap_studio_assets OBJECT ${CMAKE_CURRENT_BINARY_DIR}/studio_assets.cpp)
   # The studio's state and HTTP layer (no sockets): the command, tests/tools' API test and the fuzzer use it.
-  add_library(facecap_studio STATIC facecap/studio_session.cpp facecap/studio_http.cpp)
-  target_link_libraries(facecap_studio PUBLIC facecap_tool_common nlohmann_json::nlohmann_json facecap_studio_assets)
+  add_library(facecap_studio STATIC facecap/studio_session.cpp facecap/studio_take.cpp facecap/studio_http.cpp)
+  target_link_libraries(facecap_studio PUBLIC facecap_tool_common facecap_recorded_take nlohmann_json::nlohmann_json
+                                              facecap_studio_assets)
   facecap_warnings(facecap_studio)
   target_sources(facecap PRIVATE facecap/cmd_studio.cpp)
   target_link_libraries(facecap PRIVATE facecap_studio PkgConfig::CPPHTTPLIB)

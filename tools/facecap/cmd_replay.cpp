@@ -9,137 +9,22 @@
 #include <fstream>
 #include <map>
 #include <optional>
-#include <regex>
 
 #include "commands.hpp"
-#include "facecap/hal/image_io.hpp"
-#include "facecap/session/internal/yaml_lite.hpp"
 #include "facecap/session/rows_file.hpp"
 #include "facecap/tracker/bundle.hpp"
 #include "facecap/tracker/error.hpp"
-#include "model_store.hpp"
+#include "recorded_take.hpp"
 #include "tracking_stage.hpp"
 
 namespace facecap::tools {
 namespace fs = std::filesystem;
-namespace si = facecap::session::internal;
 
 namespace {
 
 struct Options {
     std::string session, model, out;
     int show = 10;
-};
-
-// What replay reads from manifest.yaml.
-struct Manifest {
-    fs::path file;
-    si::YamlNode root;
-    std::string id, frames_file, index_file, model;
-    daemon::ManifestValues tracker, model_info;
-};
-
-daemon::ManifestValues map_values(const si::YamlNode* n) {
-    daemon::ManifestValues v;
-    if (n && n->kind == si::YamlNode::Kind::Map)
-        for (const auto& [k, node] : n->map) v.emplace_back(k, node.value);
-    return v;
-}
-
-std::string value_of(const daemon::ManifestValues& v, const std::string& key) {
-    for (const auto& [k, x] : v)
-        if (k == key) return x;
-    return {};
-}
-
-Manifest read_manifest(const fs::path& dir) {
-    Manifest m;
-    m.file = dir / "manifest.yaml";
-    std::ifstream in(m.file, std::ios::binary);
-    if (!in) throw std::runtime_error(m.file.string() + ": cannot read (not a session folder?)");
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    si::YamlParse p = si::parse_yaml(text);
-    if (!p.complete) throw std::runtime_error(m.file.string() + ": incomplete manifest (" + p.problem + ")");
-    m.root = std::move(p.root);
-    m.id = m.root.get("session_id");
-    if (m.root.get("kind", "track") == "training")
-        throw std::runtime_error(m.file.string() + ": a training take (not tracked on the unit): nothing to replay");
-    m.frames_file = m.root.get("frames_file");
-    if (m.frames_file.empty())
-        throw std::runtime_error(m.file.string() + ": the take was recorded without its frames (record.frames: none); " +
-                                 "record takes to replay with record.frames: y4m in the board file (or --set " +
-                                 "record.frames=y4m)");
-    m.tracker = map_values(m.root.find("tracker"));
-    if (m.tracker.empty())
-        throw std::runtime_error(m.file.string() + ": no tracker map (a facecapd before replay support recorded it): " +
-                                 "the tracker settings are unknown");
-    m.index_file = value_of(map_values(m.root.find("recording")), "index_file");
-    m.model = m.root.get("model");
-    m.model_info = map_values(m.root.find("model_info"));
-    return m;
-}
-
-// The recorded frames in capture order: their sequence numbers and a reader.
-class RecordedFrames {
-  public:
-    RecordedFrames(const fs::path& dir, const Manifest& m, const std::vector<session::FrameRow>& rows) {
-        const fs::path f = dir / m.frames_file;
-        if (m.frames_file.ends_with(".y4m")) {
-            y4m_.emplace(f);
-            if (!m.index_file.empty()) {
-                seqs_ = read_index(dir / m.index_file);
-            } else {  // no index: the frames of the rows that were tracked, in order
-                note_ = "no frame index: frame k is taken to be the k-th row that is not dropped";
-                for (const auto& r : rows)
-                    if (r.state != session::FrameState::Dropped) seqs_.push_back(r.seq);
-            }
-        } else {
-            jpeg_dir_ = f;
-            const std::regex name("([0-9]+)\\.jpg");
-            for (const auto& e : fs::directory_iterator(f)) {
-                std::smatch mt;
-                const std::string n = e.path().filename().string();
-                if (std::regex_match(n, mt, name)) seqs_.push_back(std::stoull(mt[1]));
-            }
-            std::sort(seqs_.begin(), seqs_.end());
-            note_ = "JPEG frames are lossy: the unit tracked the frames before compression, so they differ";
-        }
-        if (!std::is_sorted(seqs_.begin(), seqs_.end()))
-            throw std::runtime_error(f.string() + ": frame sequence numbers are not increasing");
-    }
-    const std::vector<std::uint64_t>& seqs() const { return seqs_; }
-    const std::string& note() const { return note_; }
-    bool lossy() const { return !y4m_; }
-    // The next frame (the one of seqs()[i] for the i-th call); false when the file has no more whole frames.
-    bool next(std::uint64_t seq, cv::Mat& luma) {
-        if (y4m_) return y4m_->read(luma);
-        char name[32];
-        std::snprintf(name, sizeof name, "%08llu.jpg", static_cast<unsigned long long>(seq));
-        luma = hal::read_luma(jpeg_dir_ / name);
-        return true;
-    }
-    std::string cut() const { return y4m_ ? y4m_->cut() : std::string(); }
-
-  private:
-    static std::vector<std::uint64_t> read_index(const fs::path& file) {
-        std::ifstream in(file, std::ios::binary);
-        if (!in) throw std::runtime_error(file.string() + ": cannot read the frame index");
-        std::vector<std::uint64_t> seqs;
-        std::string line;
-        std::getline(in, line);  // header
-        while (std::getline(in, line) && !in.eof()) {
-            const std::size_t a = line.find(','), b = line.find(',', a + 1);
-            std::uint64_t seq = 0;
-            const auto r = std::from_chars(line.data() + a + 1, line.data() + b, seq);
-            if (a == std::string::npos || b == std::string::npos || r.ec != std::errc()) break;  // cut or damaged
-            seqs.push_back(seq);
-        }
-        return seqs;
-    }
-    std::optional<hal::Y4mReader> y4m_;
-    fs::path jpeg_dir_;
-    std::vector<std::uint64_t> seqs_;
-    std::string note_;
 };
 
 template <typename T>
@@ -186,21 +71,6 @@ struct Tally {
     std::vector<std::string> lines;  // the first differing frames and problems, as printed
     std::optional<std::string> first_difference;
 };
-
-// The model the take used: --model, else the manifest's path; its CRC-32 must be the recorded one.
-std::unique_ptr<tracker::ModelBundle> load_model(const Options& o, const Manifest& m) {
-    const fs::path path = o.model.empty() ? fs::path(m.model) : fs::path(o.model);
-    if (path.empty()) throw std::runtime_error(m.file.string() + ": no model recorded (give --model FILE)");
-    if (!fs::is_regular_file(path))
-        throw std::runtime_error(path.string() + ": the session's model is not here (copy it from the unit or give --model FILE)");
-    auto bundle = std::make_unique<tracker::ModelBundle>(tracker::load_bundle(path));
-    const std::string want = value_of(m.model_info, "crc32");
-    const std::string have = value_of(daemon::describe_model(path.stem().string(), path, *bundle), "crc32");
-    if (!want.empty() && want != have)
-        throw std::runtime_error(path.string() + ": CRC-32 " + have + ", the session's model (model_info.crc32 in " +
-                                 m.file.string() + ") is " + want + ": not the model the take was tracked with");
-    return bundle;
-}
 
 std::string frame_name(const session::FrameRow& r) {
     return "seq " + std::to_string(r.seq) + (r.stem.empty() ? "" : " (" + r.stem + ")");
@@ -283,10 +153,13 @@ Tally replay_take(RecordedFrames& frames, const std::vector<session::FrameRow>& 
 int run(const Options& o) {
     const fs::path dir(o.session);
     const Manifest m = read_manifest(dir);
+    if (m.tracker.empty())
+        throw std::runtime_error(m.file.string() + ": no tracker map (a facecapd before replay support recorded it): " +
+                                 "the tracker settings are unknown");
     session::RowsScan scan;
     const std::vector<session::FrameRow> rows = session::read_rows_file(dir / m.root.get("rows_file", "frames.csv"), &scan);
     if (!scan.file_found) throw std::runtime_error((dir / "frames.csv").string() + ": missing");
-    const auto bundle = load_model(o, m);
+    const auto bundle = load_session_model(o.model, m);
     const daemon::TrackingOptions options = daemon::tracking_from_manifest(m.tracker);
     daemon::TrackingStage stage(*bundle, options);
     if (stage.au_names() != scan.au_names)

@@ -2,6 +2,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "commands.hpp"
@@ -20,7 +21,8 @@ namespace ft = facecap::tracker;
 namespace {
 
 struct Options {
-    std::string sequence, fits, frames, list, out, wfm, views = "0", name;
+    std::vector<std::string> sequences;
+    std::string fits, frames, list, out, wfm, views = "0", name;
     int modes = 0;
     double variance = 0.9;
     bool components = false, fill_eyes = false;
@@ -34,6 +36,40 @@ std::vector<double> parse_views(const std::string& s) {
     while (std::getline(ss, item, ',')) v.push_back(std::stod(item));
     if (v.empty()) throw std::invalid_argument("--views is empty");
     return v;
+}
+
+// The training images: one sequence (with --frames or --list), or several (e.g. training frames and the take
+// frames the studio added), all frames or the --list stems of them; a stem in several is the last one's.
+std::vector<std::pair<std::size_t, SequenceItem>> training_items(const Options& o, std::vector<Sequence>& seqs) {
+    std::vector<std::pair<std::size_t, SequenceItem>> items;
+    const std::optional<fs::path> list = o.list.empty() ? std::nullopt : std::optional<fs::path>(o.list);
+    if (o.sequences.size() == 1) {
+        seqs.push_back(Sequence::open(o.sequences[0], o.frames.empty() ? FrameSelection{} : parse_frames(o.frames), list));
+        for (const auto& it : seqs[0].items()) items.emplace_back(0, it);
+        return items;
+    }
+    if (!o.frames.empty()) throw std::invalid_argument("--frames needs a single --sequence (use --list)");
+    std::map<std::string, std::pair<std::size_t, SequenceItem>> by_stem;
+    std::vector<std::string> order;
+    for (std::size_t k = 0; k < o.sequences.size(); ++k) {
+        seqs.push_back(Sequence::open(o.sequences[k], FrameSelection{}));
+        for (const auto& it : seqs[k].items()) {
+            if (!by_stem.count(it.stem)) order.push_back(it.stem);
+            by_stem[it.stem] = {k, it};
+        }
+    }
+    if (!list) {
+        for (const auto& stem : order) items.push_back(by_stem[stem]);
+        return items;
+    }
+    for (const auto& [stem, line] : read_stem_list(*list)) {
+        const auto it = by_stem.find(stem);
+        if (it == by_stem.end())
+            throw std::runtime_error(o.list + ":" + std::to_string(line) + ": no frame with stem '" + stem +
+                                     "' in any --sequence");
+        items.push_back(it->second);
+    }
+    return items;
 }
 
 int run(const Options& o) {
@@ -50,11 +86,11 @@ int run(const Options& o) {
     const PersonFile persons = read_person_file(fs::path(o.fits) / "persons.yaml");
     const ft::AuSelection selection = ft::AuSelection::parse(model, persons.aus);
 
-    const Sequence seq = Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames),
-                                        o.list.empty() ? std::nullopt : std::optional<fs::path>(o.list));
+    std::vector<Sequence> seqs;
+    const std::vector<std::pair<std::size_t, SequenceItem>> items = training_items(o, seqs);
     std::vector<ft::TrainingSample> samples;
-    Progress reading("train: reading", "images", seq.items().size(), Progress::stderr_is_tty());
-    for (const auto& it : seq.items()) {
+    Progress reading("train: reading", "images", items.size(), Progress::stderr_is_tty());
+    for (const auto& [k, it] : items) {
         const fs::path gsa_path = fs::path(o.fits) / (it.stem + ".gsa");
         auto pit = persons.persons.find(person_of(it.stem));
         if (pit == persons.persons.end()) pit = persons.persons.find("all");
@@ -62,7 +98,7 @@ int run(const Options& o) {
             throw std::runtime_error(o.fits + "/persons.yaml: no shape for person '" + person_of(it.stem) + "'");
         ft::TrainingSample s;
         s.name = it.stem;
-        s.frame = seq.load_image(it);
+        s.frame = seqs[k].load_image(it);
         s.base = ft::person_base(model, pit->second);
         s.params = ft::face_params_from_gsa(model, selection, ft::read_gsa(gsa_path), gsa_path.string());
         samples.push_back(std::move(s));
@@ -105,7 +141,10 @@ int run(const Options& o) {
 void register_train(CLI::App& app, std::function<int()>& action) {
     auto o = std::make_shared<Options>();
     auto* c = app.add_subcommand("train", "Build texture models and update matrices; write a model bundle (.fcm)");
-    c->add_option("--sequence", o->sequence, "DIR (images/ + points/, or flat) or a .y4m file")->required();
+    c->add_option("--sequence", o->sequences,
+                  "DIR (images/ + points/, or flat) or a .y4m file; repeated: the frames of all (a stem in several "
+                  "is the last one's)")
+        ->required();
     c->add_option("--fits", o->fits, "folder written by `facecap adapt`")->required();
     c->add_option("--frames", o->frames, "START:STOP:STEP by position in the sorted stems (STOP exclusive)");
     c->add_option("--list", o->list, "file of stems, one per line");

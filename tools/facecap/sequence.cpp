@@ -83,6 +83,18 @@ FrameSelection parse_frames(const std::string& spec) {
     return f;
 }
 
+std::vector<std::pair<std::string, int>> read_stem_list(const fs::path& list_file) {
+    std::ifstream f(list_file);
+    if (!f) throw std::runtime_error(list_file.string() + ": cannot open the list file");
+    std::vector<std::pair<std::string, int>> stems;
+    std::string line;
+    for (int n = 1; std::getline(f, line); ++n) {
+        while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
+        if (!line.empty() && line[0] != '#') stems.emplace_back(line, n);
+    }
+    return stems;
+}
+
 std::string person_of(const std::string& stem) {
     const std::size_t p = stem.find_first_of("-_");
     return p == std::string::npos ? stem : stem.substr(0, p);
@@ -146,19 +158,12 @@ Sequence Sequence::open(const fs::path& path, const FrameSelection& frames, cons
     if (all.empty()) throw std::runtime_error(path.string() + ": no frames found");
 
     if (list_file) {
-        std::ifstream f(*list_file);
-        if (!f) throw std::runtime_error(list_file->string() + ": cannot open the list file");
         std::map<std::string, std::size_t> index;
         for (std::size_t i = 0; i < all.size(); ++i) index[all[i].stem] = i;
-        std::string line;
-        int n = 0;
-        while (std::getline(f, line)) {
-            ++n;
-            while (!line.empty() && std::isspace(static_cast<unsigned char>(line.back()))) line.pop_back();
-            if (line.empty() || line[0] == '#') continue;
-            auto it = index.find(line);
+        for (const auto& [stem, n] : read_stem_list(*list_file)) {
+            auto it = index.find(stem);
             if (it == index.end())
-                throw std::runtime_error(list_file->string() + ":" + std::to_string(n) + ": no frame with stem '" + line + "' in " +
+                throw std::runtime_error(list_file->string() + ":" + std::to_string(n) + ": no frame with stem '" + stem + "' in " +
                                          path.string());
             seq.items_.push_back(all[it->second]);
         }

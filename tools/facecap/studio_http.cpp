@@ -147,7 +147,8 @@ HttpReply Api::route(const HttpRequest& req) const {
     if (path == "/api/save" && post) return json_reply(st_.save());
     if (path == "/api/train" && post) return json_reply(st_.start_train(body_of(req)));
     if (path == "/api/train" && get) return json_reply(st_.train_status());
-    static const std::regex frame_re(R"(/api/frame/([^/]*)(/(image|fit|params|status|reset))?)");
+    if (path == "/api/take" && get) return json_reply(st_.take());
+    static const std::regex frame_re(R"(/api/frame/([^/]*)(/(image|fit|params|status|reset|add))?)");
     std::smatch m;
     if (!std::regex_match(path, m, frame_re)) return error_reply(404, "no such page or API: " + path);
     int index = 0;
@@ -166,6 +167,7 @@ HttpReply Api::route(const HttpRequest& req) const {
     if (what == "fit") return json_reply(st_.fit(index, body_of(req)));
     if (what == "params") return json_reply(st_.set_params(index, body_of(req)));
     if (what == "status") return json_reply(st_.set_status(index, body_of(req)));
+    if (what == "add") return json_reply(st_.add(index));
     return json_reply(st_.reset(index));
 }
 

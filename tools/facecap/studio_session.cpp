@@ -12,6 +12,7 @@
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "facecap/hal/image_io.hpp"
@@ -70,17 +71,49 @@ const std::vector<int>& fgnet68_fill_vertices() {
     return table;
 }
 
-Studio::Studio(const StudioOptions& options)
-    : opt_(options),
-      seq_(Sequence::open(options.sequence,
-                          options.frames.empty() ? FrameSelection{} : parse_frames(options.frames),
-                          options.list.empty() ? std::nullopt : std::optional<fs::path>(options.list))) {
-    if (!opt_.model.empty()) {
-        bundle_ = std::make_unique<ft::ModelBundle>(ft::load_bundle(opt_.model));
-        model_ = bundle_->model;
-    } else {
-        model_ = ft::CandideModel::load(opt_.wfm);
+namespace {
+
+Sequence open_sequence(const StudioOptions& o) {
+    return Sequence::open(o.sequence, o.frames.empty() ? FrameSelection{} : parse_frames(o.frames),
+                          o.list.empty() ? std::nullopt : std::optional<fs::path>(o.list));
+}
+
+// FITDIR/studio.csv of an earlier session: stem -> accepted | rejected.
+std::map<std::string, std::string> read_statuses(const fs::path& file) {
+    std::ifstream st(file);
+    std::map<std::string, std::string> status;
+    std::string line;
+    while (std::getline(st, line)) {
+        const auto comma = line.find(',');
+        if (comma == std::string::npos) continue;
+        const std::string s = line.substr(comma + 1);
+        if (s == "accepted" || s == "rejected") status[line.substr(0, comma)] = s;
     }
+    return status;
+}
+
+// The stems of a list file (FITDIR/accepted.txt), none when it does not exist.
+std::vector<std::string> read_lines(const fs::path& file) {
+    std::vector<std::string> stems;
+    if (fs::exists(file))
+        for (const auto& [stem, line] : read_stem_list(file)) stems.push_back(stem);
+    return stems;
+}
+
+}  // namespace
+
+Studio::Studio(const StudioOptions& options, std::optional<Take> take)
+    : opt_(options), take_(std::move(take)), seq_(take_ ? take_->sequence : open_sequence(options)) {
+    if (take_) {
+        bundle_ = take_->bundle;
+        opt_.model = take_->model;
+        opt_.sequence = seq_.path().string();
+        for (const auto& f : take_->frames) items_.push_back(f.item);
+    } else {
+        items_ = seq_.items();
+        if (!opt_.model.empty()) bundle_ = std::make_shared<const ft::ModelBundle>(ft::load_bundle(opt_.model));
+    }
+    model_ = bundle_ ? bundle_->model : ft::CandideModel::load(opt_.wfm);
     fs::create_directories(opt_.out);
     const fs::path pfile = fs::path(opt_.out) / "persons.yaml";
     if (fs::exists(pfile)) {
@@ -100,21 +133,17 @@ Studio::Studio(const StudioOptions& options)
     }
     for (const auto& c : ft::correspondences(ft::Markup::Fgnet68))
         points_.push_back({c.name, c.landmark, c.vertices, c.scored});
-    frames_.resize(seq_.items().size());
-    // Statuses of an earlier session.
-    std::ifstream st(fs::path(opt_.out) / "studio.csv");
-    std::map<std::string, std::string> status;
-    std::string line;
-    while (std::getline(st, line)) {
-        const auto comma = line.find(',');
-        if (comma == std::string::npos) continue;
-        status[line.substr(0, comma)] = line.substr(comma + 1);
-    }
+    frames_.resize(items_.size());
+    // Statuses of an earlier session; a take frame's only when its image was saved with it (it was added).
+    const auto status = read_statuses(fs::path(opt_.out) / "studio.csv");
     for (std::size_t i = 0; i < frames_.size(); ++i) {
-        auto it = status.find(seq_.items()[i].stem);
-        if (it != status.end() && (it->second == "accepted" || it->second == "rejected"))
-            frames_[i].status = it->second;
+        auto it = status.find(items_[i].stem);
+        if (it != status.end() && (!take_ || fs::exists(take_image(items_[i].stem)))) frames_[i].status = it->second;
     }
+}
+
+fs::path Studio::take_image(const std::string& stem) const {
+    return fs::path(opt_.out) / "take" / (stem + ".pgm");
 }
 
 Studio::~Studio() {
@@ -212,11 +241,24 @@ void Studio::initial_fit(Frame& f) {
     }
 }
 
+bool Studio::tracked_fit(Frame& f, int index) const {
+    if (!take_) return false;
+    const TakeFrame& t = take_->frames[static_cast<std::size_t>(index)];
+    if (!t.params) return false;
+    f.params = convert_alpha(model_, *t.params, bundle_->selection, aus_);
+    f.source = "track";
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "as tracked: %s, view %d, quality %.2f (relative residual, 1 = as in training)",
+                  t.state.c_str(), t.view, t.relative);
+    f.message = buf;
+    return true;
+}
+
 void Studio::prepare(int index) {
     Frame& f = frames_[static_cast<std::size_t>(index)];
     if (f.prepared) return;
     f.prepared = true;
-    const SequenceItem& item = seq_.items()[static_cast<std::size_t>(index)];
+    const SequenceItem& item = items_[static_cast<std::size_t>(index)];
     try {
         f.image = seq_.load_image(item);
     } catch (const std::exception& e) {
@@ -225,7 +267,8 @@ void Studio::prepare(int index) {
     }
     const fs::path gsa = fs::path(opt_.out) / (item.stem + ".gsa");
     bool have = false;
-    if (fs::exists(gsa)) {
+    // A take frame starts from its tracked parameters unless it was added to the training set before.
+    if (fs::exists(gsa) && (!take_ || fs::exists(take_image(item.stem)))) {
         try {
             f.params = ft::face_params_from_gsa(model_, aus_, ft::read_gsa(gsa), gsa.string());
             f.source = "gsa";
@@ -235,7 +278,7 @@ void Studio::prepare(int index) {
             f.message = std::string(e.what()) + " (ignored)";
         }
     }
-    if (!have) {
+    if (!have && !tracked_fit(f, index)) {
         const std::string earlier = f.message;
         initial_fit(f);
         if (!earlier.empty()) f.message = earlier + "; " + f.message;
@@ -263,8 +306,12 @@ void Studio::prepare(int index) {
 
 json Studio::frame_json(int index) const {
     const Frame& f = frames_[static_cast<std::size_t>(index)];
-    const SequenceItem& item = seq_.items()[static_cast<std::size_t>(index)];
+    const SequenceItem& item = items_[static_cast<std::size_t>(index)];
     json j = {{"index", index}, {"stem", item.stem}, {"status", f.status}};
+    if (take_) {
+        j["track"] = take_frame_json(static_cast<std::size_t>(index));
+        j["added"] = j["track"]["added"];
+    }
     if (!f.error.empty()) {
         j["error"] = f.error;
         return j;
@@ -299,11 +346,50 @@ json Studio::frame_json(int index) const {
     return j;
 }
 
+json Studio::take_frame_json(std::size_t i) const {
+    const TakeFrame& t = take_->frames[i];
+    return {{"index", i},
+            {"stem", items_[i].stem},
+            {"seq", t.seq},
+            {"state", t.state},
+            {"view", t.view},
+            {"residual", t.residual},
+            {"relative", t.relative},
+            {"status", frames_[i].status},
+            {"added", frames_[i].status == "accepted" && fs::exists(take_image(items_[i].stem))}};
+}
+
+json Studio::take_json() const {
+    json frames = json::array();
+    std::vector<std::size_t> order;
+    for (std::size_t i = 0; i < take_->frames.size(); ++i) {
+        frames.push_back(take_frame_json(i));
+        if (std::isfinite(take_->frames[i].relative)) order.push_back(i);
+    }
+    // The worst first: the highest relative residual (frames without a fit are not ranked).
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+        return take_->frames[a].relative > take_->frames[b].relative;
+    });
+    return {{"kind", take_->kind},
+            {"path", take_->path.string()},
+            {"model", take_->model},
+            {"training", opt_.training},
+            {"note", take_->note},
+            {"frames", frames},
+            {"worst", order}};
+}
+
+json Studio::take() {
+    std::lock_guard lock(mutex_);
+    if (!take_) throw StudioError(400, "GET /api/take: no take is open (facecap studio --track or --session)");
+    return take_json();
+}
+
 json Studio::session() {
     std::lock_guard lock(mutex_);
     json frames = json::array();
     for (std::size_t i = 0; i < frames_.size(); ++i)
-        frames.push_back({{"index", i}, {"stem", seq_.items()[i].stem}, {"status", frames_[i].status}});
+        frames.push_back({{"index", i}, {"stem", items_[i].stem}, {"status", frames_[i].status}});
     json faces = json::array();
     for (const auto& t : model_.faces) faces.push_back({t[0], t[1], t[2]});
     json aus = json::array();
@@ -314,13 +400,16 @@ json Studio::session() {
     json pts = json::array();
     for (const auto& p : points_)
         pts.push_back({{"name", p.name}, {"landmark", p.landmark}, {"scored", p.scored}});
-    return {{"sequence", opt_.sequence},
-            {"out", opt_.out},
-            {"model", opt_.model},
-            {"frames", frames},
+    json j = {{"mode", take_ ? "take" : "training"},
+              {"sequence", opt_.sequence},
+              {"out", opt_.out},
+              {"model", opt_.model},
+              {"frames", frames},
             {"faces", faces},
             {"aus", aus},
-            {"points", pts}};
+              {"points", pts}};
+    if (take_) j["take"] = take_json();
+    return j;
 }
 
 json Studio::frame(int index) {
@@ -356,7 +445,7 @@ json Studio::fit(int index, const json& body) {
         targets.emplace_back(x, y);
         pinned.push_back(t.contains("pinned") && t["pinned"].is_boolean() && t["pinned"].get<bool>());
     }
-    const std::string& stem = seq_.items()[static_cast<std::size_t>(index)].stem;
+    const std::string& stem = items_[static_cast<std::size_t>(index)].stem;
     Frame trial = f;
     trial.targets = targets;
     trial.pinned = pinned;
@@ -429,7 +518,7 @@ json Studio::set_params(int index, const json& body) {
         fp.alpha.push_back(a.get<double>());
     }
     f.params = fp;
-    const auto mp = model_points(vertices(f, seq_.items()[static_cast<std::size_t>(index)].stem));
+    const auto mp = model_points(vertices(f, items_[static_cast<std::size_t>(index)].stem));
     for (std::size_t i = 0; i < points_.size(); ++i)
         if (!f.pinned[i]) f.targets[i] = mp[i];
     return frame_json(index);
@@ -454,7 +543,7 @@ json Studio::reset(int index) {
     Frame& f = checked(index);
     if (!f.error.empty()) throw StudioError(422, f.error);
     f.params = f.initial;
-    f.targets = model_points(vertices(f, seq_.items()[static_cast<std::size_t>(index)].stem));
+    f.targets = model_points(vertices(f, items_[static_cast<std::size_t>(index)].stem));
     f.pinned.assign(points_.size(), false);
     return frame_json(index);
 }
@@ -464,49 +553,125 @@ json Studio::save() {
     return save_locked();
 }
 
-json Studio::save_locked() {
-    const fs::path out(opt_.out);
-    fs::create_directories(out);
-    json saved = json::array();
-    std::vector<std::string> accepted;
-    std::vector<Eigen::Matrix2Xd> verts;
-    for (std::size_t i = 0; i < frames_.size(); ++i) {
-        Frame& f = frames_[i];
-        if (f.status != "accepted") continue;
-        prepare(static_cast<int>(i));
-        if (!f.error.empty()) continue;
-        const std::string& stem = seq_.items()[i].stem;
-        const ft::PersonShape& shape = shape_of(stem);
-        const fs::path gsa_path = out / (stem + ".gsa");
-        ft::write_gsa(gsa_path, ft::to_gsa(model_, f.params.pose, shape.sigma,
-                                           ft::expand_alpha(model_, aus_, f.params.alpha)));
-        // What the files hold is what a reader gets back: vertices from the GSA as written (float32).
-        const ft::FaceParams read_back = ft::face_params_from_gsa(model_, aus_, ft::read_gsa(gsa_path), gsa_path.string());
-        ft::ImageFit fit;
-        fit.pose = read_back.pose;
-        fit.alpha = read_back.alpha;
-        const Eigen::Matrix2Xd v = ft::fitted_vertices(model_, shape, aus_, fit);
-        ft::write_pts(out / (stem + ".pts"), landmarks(f, v));
-        accepted.push_back(stem);
-        verts.push_back(v);
-        saved.push_back(stem);
+// One accepted frame: FITDIR/<stem>.gsa and .pts and, for a take frame, its image FITDIR/take/<stem>.pgm (the
+// luma the tracker saw, lossless) and its person in persons.yaml (the shape it is shown with).
+void Studio::save_frame(const fs::path& out, std::size_t i, std::vector<std::string>& stems,
+                        std::vector<Eigen::Matrix2Xd>& verts) {
+    const Frame& f = frames_[i];
+    const std::string& stem = items_[i].stem;
+    const ft::PersonShape shape = shape_of(stem);
+    const fs::path gsa_path = out / (stem + ".gsa");
+    ft::write_gsa(gsa_path, ft::to_gsa(model_, f.params.pose, shape.sigma, ft::expand_alpha(model_, aus_, f.params.alpha)));
+    // What the files hold is what a reader gets back: vertices from the GSA as written (float32).
+    const ft::FaceParams read_back = ft::face_params_from_gsa(model_, aus_, ft::read_gsa(gsa_path), gsa_path.string());
+    ft::ImageFit fit;
+    fit.pose = read_back.pose;
+    fit.alpha = read_back.alpha;
+    const Eigen::Matrix2Xd v = ft::fitted_vertices(model_, shape, aus_, fit);
+    ft::write_pts(out / (stem + ".pts"), landmarks(f, v));
+    if (take_) {
+        fs::create_directories(out / "take");
+        if (!fs::exists(take_image(stem))) hal::write_pgm(take_image(stem), f.image);
+        if (!persons_.persons.count(person_of(stem)) && !persons_.persons.count("all"))
+            persons_.persons[person_of(stem)] = shape;
     }
+    stems.push_back(stem);
+    verts.push_back(v);
+}
+
+std::set<std::string> Studio::take_stems_managed() const {
+    std::set<std::string> mine;
+    for (std::size_t i = 0; i < items_.size(); ++i)
+        if (frames_[i].status != "none" || fs::exists(take_image(items_[i].stem))) mine.insert(items_[i].stem);
+    return mine;
+}
+
+std::vector<std::string> Studio::kept_training_stems() const {
+    const std::set<std::string> mine = take_stems_managed();
+    // The fit folder's training set: accepted.txt, else (a folder `facecap adapt` wrote) every fit in it.
+    const fs::path list = fs::path(opt_.out) / "accepted.txt";
+    std::vector<std::string> stems = read_lines(list);
+    if (!fs::exists(list)) {
+        for (const auto& e : fs::directory_iterator(opt_.out))
+            if (e.is_regular_file() && e.path().extension() == ".gsa") stems.push_back(e.path().stem().string());
+        std::sort(stems.begin(), stems.end());
+    }
+    std::vector<std::string> kept;
+    for (const auto& stem : stems)
+        if (!mine.count(stem)) kept.push_back(stem);
+    return kept;
+}
+
+// persons.yaml, accepted.txt, studio.csv and vertices.csv of the saved frames; reviewing a take, the fit
+// folder's other training frames stay in them (their vertices from their GSA files).
+void Studio::save_lists(const fs::path& out, const std::vector<std::string>& stems,
+                        const std::vector<Eigen::Matrix2Xd>& verts) {
+    std::vector<std::string> all;
+    std::vector<std::optional<Eigen::Matrix2Xd>> all_verts;
+    std::vector<std::string> other_status;
+    if (take_) {
+        for (const auto& stem : kept_training_stems()) {
+            all.push_back(stem);
+            all_verts.emplace_back();
+            try {
+                const fs::path g = out / (stem + ".gsa");
+                const ft::FaceParams p = ft::face_params_from_gsa(model_, aus_, ft::read_gsa(g), g.string());
+                ft::ImageFit fit;
+                fit.pose = p.pose;
+                fit.alpha = p.alpha;
+                all_verts.back() = ft::fitted_vertices(model_, shape_of(stem), aus_, fit);
+            } catch (const std::exception&) {
+                // an unreadable fit keeps its place in the list; `facecap train` names the file
+            }
+        }
+        const std::set<std::string> mine = take_stems_managed();
+        for (const auto& [stem, st] : read_statuses(out / "studio.csv"))
+            if (!mine.count(stem)) other_status.push_back(stem + "," + st);
+    }
+    for (std::size_t k = 0; k < stems.size(); ++k) all.push_back(stems[k]), all_verts.emplace_back(verts[k]);
     PersonFile pf = persons_;
     pf.aus = aus_.to_string(model_);
     write_person_file(out / "persons.yaml", pf);
-    {
-        std::FILE* l = open_for_write(out / "accepted.txt");
-        for (const auto& s : accepted) std::fprintf(l, "%s\n", s.c_str());
-        std::fclose(l);
-        std::FILE* st = open_for_write(out / "studio.csv");
-        for (std::size_t i = 0; i < frames_.size(); ++i)
-            if (frames_[i].status != "none")
-                std::fprintf(st, "%s,%s\n", seq_.items()[i].stem.c_str(), frames_[i].status.c_str());
-        std::fclose(st);
-        VerticesCsv csv(out / "vertices.csv", model_.vertex_count());
-        for (std::size_t k = 0; k < accepted.size(); ++k) csv.row(accepted[k], &verts[k]);
+    std::FILE* l = open_for_write(out / "accepted.txt");
+    for (const auto& s : all) std::fprintf(l, "%s\n", s.c_str());
+    std::fclose(l);
+    std::FILE* st = open_for_write(out / "studio.csv");
+    for (const auto& line : other_status) std::fprintf(st, "%s\n", line.c_str());
+    for (std::size_t i = 0; i < frames_.size(); ++i)
+        if (frames_[i].status != "none")
+            std::fprintf(st, "%s,%s\n", items_[i].stem.c_str(), frames_[i].status.c_str());
+    std::fclose(st);
+    VerticesCsv csv(out / "vertices.csv", model_.vertex_count());
+    for (std::size_t k = 0; k < all.size(); ++k) csv.row(all[k], all_verts[k] ? &*all_verts[k] : nullptr);
+}
+
+json Studio::save_locked() {
+    const fs::path out(opt_.out);
+    fs::create_directories(out);
+    std::vector<std::string> stems;
+    std::vector<Eigen::Matrix2Xd> verts;
+    for (std::size_t i = 0; i < frames_.size(); ++i) {
+        if (frames_[i].status != "accepted") continue;
+        prepare(static_cast<int>(i));
+        if (frames_[i].error.empty()) save_frame(out, i, stems, verts);
     }
-    return {{"saved", saved}, {"out", opt_.out}};
+    save_lists(out, stems, verts);
+    json j = {{"saved", stems}, {"out", opt_.out}};
+    if (take_) j["training"] = read_lines(out / "accepted.txt");
+    return j;
+}
+
+json Studio::add(int index) {
+    std::lock_guard lock(mutex_);
+    if (!take_)
+        throw StudioError(400, "POST /api/frame/N/add: only when reviewing a take (facecap studio --track or --session)");
+    Frame& f = checked(index);
+    if (!f.error.empty()) throw StudioError(422, "a frame that cannot be read cannot be added: " + f.error);
+    f.status = "accepted";
+    const json s = save_locked();
+    json j = frame_json(index);
+    j["training"] = s["training"];
+    return j;
 }
 
 json Studio::start_train(const json& body) {
@@ -517,23 +682,43 @@ json Studio::start_train(const json& body) {
     if (const Status name_ok = ft::check_model_name(name); !name_ok) throw StudioError(400, name_ok.error());
     if (job_.state == "running") throw StudioError(409, "a training is already running");
     const json s = save_locked();
-    if (s["saved"].size() < 2)
-        throw StudioError(422, "accept at least 2 frames before training (accepted: " +
-                                   std::to_string(s["saved"].size()) + ")");
+    const json& trained = take_ ? s["training"] : s["saved"];
+    if (trained.size() < 2)
+        throw StudioError(422, std::string(take_ ? "the training set needs at least 2 frames" : "accept at least 2 frames before training") +
+                                   " (accepted: " + std::to_string(trained.size()) + ")");
+    const fs::path model_path = fs::path(opt_.out) / (name + ".fcm");
+    std::vector<std::string> args = train_args(name, model_path.string());
     if (train_thread_.joinable()) train_thread_.join();
     job_ = TrainJob{};
     job_.state = "running";
     job_.name = name;
-    job_.model_path = (fs::path(opt_.out) / (name + ".fcm")).string();
+    job_.model_path = model_path.string();
     job_.log_path = (fs::path(opt_.out) / "train.log").string();
-    for (const auto& st : s["saved"]) job_.stems.push_back(st.get<std::string>());
-    std::vector<std::string> args = {
-        opt_.self_exe, "train",         "--sequence", opt_.sequence,
-        "--fits",      opt_.out,        "--list",     (fs::path(opt_.out) / "accepted.txt").string(),
-        "--out",       job_.model_path, "--name",     name,
-        "--wfm",       opt_.wfm};
+    for (const auto& st : trained) job_.stems.push_back(st.get<std::string>());
     train_thread_ = std::thread(&Studio::train_worker, this, args, job_.log_path);
     return {{"state", "running"}, {"model", job_.model_path}, {"frames", job_.stems.size()}};
+}
+
+// `facecap train` on the fit folder's training set: the sequence's accepted frames or, reviewing a take, the
+// training frames of --training plus the take frames added (their images in FITDIR/take; a stem in both is
+// the take's, the last sequence given).
+std::vector<std::string> Studio::train_args(const std::string& name, const std::string& model_path) const {
+    const fs::path out(opt_.out);
+    std::vector<std::string> args = {opt_.self_exe, "train"};
+    if (!take_) {
+        args.insert(args.end(), {"--sequence", opt_.sequence});
+    } else {
+        const auto kept = kept_training_stems();
+        if (!kept.empty() && opt_.training.empty())
+            throw StudioError(422, (out / "accepted.txt").string() + " lists " + std::to_string(kept.size()) +
+                                       " training frames that are not in this take (e.g. " + kept.front() +
+                                       "): give their sequence with --training");
+        if (!kept.empty()) args.insert(args.end(), {"--sequence", opt_.training});
+        args.insert(args.end(), {"--sequence", (out / "take").string()});
+    }
+    args.insert(args.end(), {"--fits", opt_.out, "--list", (out / "accepted.txt").string(), "--out", model_path,
+                             "--name", name, "--wfm", opt_.wfm});
+    return args;
 }
 
 void Studio::train_worker(std::vector<std::string> args, std::string log_path) {
@@ -557,7 +742,7 @@ void Studio::train_worker(std::vector<std::string> args, std::string log_path) {
         ss << lf.rdbuf();
         log = ss.str();
     }
-    json residuals = json::array();
+    json residuals = json::array(), views = json::array();
     std::string state = "done", message;
     if (rc != 0) {
         state = "failed";
@@ -572,14 +757,16 @@ void Studio::train_worker(std::vector<std::string> args, std::string log_path) {
             std::vector<cv::Mat> images;
             {
                 std::lock_guard lock(mutex_);
+                // This studio's frames of the training set (reviewing a take: the frames added from it).
                 for (std::size_t i = 0; i < frames_.size(); ++i)
-                    if (std::find(job_.stems.begin(), job_.stems.end(), seq_.items()[i].stem) !=
-                        job_.stems.end()) {
-                        items.emplace_back(seq_.items()[i].stem, frames_[i].params);
+                    if (frames_[i].status == "accepted" && frames_[i].prepared && frames_[i].error.empty() &&
+                        std::find(job_.stems.begin(), job_.stems.end(), items_[i].stem) != job_.stems.end()) {
+                        items.emplace_back(items_[i].stem, frames_[i].params);
                         images.push_back(frames_[i].image);
                     }
             }
             const ft::ModelBundle b = ft::load_bundle(job_.model_path);
+            for (const auto& v : b.views) views.push_back({{"yaw", v.spec.yaw}, {"images", v.images}});
             const ft::ShapedModel shaped(b.model, b.base(), b.selection);
             for (std::size_t k = 0; k < items.size(); ++k) {
                 const ft::FaceParams p = convert_alpha(b.model, items[k].second, aus_, b.selection);
@@ -610,6 +797,7 @@ void Studio::train_worker(std::vector<std::string> args, std::string log_path) {
     job_.state = state;
     job_.message = message;
     job_.residuals = residuals;
+    job_.views = views;
     job_.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
@@ -629,6 +817,8 @@ json Studio::train_status() {
             {"model", job_.model_path},
             {"message", job_.message},
             {"residuals", job_.residuals},
+            {"views", job_.views},
+            {"frames", job_.stems},
             {"seconds", job_.seconds},
             {"log", tail}};
 }

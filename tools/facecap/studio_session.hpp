@@ -7,6 +7,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <stdexcept>
 #include <string>
 #include <thread>
@@ -22,10 +23,12 @@
 #include "facecap/tracker/tracker.hpp"
 #include "person_file.hpp"
 #include "sequence.hpp"
+#include "studio_take.hpp"
 
 namespace facecap::tools::studio {
 
 using nlohmann::json;
+using fs_path = std::filesystem::path;
 
 // A request the studio refuses: HTTP status and a message for the page.
 class StudioError : public std::runtime_error {
@@ -39,6 +42,9 @@ class StudioError : public std::runtime_error {
 
 struct StudioOptions {
     std::string sequence, out, model, frames, list, wfm;
+    // Reviewing a take (docs/studio.md "Reviewing a tracked take"): the sequence of the training fits already in
+    // `out`, which Train uses with the take frames added to the training set.
+    std::string training;
     std::string self_exe;  // the facecap binary, run as a child process for `facecap train`
 };
 
@@ -57,7 +63,9 @@ const std::vector<int>& fgnet68_fill_vertices();
 
 class Studio {
   public:
-    explicit Studio(const StudioOptions& options);
+    // Training frames of `options.sequence`, or with `take` the frames of a tracked take (its bundle is the
+    // model; a frame starts from its tracked parameters).
+    explicit Studio(const StudioOptions& options, std::optional<Take> take = std::nullopt);
     ~Studio();
     Studio(const Studio&) = delete;
     Studio& operator=(const Studio&) = delete;
@@ -72,6 +80,10 @@ class Studio {
     json save();                                      // writes the accepted frames
     json start_train(const json& body);               // {name:"actor"}: saves, runs `facecap train`
     json train_status();
+    // Reviewing a take: its timeline (state, view, residual per frame, the worst first) and "add to the
+    // training set" (accept + save, the frame's image into the fit folder); StudioError 400 without a take.
+    json take();
+    json add(int index);
 
   private:
     struct Frame {
@@ -88,14 +100,16 @@ class Studio {
     struct TrainJob {
         std::string state = "idle";  // idle | running | done | failed
         std::string name, model_path, log_path, message;
-        std::vector<std::string> stems;
+        std::vector<std::string> stems;  // every frame trained on (a take's training frames included)
         json residuals = json::array();
+        json views = json::array();  // the trained bundle's views: yaw, images
         double seconds = 0;
     };
 
     Frame& checked(int index);
     void prepare(int index);
     void initial_fit(Frame& f);
+    bool tracked_fit(Frame& f, int index) const;  // a take frame's tracked parameters, if it has them
     json frame_json(int index) const;
     Eigen::Matrix2Xd vertices(const Frame& f, const std::string& stem) const;
     std::vector<Eigen::Vector2d> model_points(const Eigen::Matrix2Xd& v) const;
@@ -103,15 +117,29 @@ class Studio {
     const tracker::PersonShape& shape_of(const std::string& stem) const;
     tracker::Landmarks landmarks(const Frame& f, const Eigen::Matrix2Xd& v) const;
     json save_locked();
+    void save_frame(const fs_path& out, std::size_t i, std::vector<std::string>& stems,
+                    std::vector<Eigen::Matrix2Xd>& verts);
+    void save_lists(const fs_path& out, const std::vector<std::string>& stems,
+                    const std::vector<Eigen::Matrix2Xd>& verts);
+    // Reviewing a take: the take frames this studio decides on (added once, or accepted/rejected here), and the
+    // other stems of the fit folder's training set (accepted.txt, else its fits), which stay in it.
+    std::set<std::string> take_stems_managed() const;
+    std::vector<std::string> kept_training_stems() const;
+    fs_path take_image(const std::string& stem) const;  // FITDIR/take/<stem>.pgm: an added take frame's image
+    json take_json() const;
+    json take_frame_json(std::size_t i) const;
+    std::vector<std::string> train_args(const std::string& name, const std::string& model_path) const;
     void train_worker(std::vector<std::string> args, std::string log_path);
 
     StudioOptions opt_;
     tracker::CandideModel model_;
-    std::unique_ptr<tracker::ModelBundle> bundle_;
+    std::shared_ptr<const tracker::ModelBundle> bundle_;
     tracker::AuSelection aus_;
     PersonFile persons_;
     tracker::PersonShape default_shape_;
+    std::optional<Take> take_;
     Sequence seq_;
+    std::vector<SequenceItem> items_;  // the studio's frames (all of a take's are in take_->frames, same order)
     std::vector<StudioPoint> points_;
     std::vector<Frame> frames_;
     std::mutex mutex_;
