@@ -144,12 +144,15 @@ if(CPPHTTPLIB_FOUND AND nlohmann_json_FOUND)
   # The embedded page on its own (a target without dependencies, so generating it waits for nothing).
   add_library(facecap_studio_assets OBJECT ${CMAKE_CURRENT_BINARY_DIR}/studio_assets.cpp)
   # The studio's state and HTTP layer (no sockets): the command, tests/tools' API test and the fuzzer use it.
-  add_library(facecap_studio STATIC facecap/studio_session.cpp facecap/studio_take.cpp facecap/studio_http.cpp)
-  target_link_libraries(facecap_studio PUBLIC facecap_tool_common facecap_recorded_take nlohmann_json::nlohmann_json
-                                              facecap_studio_assets)
+  add_library(facecap_studio STATIC facecap/studio_session.cpp facecap/studio_http.cpp)
+  target_link_libraries(facecap_studio PUBLIC facecap_tool_common nlohmann_json::nlohmann_json facecap_studio_assets)
   facecap_warnings(facecap_studio)
+  # Reading a tracked take to review (`--track`, `--session`): the studio gets it as plain data.
+  add_library(facecap_studio_take STATIC facecap/studio_take.cpp)
+  target_link_libraries(facecap_studio_take PUBLIC facecap_tool_common facecap_recorded_take)
+  facecap_warnings(facecap_studio_take)
   target_sources(facecap PRIVATE facecap/cmd_studio.cpp)
-  target_link_libraries(facecap PRIVATE facecap_studio PkgConfig::CPPHTTPLIB)
+  target_link_libraries(facecap PRIVATE facecap_studio facecap_studio_take PkgConfig::CPPHTTPLIB)
   target_compile_definitions(facecap PRIVATE FACECAP_HAVE_STUDIO=1)
   set(FACECAP_HAVE_STUDIO ON PARENT_SCOPE)
   set(FACECAP_HAVE_STUDIO ON CACHE INTERNAL "facecap studio is built")

@@ -34,8 +34,17 @@ if(NOT CMAKE_CROSSCOMPILING)
                        SKIP_REGULAR_EXPRESSION "SKIPPED:" FAIL_REGULAR_EXPRESSION "FAIL:" TIMEOUT 300)
 endif()
 # The studio's HTTP layer without a server (issue 22: Host, Origin, token, content type, ranges, bad paths).
+# Its take review on a take tracked by `facecap track` and by facecapd (host-sim) with the generic IMM bundle.
 if(FACECAP_HAVE_STUDIO AND NOT CMAKE_CROSSCOMPILING)
-  facecap_add_test(test_studio_api SOURCES test_studio_api.cpp LIBS facecap_studio LABELS "data")
+  facecap_add_test(test_studio_api SOURCES test_studio_api.cpp LIBS facecap_studio facecap_studio_take LABELS "data")
+  target_compile_definitions(test_studio_api PRIVATE
+    FACECAP_CLI="$<TARGET_FILE:facecap>" FACECAP_FACECAPD="$<TARGET_FILE:facecapd>"
+    FACECAP_GENERIC_MODEL="${FACECAP_GENERIC_MODEL}"
+    FACECAP_STUDIO_TAKE_CACHE="${CMAKE_CURRENT_BINARY_DIR}/studio_take_fixture")
+  add_dependencies(test_studio_api facecap facecapd)
+  if(FACECAP_GENERIC_MODEL)
+    add_dependencies(test_studio_api generic_model)
+  endif()
 endif()
 # Video (FFmpeg) and PNG (libspng) inputs of the host tools (issue 21): PNGs written with libpng, videos with the
 # ffmpeg CLI (Debian package ffmpeg), both from the Talking Face frames at run time (no media file committed).
