@@ -54,11 +54,10 @@ add_executable(facecap
   facecap/cmd_enrol.cpp
   facecap/cmd_replay.cpp
   facecap/cmd_export.cpp
-  facecap/session_input.cpp
 )
-# A take facecapd recorded, read with the recorder's own readers (replay, studio --session).
-add_library(facecap_recorded_take STATIC facecap/recorded_take.cpp)
-target_link_libraries(facecap_recorded_take PUBLIC facecap_tool_common facecapd_tracking facecap::session)
+# A session facecapd recorded, read with the recorder's own readers (eval --session, export, replay, studio --session).
+add_library(facecap_recorded_take STATIC facecap/session_input.cpp facecap/recorded_take.cpp)
+target_link_libraries(facecap_recorded_take PUBLIC facecap_tool_common facecapd_tracking facecap::session ZLIB::ZLIB)
 facecap_warnings(facecap_recorded_take)
 # nlohmann-json (header only) writes the JSON outputs (eval) in every build, the cross build included.
 find_package(nlohmann_json 3 CONFIG REQUIRED)

@@ -5,10 +5,9 @@
 #include <charconv>
 #include <cstdio>
 #include <fstream>
-#include <iterator>
 #include <regex>
 
-#include "model_store.hpp"
+#include "session_input.hpp"
 
 namespace facecap::tools {
 namespace fs = std::filesystem;
@@ -50,10 +49,7 @@ std::string value_of(const daemon::ManifestValues& v, const std::string& key) {
 Manifest read_manifest(const fs::path& dir) {
     Manifest m;
     m.file = dir / "manifest.yaml";
-    std::ifstream in(m.file, std::ios::binary);
-    if (!in) throw std::runtime_error(m.file.string() + ": cannot read (not a session folder?)");
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    si::YamlParse p = si::parse_yaml(text);
+    si::YamlParse p = read_session_manifest(dir);
     if (!p.complete) throw std::runtime_error(m.file.string() + ": incomplete manifest (" + p.problem + ")");
     m.root = std::move(p.root);
     m.id = m.root.get("session_id");
@@ -72,17 +68,7 @@ Manifest read_manifest(const fs::path& dir) {
 }
 
 std::unique_ptr<tracker::ModelBundle> load_session_model(const std::string& model_override, const Manifest& m) {
-    const fs::path path = model_override.empty() ? fs::path(m.model) : fs::path(model_override);
-    if (path.empty()) throw std::runtime_error(m.file.string() + ": no model recorded (give --model FILE)");
-    if (!fs::is_regular_file(path))
-        throw std::runtime_error(path.string() + ": the session's model is not here (copy it from the unit or give --model FILE)");
-    auto bundle = std::make_unique<tracker::ModelBundle>(tracker::load_bundle(path));
-    const std::string want = value_of(m.model_info, "crc32");
-    const std::string have = value_of(daemon::describe_model(path.stem().string(), path, *bundle), "crc32");
-    if (!want.empty() && want != have)
-        throw std::runtime_error(path.string() + ": CRC-32 " + have + ", the session's model (model_info.crc32 in " +
-                                 m.file.string() + ") is " + want + ": not the model the take was tracked with");
-    return bundle;
+    return std::make_unique<tracker::ModelBundle>(session_bundle(m.file.parent_path(), model_override));
 }
 
 RecordedFrames::RecordedFrames(const fs::path& dir, const Manifest& m, const std::vector<session::FrameRow>& rows)

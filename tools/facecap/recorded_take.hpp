@@ -36,8 +36,8 @@ std::string value_of(const daemon::ManifestValues& v, const std::string& key);
 // (naming the record.frames key).
 Manifest read_manifest(const std::filesystem::path& dir);
 
-// The model the take used: `model_override` when given, else the manifest's path; its CRC-32 must be the
-// recorded one (model_info.crc32). Throws naming the file.
+// The model the take used (session_bundle): `model_override` when given, else the manifest's path; its CRC-32
+// must be the recorded one (model_info.crc32). Throws naming the file.
 std::unique_ptr<tracker::ModelBundle> load_session_model(const std::string& model_override, const Manifest& m);
 
 // The recorded frames in capture order: their sequence numbers and a reader.
