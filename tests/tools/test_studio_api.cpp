@@ -165,11 +165,12 @@ TEST_F(StudioApi, ParametersAreRangeCheckedBeforeTheyAreStored) {
     EXPECT_TRUE(fs::exists(dir_ / "fit/franck_00000.gsa"));
 }
 
-// ---- Reviewing a tracked take (issue 21 item 8) -------------------------------------------------------------
-// A 24-frame take of Talking Face (frames 300-323) tracked with the generic IMM bundle (the generic_model
-// artefact: a model of other people, so every frame is tracked worse than 0.05 of the error measure), both by
-// `facecap track` and by facecapd on host-sim recording its frames; the actor's training fits are `facecap
-// adapt`'s of frames 0:500:50 and tf.fcm is trained on them.
+// ---- Reviewing a tracked take (issue 21 item 8)
+// ------------------------------------------------------------- A 24-frame take of Talking Face (frames
+// 300-323) tracked with the generic IMM bundle (the generic_model artefact: a model of other people, so every
+// frame is tracked worse than 0.05 of the error measure), both by `facecap track` and by facecapd on host-sim
+// recording its frames; the actor's training fits are `facecap adapt`'s of frames 0:500:50 and tf.fcm is
+// trained on them.
 
 namespace {
 
@@ -194,13 +195,28 @@ std::string stamp_of(const fs::path& p) {
 fs::path record_session(const TakeData& t, const std::string& name, const std::string& record_frames) {
     const fs::path sessions = t.dir / name;
     fs::remove_all(sessions);
-    const bool ok = run({FACECAP_FACECAPD, "--board", (facecap::test::source_dir() / "board/boards/host-sim.yaml").string(),
-                         "--sessions", sessions.string(), "--set", "model.path=" + t.generic.string(), "--set",
-                         "camera.sim.path=" + (t.take / "images").string(), "--set",
-                         "gpio.sim.socket=" + (t.dir / (name + ".sock")).string(), "--set",
-                         "downstream.modbus.enabled=false", "--set", "downstream.udp.enabled=false", "--set",
-                         "control.modbus.enabled=false", "--set", "models.dir=" + (t.dir / "models").string(),
-                         "--virtual-time", "--set", "record.frames=" + record_frames},
+    const bool ok = run({FACECAP_FACECAPD,
+                         "--board",
+                         (facecap::test::source_dir() / "board/boards/host-sim.yaml").string(),
+                         "--sessions",
+                         sessions.string(),
+                         "--set",
+                         "model.path=" + t.generic.string(),
+                         "--set",
+                         "camera.sim.path=" + (t.take / "images").string(),
+                         "--set",
+                         "gpio.sim.socket=" + (t.dir / (name + ".sock")).string(),
+                         "--set",
+                         "downstream.modbus.enabled=false",
+                         "--set",
+                         "downstream.udp.enabled=false",
+                         "--set",
+                         "control.modbus.enabled=false",
+                         "--set",
+                         "models.dir=" + (t.dir / "models").string(),
+                         "--virtual-time",
+                         "--set",
+                         "record.frames=" + record_frames},
                         t.dir / (name + ".log"));
     if (!ok) return {};
     for (const auto& e : fs::directory_iterator(sessions))
@@ -208,7 +224,8 @@ fs::path record_session(const TakeData& t, const std::string& name, const std::s
     return {};
 }
 
-// Made once per build tree (every test is its own process) under a lock, again when facecap or facecapd changed.
+// Made once per build tree (every test is its own process) under a lock, again when facecap or facecapd
+// changed.
 std::string make_take_data(TakeData& t) {
     const fs::path tf = facecap::test::data_dir() / "talking_face";
     t.dir = FACECAP_STUDIO_TAKE_CACHE;
@@ -217,7 +234,8 @@ std::string make_take_data(TakeData& t) {
     t.generic = FACECAP_GENERIC_MODEL;
     t.take = t.dir / "take";
     t.track = t.dir / "trk";
-    const std::string stamp = stamp_of(FACECAP_CLI) + " " + stamp_of(FACECAP_FACECAPD) + " " + stamp_of(t.generic);
+    const std::string stamp =
+        stamp_of(FACECAP_CLI) + " " + stamp_of(FACECAP_FACECAPD) + " " + stamp_of(t.generic);
     const fs::path done = t.dir / "done";
     if (fs::exists(done) && facecap::test::read_file(done) == stamp) {
         t.session = t.dir / "sessions_y4m" / facecap::test::read_file(t.dir / "session_y4m");
@@ -234,18 +252,20 @@ std::string make_take_data(TakeData& t) {
         fs::create_symlink(tf / "points" / (s + ".pts"), t.take / "points" / (s + ".pts"));
     }
     const std::string cli = FACECAP_CLI;
-    if (!run({cli, "adapt", "--sequence", tf.string(), "--frames", "0:500:50", "--out", t.fit.string(), "--no-overlays"},
+    if (!run({cli, "adapt", "--sequence", tf.string(), "--frames", "0:500:50", "--out", t.fit.string(),
+              "--no-overlays"},
              t.dir / "adapt.log") ||
-        !run({cli, "train", "--sequence", tf.string(), "--fits", t.fit.string(), "--frames", "0:500:50", "--out",
-              t.model.string(), "--name", "tf"},
+        !run({cli, "train", "--sequence", tf.string(), "--fits", t.fit.string(), "--frames", "0:500:50",
+              "--out", t.model.string(), "--name", "tf"},
              t.dir / "train.log") ||
-        !run({cli, "track", "--sequence", t.take.string(), "--model", t.generic.string(), "--out", t.track.string(),
-              "--init", "landmarks"},
+        !run({cli, "track", "--sequence", t.take.string(), "--model", t.generic.string(), "--out",
+              t.track.string(), "--init", "landmarks"},
              t.dir / "track.log"))
         return "a facecap command failed: see the logs in " + t.dir.string();
     t.session = record_session(t, "sessions_y4m", "y4m");
     t.no_frames = record_session(t, "sessions_none", "none");
-    if (t.session.empty() || t.no_frames.empty()) return "facecapd failed: see " + t.dir.string() + "/sessions_*.log";
+    if (t.session.empty() || t.no_frames.empty())
+        return "facecapd failed: see " + t.dir.string() + "/sessions_*.log";
     std::ofstream(t.dir / "session_y4m") << t.session.filename().string();
     std::ofstream(t.dir / "session_none") << t.no_frames.filename().string();
     std::ofstream(done) << stamp;
@@ -257,7 +277,8 @@ const TakeData* take_data(std::string& error) {
     static std::string made = "not yet";
     if (made == "not yet") {
         fs::create_directories(FACECAP_STUDIO_TAKE_CACHE);
-        const int lock = ::open((fs::path(FACECAP_STUDIO_TAKE_CACHE) / "lock").c_str(), O_CREAT | O_RDWR | O_CLOEXEC, 0644);
+        const int lock = ::open((fs::path(FACECAP_STUDIO_TAKE_CACHE) / "lock").c_str(),
+                                O_CREAT | O_RDWR | O_CLOEXEC, 0644);
         ::flock(lock, LOCK_EX);
         made = make_take_data(t);
         ::flock(lock, LOCK_UN);
@@ -426,7 +447,8 @@ TEST_F(StudioTake, CorrectedFrameIsAddedToTheTrainingSetAndRetrainingUsesIt) {
     const json fitted = ok("POST", path + "/fit", json{{"targets", targets}}.dump());
     const Eigen::Matrix2Xd va = vertices_of(fitted);
     const double error_after = ft::score_frame(&va, truth).error;
-    EXPECT_LT(error_after, std::min(0.03, 0.6 * error_before)) << "corrected " << error_before << " -> " << error_after;
+    EXPECT_LT(error_after, std::min(0.03, 0.6 * error_before))
+        << "corrected " << error_before << " -> " << error_after;
     std::printf("%s: error %.4f as tracked, %.4f corrected\n", stem.c_str(), error_before, error_after);
     // Added: its .gsa, .pts and image in the fit folder, the training set is the 10 training frames plus it.
     const json added = ok("POST", path + "/add", "{}");
@@ -439,7 +461,9 @@ TEST_F(StudioTake, CorrectedFrameIsAddedToTheTrainingSetAndRetrainingUsesIt) {
         EXPECT_LT((pts.points.at(lm) - truth.points.at(lm)).norm(), 1e-3) << p["name"];
     }
     const cv::Mat image = facecap::hal::read_luma(fit_ / "take" / (stem + ".pgm"));
-    EXPECT_EQ(cv::norm(image, facecap::hal::read_luma(data_->take / "images" / (stem + ".jpg")), cv::NORM_INF), 0.0);
+    EXPECT_EQ(
+        cv::norm(image, facecap::hal::read_luma(data_->take / "images" / (stem + ".jpg")), cv::NORM_INF),
+        0.0);
     std::vector<std::string> want = lines(fit_ / "accepted.txt");
     ASSERT_EQ(want.size(), 11u);
     EXPECT_EQ(want.back(), stem);
@@ -455,14 +479,18 @@ TEST_F(StudioTake, CorrectedFrameIsAddedToTheTrainingSetAndRetrainingUsesIt) {
     EXPECT_EQ(done["residuals"][0]["stem"], stem);
     const ft::ModelBundle retrained = ft::load_bundle(fit_ / "tf_take.fcm");
     EXPECT_EQ(retrained.views[0].images, 11);
-    // The added frame's texture is in the new model: at its corrected parameters it is explained better than by
-    // tf.fcm, trained on the same 10 frames without it.
+    // The added frame's texture is in the new model: at its corrected parameters it is explained better than
+    // by tf.fcm, trained on the same 10 frames without it.
     const ft::ModelBundle without = ft::load_bundle(data_->model);
     const ft::FaceParams p = params_of(fitted);
-    const double e_with = ft::residual_energy(retrained.views[0], image, ft::ShapedModel(retrained.model, retrained.base(), retrained.selection), p);
-    const double e_without = ft::residual_energy(without.views[0], image, ft::ShapedModel(without.model, without.base(), without.selection), p);
+    const double e_with =
+        ft::residual_energy(retrained.views[0], image,
+                            ft::ShapedModel(retrained.model, retrained.base(), retrained.selection), p);
+    const double e_without = ft::residual_energy(
+        without.views[0], image, ft::ShapedModel(without.model, without.base(), without.selection), p);
     EXPECT_LT(e_with, 0.8 * e_without) << e_with << " vs " << e_without;
-    std::printf("%s: residual %.4g in the retrained model, %.4g in the one without it\n", stem.c_str(), e_with, e_without);
+    std::printf("%s: residual %.4g in the retrained model, %.4g in the one without it\n", stem.c_str(),
+                e_with, e_without);
 
     // A new studio on the same folder: the added frame comes back as saved, its points pinned.
     open(track_take());
@@ -501,7 +529,8 @@ TEST_F(StudioTake, SessionTakeIsItsRecordedFramesRowsAndModel) {
     facecap::hal::Y4mReader y4m(data_->session / "frames.y4m");
     cv::Mat luma;
     for (int k = 0; k <= 5; ++k) ASSERT_TRUE(y4m.read(luma));
-    EXPECT_EQ(cv::norm(luma, facecap::hal::read_luma(fit_ / "take" / (rows[5].stem + ".pgm")), cv::NORM_INF), 0.0);
+    EXPECT_EQ(cv::norm(luma, facecap::hal::read_luma(fit_ / "take" / (rows[5].stem + ".pgm")), cv::NORM_INF),
+              0.0);
 }
 
 TEST_F(StudioTake, BadTakesAndRequestsAreRefusedNamingTheProblem) {
@@ -515,17 +544,23 @@ TEST_F(StudioTake, BadTakesAndRequestsAreRefusedNamingTheProblem) {
         }
         return std::string("no error");
     };
-    EXPECT_NE(message([&] { load_session_take(data_->no_frames, ""); }).find("record.frames"), std::string::npos);
+    EXPECT_NE(message([&] { load_session_take(data_->no_frames, ""); }).find("record.frames"),
+              std::string::npos);
     EXPECT_NE(message([&] { load_session_take(dir_, ""); }).find("manifest.yaml"), std::string::npos);
-    EXPECT_NE(message([&] { load_session_take(data_->session, (dir_ / "none.fcm").string()); }).find("none.fcm"),
+    EXPECT_NE(
+        message([&] { load_session_take(data_->session, (dir_ / "none.fcm").string()); }).find("none.fcm"),
+        std::string::npos);
+    EXPECT_NE(message([&] { load_session_take(data_->session, data_->model.string()); }).find("CRC-32"),
               std::string::npos);
-    EXPECT_NE(message([&] { load_session_take(data_->session, data_->model.string()); }).find("CRC-32"), std::string::npos);
-    EXPECT_NE(message([&] { load_track_take(dir_, data_->take, data_->generic.string()); }).find("params.csv"),
-              std::string::npos);
+    EXPECT_NE(
+        message([&] { load_track_take(dir_, data_->take, data_->generic.string()); }).find("params.csv"),
+        std::string::npos);
     // A take row whose frame is not in --sequence names the stem.
     fs::create_directories(dir_ / "few/images");
     fs::create_symlink(data_->take / "images/franck_00300.jpg", dir_ / "few/images/franck_00300.jpg");
-    EXPECT_NE(message([&] { load_track_take(data_->track, dir_ / "few", data_->generic.string()); }).find("franck_00301"),
+    EXPECT_NE(message([&] {
+                  load_track_take(data_->track, dir_ / "few", data_->generic.string());
+              }).find("franck_00301"),
               std::string::npos);
 
     open(track_take());
@@ -550,7 +585,8 @@ TEST_F(StudioTake, BadTakesAndRequestsAreRefusedNamingTheProblem) {
     EXPECT_EQ(call("POST", "/api/frame/24/add", "{}").status, 404);
     EXPECT_EQ(call("GET", "/api/frame/0/add").status, 405);
     EXPECT_FALSE(fs::exists(fit_ / "take"));
-    // Train without --training while the fit folder has training frames of another sequence: refused, naming it.
+    // Train without --training while the fit folder has training frames of another sequence: refused, naming
+    // it.
     StudioOptions o;
     o.out = fit_.string();
     o.wfm = (facecap::test::data_dir() / "candide3/candide3.wfm").string();

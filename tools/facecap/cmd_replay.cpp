@@ -154,7 +154,8 @@ int run(const Options& o) {
     const fs::path dir(o.session);
     const Manifest m = read_manifest(dir);
     if (m.tracker.empty())
-        throw std::runtime_error(m.file.string() + ": no tracker map (a facecapd before replay support recorded it): " +
+        throw std::runtime_error(m.file.string() +
+                                 ": no tracker map (a facecapd before replay support recorded it): " +
                                  "the tracker settings are unknown");
     session::RowsScan scan;
     const std::vector<session::FrameRow> rows = session::read_rows_file(dir / m.root.get("rows_file", "frames.csv"), &scan);

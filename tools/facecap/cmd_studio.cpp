@@ -29,18 +29,21 @@ struct Options {
 // --session alone.
 void check_options(const Options& o) {
     if (o.track.empty() && o.session.empty()) {
-        if (o.s.sequence.empty()) throw CLI::RequiredError("--sequence (or --track / --session to review a take)");
+        if (o.s.sequence.empty())
+            throw CLI::RequiredError("--sequence (or --track / --session to review a take)");
         if (!o.s.training.empty()) throw CLI::ValidationError("--training", "only with --track or --session");
         return;
     }
     if (!o.s.frames.empty() || !o.s.list.empty())
-        throw CLI::ValidationError("--frames/--list", "not with --track or --session (the take's frames are shown)");
+        throw CLI::ValidationError("--frames/--list",
+                                   "not with --track or --session (the take's frames are shown)");
     if (!o.track.empty() && o.s.sequence.empty())
         throw CLI::RequiredError("--sequence (the frames the --track take was tracked on)");
     if (!o.track.empty() && o.s.model.empty())
         throw CLI::RequiredError("--model (the bundle the --track take was tracked with)");
     if (!o.session.empty() && !o.s.sequence.empty())
-        throw CLI::ValidationError("--sequence", "not with --session (its frames are the session's recorded ones)");
+        throw CLI::ValidationError("--sequence",
+                                   "not with --session (its frames are the session's recorded ones)");
 }
 
 // The take to review, none for training frames.
@@ -120,11 +123,12 @@ int run(Options o) {
     const studio::json session = st.session();
     if (session.contains("take"))
         std::printf("studio: %s take %s, %zu frames (model %s), fits in %s\n",
-                    session["take"]["kind"].get<std::string>().c_str(), session["take"]["path"].get<std::string>().c_str(),
-                    session["frames"].size(), session["model"].get<std::string>().c_str(), o.s.out.c_str());
+                    session["take"]["kind"].get<std::string>().c_str(),
+                    session["take"]["path"].get<std::string>().c_str(), session["frames"].size(),
+                    session["model"].get<std::string>().c_str(), o.s.out.c_str());
     else
-        std::printf("studio: %zu frames from %s, fits in %s\n", session["frames"].size(), o.s.sequence.c_str(),
-                    o.s.out.c_str());
+        std::printf("studio: %zu frames from %s, fits in %s\n", session["frames"].size(),
+                    o.s.sequence.c_str(), o.s.out.c_str());
     std::printf("studio: listening on http://127.0.0.1:%d/\n", port);
     std::fflush(stdout);
 
@@ -148,21 +152,26 @@ int run(Options o) {
 void register_studio(CLI::App& app, std::function<int()>& action) {
     auto o = std::make_shared<Options>();
     auto* c = app.add_subcommand(
-        "studio", "Browser tool (127.0.0.1) to correct fits of training frames or of a tracked take, save and train");
-    c->add_option("--sequence", o->s.sequence,
-                  "DIR (images/ + points/, or flat) or a .y4m file; with --track, the frames it was tracked on");
+        "studio",
+        "Browser tool (127.0.0.1) to correct fits of training frames or of a tracked take, save and train");
+    c->add_option(
+        "--sequence", o->s.sequence,
+        "DIR (images/ + points/, or flat) or a .y4m file; with --track, the frames it was tracked on");
     c->add_option("--out", o->s.out, "fit folder: <stem>.gsa, <stem>.pts, persons.yaml, accepted.txt")
         ->required();
-    auto* track = c->add_option("--track", o->track, "review a take: a folder written by `facecap track` (params.csv)");
+    auto* track =
+        c->add_option("--track", o->track, "review a take: a folder written by `facecap track` (params.csv)");
     c->add_option("--session", o->session,
                   "review a take: a session folder facecapd recorded with its frames (record.frames)")
         ->excludes(track);
-    c->add_option("--training", o->s.training,
-                  "reviewing a take: the sequence of the training fits in --out, for Train (with the frames added)");
+    c->add_option(
+        "--training", o->s.training,
+        "reviewing a take: the sequence of the training fits in --out, for Train (with the frames added)");
     c->add_option("--port", o->port, "TCP port on 127.0.0.1 (0: any free port)")->check(CLI::Range(0, 65535));
-    c->add_option("--model", o->s.model,
-                  "model bundle (.fcm) for the automatic first fit; with --track the bundle it was tracked with, "
-                  "with --session instead of the manifest's");
+    c->add_option(
+        "--model", o->s.model,
+        "model bundle (.fcm) for the automatic first fit; with --track the bundle it was tracked with, "
+        "with --session instead of the manifest's");
     auto* fr = c->add_option("--frames", o->s.frames,
                              "START:STOP:STEP by position in the sorted stems (STOP exclusive)");
     c->add_option("--list", o->s.list, "file of stems, one per line")->excludes(fr);

@@ -40,11 +40,13 @@ std::vector<double> parse_views(const std::string& s) {
 
 // The training images: one sequence (with --frames or --list), or several (e.g. training frames and the take
 // frames the studio added), all frames or the --list stems of them; a stem in several is the last one's.
-std::vector<std::pair<std::size_t, SequenceItem>> training_items(const Options& o, std::vector<Sequence>& seqs) {
+std::vector<std::pair<std::size_t, SequenceItem>> training_items(const Options& o,
+                                                                 std::vector<Sequence>& seqs) {
     std::vector<std::pair<std::size_t, SequenceItem>> items;
     const std::optional<fs::path> list = o.list.empty() ? std::nullopt : std::optional<fs::path>(o.list);
     if (o.sequences.size() == 1) {
-        seqs.push_back(Sequence::open(o.sequences[0], o.frames.empty() ? FrameSelection{} : parse_frames(o.frames), list));
+        seqs.push_back(Sequence::open(o.sequences[0],
+                                      o.frames.empty() ? FrameSelection{} : parse_frames(o.frames), list));
         for (const auto& it : seqs[0].items()) items.emplace_back(0, it);
         return items;
     }
@@ -141,9 +143,10 @@ int run(const Options& o) {
 void register_train(CLI::App& app, std::function<int()>& action) {
     auto o = std::make_shared<Options>();
     auto* c = app.add_subcommand("train", "Build texture models and update matrices; write a model bundle (.fcm)");
-    c->add_option("--sequence", o->sequences,
-                  "DIR (images/ + points/, or flat) or a .y4m file; repeated: the frames of all (a stem in several "
-                  "is the last one's)")
+    c->add_option(
+         "--sequence", o->sequences,
+         "DIR (images/ + points/, or flat) or a .y4m file; repeated: the frames of all (a stem in several "
+         "is the last one's)")
         ->required();
     c->add_option("--fits", o->fits, "folder written by `facecap adapt`")->required();
     c->add_option("--frames", o->frames, "START:STOP:STEP by position in the sorted stems (STOP exclusive)");

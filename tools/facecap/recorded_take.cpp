@@ -54,12 +54,14 @@ Manifest read_manifest(const fs::path& dir) {
     m.root = std::move(p.root);
     m.id = m.root.get("session_id");
     if (m.root.get("kind", "track") == "training")
-        throw std::runtime_error(m.file.string() + ": a training take (not tracked on the unit): nothing to replay or review");
+        throw std::runtime_error(m.file.string() +
+                                 ": a training take (not tracked on the unit): nothing to replay or review");
     m.frames_file = m.root.get("frames_file");
     if (m.frames_file.empty())
-        throw std::runtime_error(m.file.string() + ": the take was recorded without its frames (record.frames: none); " +
-                                 "record takes to replay or review with record.frames: y4m in the board file (or " +
-                                 "--set record.frames=y4m)");
+        throw std::runtime_error(
+            m.file.string() + ": the take was recorded without its frames (record.frames: none); " +
+            "record takes to replay or review with record.frames: y4m in the board file (or " +
+            "--set record.frames=y4m)");
     m.tracker = map_values(m.root.find("tracker"));
     m.index_file = value_of(map_values(m.root.find("recording")), "index_file");
     m.model = m.root.get("model");
@@ -67,11 +69,13 @@ Manifest read_manifest(const fs::path& dir) {
     return m;
 }
 
-std::unique_ptr<tracker::ModelBundle> load_session_model(const std::string& model_override, const Manifest& m) {
+std::unique_ptr<tracker::ModelBundle> load_session_model(const std::string& model_override,
+                                                         const Manifest& m) {
     return std::make_unique<tracker::ModelBundle>(session_bundle(m.file.parent_path(), model_override));
 }
 
-RecordedFrames::RecordedFrames(const fs::path& dir, const Manifest& m, const std::vector<session::FrameRow>& rows)
+RecordedFrames::RecordedFrames(const fs::path& dir, const Manifest& m,
+                               const std::vector<session::FrameRow>& rows)
     : path_(dir / m.frames_file) {
     if (m.frames_file.ends_with(".y4m")) {
         y4m_.emplace(path_);

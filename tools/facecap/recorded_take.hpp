@@ -1,5 +1,5 @@
-// A take facecapd recorded (a session folder: manifest.yaml, frames.csv and, with record.frames, frames.y4m or
-// a folder of JPEGs), as the host tools read it: `facecap replay` re-tracks it, `facecap studio --session`
+// A take facecapd recorded (a session folder: manifest.yaml, frames.csv and, with record.frames, frames.y4m
+// or a folder of JPEGs), as the host tools read it: `facecap replay` re-tracks it, `facecap studio --session`
 // reviews it (docs/daemon.md "Replaying a take on the host", docs/studio.md "Reviewing a tracked take").
 #pragma once
 
@@ -38,12 +38,14 @@ Manifest read_manifest(const std::filesystem::path& dir);
 
 // The model the take used (session_bundle): `model_override` when given, else the manifest's path; its CRC-32
 // must be the recorded one (model_info.crc32). Throws naming the file.
-std::unique_ptr<tracker::ModelBundle> load_session_model(const std::string& model_override, const Manifest& m);
+std::unique_ptr<tracker::ModelBundle> load_session_model(const std::string& model_override,
+                                                         const Manifest& m);
 
 // The recorded frames in capture order: their sequence numbers and a reader.
 class RecordedFrames {
   public:
-    RecordedFrames(const std::filesystem::path& dir, const Manifest& m, const std::vector<session::FrameRow>& rows);
+    RecordedFrames(const std::filesystem::path& dir, const Manifest& m,
+                   const std::vector<session::FrameRow>& rows);
     const std::vector<std::uint64_t>& seqs() const { return seqs_; }
     const std::string& note() const { return note_; }
     bool lossy() const { return !y4m_; }

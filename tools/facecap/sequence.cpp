@@ -163,8 +163,8 @@ Sequence Sequence::open(const fs::path& path, const FrameSelection& frames, cons
         for (const auto& [stem, n] : read_stem_list(*list_file)) {
             auto it = index.find(stem);
             if (it == index.end())
-                throw std::runtime_error(list_file->string() + ":" + std::to_string(n) + ": no frame with stem '" + stem + "' in " +
-                                         path.string());
+                throw std::runtime_error(list_file->string() + ":" + std::to_string(n) +
+                                         ": no frame with stem '" + stem + "' in " + path.string());
             seq.items_.push_back(all[it->second]);
         }
     } else {

@@ -70,8 +70,8 @@ private:
     cv::Mat load_video_frame(int index) const;
 };
 
-// The stems a --list file names, one per line (blank lines and lines starting with '#' skipped), each with its
-// line number; throws naming the file when it cannot be read.
+// The stems a --list file names, one per line (blank lines and lines starting with '#' skipped), each with
+// its line number; throws naming the file when it cannot be read.
 std::vector<std::pair<std::string, int>> read_stem_list(const std::filesystem::path& list_file);
 
 // The person an image belongs to: the stem up to its first '-' or '_' ("franck_00042" -> "franck",

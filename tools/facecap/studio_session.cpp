@@ -111,7 +111,8 @@ Studio::Studio(const StudioOptions& options, std::optional<Take> take)
         for (const auto& f : take_->frames) items_.push_back(f.item);
     } else {
         items_ = seq_.items();
-        if (!opt_.model.empty()) bundle_ = std::make_shared<const ft::ModelBundle>(ft::load_bundle(opt_.model));
+        if (!opt_.model.empty())
+            bundle_ = std::make_shared<const ft::ModelBundle>(ft::load_bundle(opt_.model));
     }
     model_ = bundle_ ? bundle_->model : ft::CandideModel::load(opt_.wfm);
     fs::create_directories(opt_.out);
@@ -138,7 +139,8 @@ Studio::Studio(const StudioOptions& options, std::optional<Take> take)
     const auto status = read_statuses(fs::path(opt_.out) / "studio.csv");
     for (std::size_t i = 0; i < frames_.size(); ++i) {
         auto it = status.find(items_[i].stem);
-        if (it != status.end() && (!take_ || fs::exists(take_image(items_[i].stem)))) frames_[i].status = it->second;
+        if (it != status.end() && (!take_ || fs::exists(take_image(items_[i].stem))))
+            frames_[i].status = it->second;
     }
 }
 
@@ -248,7 +250,8 @@ bool Studio::tracked_fit(Frame& f, int index) const {
     f.params = convert_alpha(model_, *t.params, bundle_->selection, aus_);
     f.source = "track";
     char buf[160];
-    std::snprintf(buf, sizeof buf, "as tracked: %s, view %d, quality %.2f (relative residual, 1 = as in training)",
+    std::snprintf(buf, sizeof buf,
+                  "as tracked: %s, view %d, quality %.2f (relative residual, 1 = as in training)",
                   t.state.c_str(), t.view, t.relative);
     f.message = buf;
     return true;
@@ -370,18 +373,16 @@ json Studio::take_json() const {
     std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
         return take_->frames[a].relative > take_->frames[b].relative;
     });
-    return {{"kind", take_->kind},
-            {"path", take_->path.string()},
-            {"model", take_->model},
-            {"training", opt_.training},
-            {"note", take_->note},
-            {"frames", frames},
+    return {{"kind", take_->kind},   {"path", take_->path.string()},
+            {"model", take_->model}, {"training", opt_.training},
+            {"note", take_->note},   {"frames", frames},
             {"worst", order}};
 }
 
 json Studio::take() {
     std::lock_guard lock(mutex_);
-    if (!take_) throw StudioError(400, "GET /api/take: no take is open (facecap studio --track or --session)");
+    if (!take_)
+        throw StudioError(400, "GET /api/take: no take is open (facecap studio --track or --session)");
     return take_json();
 }
 
@@ -405,8 +406,8 @@ json Studio::session() {
               {"out", opt_.out},
               {"model", opt_.model},
               {"frames", frames},
-            {"faces", faces},
-            {"aus", aus},
+              {"faces", faces},
+              {"aus", aus},
               {"points", pts}};
     if (take_) j["take"] = take_json();
     return j;
@@ -561,9 +562,11 @@ void Studio::save_frame(const fs::path& out, std::size_t i, std::vector<std::str
     const std::string& stem = items_[i].stem;
     const ft::PersonShape shape = shape_of(stem);
     const fs::path gsa_path = out / (stem + ".gsa");
-    ft::write_gsa(gsa_path, ft::to_gsa(model_, f.params.pose, shape.sigma, ft::expand_alpha(model_, aus_, f.params.alpha)));
+    ft::write_gsa(gsa_path, ft::to_gsa(model_, f.params.pose, shape.sigma,
+                                       ft::expand_alpha(model_, aus_, f.params.alpha)));
     // What the files hold is what a reader gets back: vertices from the GSA as written (float32).
-    const ft::FaceParams read_back = ft::face_params_from_gsa(model_, aus_, ft::read_gsa(gsa_path), gsa_path.string());
+    const ft::FaceParams read_back =
+        ft::face_params_from_gsa(model_, aus_, ft::read_gsa(gsa_path), gsa_path.string());
     ft::ImageFit fit;
     fit.pose = read_back.pose;
     fit.alpha = read_back.alpha;
@@ -582,7 +585,8 @@ void Studio::save_frame(const fs::path& out, std::size_t i, std::vector<std::str
 std::set<std::string> Studio::take_stems_managed() const {
     std::set<std::string> mine;
     for (std::size_t i = 0; i < items_.size(); ++i)
-        if (frames_[i].status != "none" || fs::exists(take_image(items_[i].stem))) mine.insert(items_[i].stem);
+        if (frames_[i].status != "none" || fs::exists(take_image(items_[i].stem)))
+            mine.insert(items_[i].stem);
     return mine;
 }
 
@@ -593,7 +597,8 @@ std::vector<std::string> Studio::kept_training_stems() const {
     std::vector<std::string> stems = read_lines(list);
     if (!fs::exists(list)) {
         for (const auto& e : fs::directory_iterator(opt_.out))
-            if (e.is_regular_file() && e.path().extension() == ".gsa") stems.push_back(e.path().stem().string());
+            if (e.is_regular_file() && e.path().extension() == ".gsa")
+                stems.push_back(e.path().stem().string());
         std::sort(stems.begin(), stems.end());
     }
     std::vector<std::string> kept;
@@ -664,7 +669,8 @@ json Studio::save_locked() {
 json Studio::add(int index) {
     std::lock_guard lock(mutex_);
     if (!take_)
-        throw StudioError(400, "POST /api/frame/N/add: only when reviewing a take (facecap studio --track or --session)");
+        throw StudioError(
+            400, "POST /api/frame/N/add: only when reviewing a take (facecap studio --track or --session)");
     Frame& f = checked(index);
     if (!f.error.empty()) throw StudioError(422, "a frame that cannot be read cannot be added: " + f.error);
     f.status = "accepted";
@@ -684,7 +690,8 @@ json Studio::start_train(const json& body) {
     const json s = save_locked();
     const json& trained = take_ ? s["training"] : s["saved"];
     if (trained.size() < 2)
-        throw StudioError(422, std::string(take_ ? "the training set needs at least 2 frames" : "accept at least 2 frames before training") +
+        throw StudioError(422, std::string(take_ ? "the training set needs at least 2 frames"
+                                                 : "accept at least 2 frames before training") +
                                    " (accepted: " + std::to_string(trained.size()) + ")");
     const fs::path model_path = fs::path(opt_.out) / (name + ".fcm");
     std::vector<std::string> args = train_args(name, model_path.string());
@@ -716,8 +723,8 @@ std::vector<std::string> Studio::train_args(const std::string& name, const std::
         if (!kept.empty()) args.insert(args.end(), {"--sequence", opt_.training});
         args.insert(args.end(), {"--sequence", (out / "take").string()});
     }
-    args.insert(args.end(), {"--fits", opt_.out, "--list", (out / "accepted.txt").string(), "--out", model_path,
-                             "--name", name, "--wfm", opt_.wfm});
+    args.insert(args.end(), {"--fits", opt_.out, "--list", (out / "accepted.txt").string(), "--out",
+                             model_path, "--name", name, "--wfm", opt_.wfm});
     return args;
 }
 
@@ -812,15 +819,9 @@ json Studio::train_status() {
         for (std::size_t i = lines.size() > 8 ? lines.size() - 8 : 0; i < lines.size(); ++i)
             tail += lines[i] + "\n";
     }
-    return {{"state", job_.state},
-            {"name", job_.name},
-            {"model", job_.model_path},
-            {"message", job_.message},
-            {"residuals", job_.residuals},
-            {"views", job_.views},
-            {"frames", job_.stems},
-            {"seconds", job_.seconds},
-            {"log", tail}};
+    return {{"state", job_.state},     {"name", job_.name},           {"model", job_.model_path},
+            {"message", job_.message}, {"residuals", job_.residuals}, {"views", job_.views},
+            {"frames", job_.stems},    {"seconds", job_.seconds},     {"log", tail}};
 }
 
 }  // namespace facecap::tools::studio

@@ -42,8 +42,8 @@ class StudioError : public std::runtime_error {
 
 struct StudioOptions {
     std::string sequence, out, model, frames, list, wfm;
-    // Reviewing a take (docs/studio.md "Reviewing a tracked take"): the sequence of the training fits already in
-    // `out`, which Train uses with the take frames added to the training set.
+    // Reviewing a take (docs/studio.md "Reviewing a tracked take"): the sequence of the training fits already
+    // in `out`, which Train uses with the take frames added to the training set.
     std::string training;
     std::string self_exe;  // the facecap binary, run as a child process for `facecap train`
 };
@@ -121,8 +121,8 @@ class Studio {
                     std::vector<Eigen::Matrix2Xd>& verts);
     void save_lists(const fs_path& out, const std::vector<std::string>& stems,
                     const std::vector<Eigen::Matrix2Xd>& verts);
-    // Reviewing a take: the take frames this studio decides on (added once, or accepted/rejected here), and the
-    // other stems of the fit folder's training set (accepted.txt, else its fits), which stay in it.
+    // Reviewing a take: the take frames this studio decides on (added once, or accepted/rejected here), and
+    // the other stems of the fit folder's training set (accepted.txt, else its fits), which stay in it.
     std::set<std::string> take_stems_managed() const;
     std::vector<std::string> kept_training_stems() const;
     fs_path take_image(const std::string& stem) const;  // FITDIR/take/<stem>.pgm: an added take frame's image
@@ -139,7 +139,8 @@ class Studio {
     tracker::PersonShape default_shape_;
     std::optional<Take> take_;
     Sequence seq_;
-    std::vector<SequenceItem> items_;  // the studio's frames (all of a take's are in take_->frames, same order)
+    std::vector<SequenceItem>
+        items_;  // the studio's frames (all of a take's are in take_->frames, same order)
     std::vector<StudioPoint> points_;
     std::vector<Frame> frames_;
     std::mutex mutex_;

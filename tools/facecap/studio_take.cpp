@@ -24,7 +24,8 @@ std::string join(const std::vector<std::string>& v) {
 
 std::vector<std::string> au_keys(const ft::ModelBundle& b) {
     std::vector<std::string> keys;
-    for (int i : b.selection.indices()) keys.push_back(b.model.animation_units[static_cast<std::size_t>(i)].key);
+    for (int i : b.selection.indices())
+        keys.push_back(b.model.animation_units[static_cast<std::size_t>(i)].key);
     return keys;
 }
 
@@ -40,11 +41,16 @@ void set_fit(TakeFrame& f, const ft::ModelBundle& b, int view, double residual) 
 
 const char* state_name(FrameState s) {
     switch (s) {
-    case FrameState::Tracking: return "tracking";
-    case FrameState::Lost: return "lost";
-    case FrameState::Recovering: return "recovering";
-    case FrameState::Dropped: return "dropped";
-    case FrameState::NotTracked: return "not_tracked";
+        case FrameState::Tracking:
+            return "tracking";
+        case FrameState::Lost:
+            return "lost";
+        case FrameState::Recovering:
+            return "recovering";
+        case FrameState::Dropped:
+            return "dropped";
+        case FrameState::NotTracked:
+            return "not_tracked";
     }
     return "unknown";
 }
@@ -70,10 +76,11 @@ Take load_track_take(const fs::path& track, const fs::path& sequence, const std:
     const fs::path csv = track / "params.csv";
     const TrackTable t = read_track_table(csv);
     const std::vector<std::string> want = au_keys(b);
-    const std::vector<std::string> have(t.names.begin() + std::min<std::ptrdiff_t>(6, std::ssize(t.names)), t.names.end());
+    const std::vector<std::string> have(t.names.begin() + std::min<std::ptrdiff_t>(6, std::ssize(t.names)),
+                                        t.names.end());
     if (have != want)
-        throw std::runtime_error(csv.string() + ": AU columns " + join(have) + " are not the bundle's " + join(want) +
-                                 " (" + model + "): give the model the take was tracked with");
+        throw std::runtime_error(csv.string() + ": AU columns " + join(have) + " are not the bundle's " +
+                                 join(want) + " (" + model + "): give the model the take was tracked with");
     take.sequence = Sequence::open(sequence, FrameSelection{});
     std::map<std::string, const SequenceItem*> by_stem;
     for (const auto& it : take.sequence.items()) by_stem[it.stem] = &it;
@@ -81,7 +88,8 @@ Take load_track_take(const fs::path& track, const fs::path& sequence, const std:
         const auto it = by_stem.find(t.stems[i]);
         if (it == by_stem.end())
             throw std::runtime_error(csv.string() + ":" + std::to_string(i + 2) + ": frame " + t.stems[i] +
-                                     " is not in " + sequence.string() + " (give the sequence the take was tracked on)");
+                                     " is not in " + sequence.string() +
+                                     " (give the sequence the take was tracked on)");
         TakeFrame f;
         f.item = *it->second;
         f.seq = i;
@@ -117,8 +125,9 @@ Take load_session_take(const fs::path& session, const std::string& model) {
     if (!scan.file_found) throw std::runtime_error(rows_path.string() + ": missing");
     if (!scan.header_ok) throw std::runtime_error(rows_path.string() + ":1: not a frames.csv header");
     if (scan.au_names != au_keys(b))
-        throw std::runtime_error(rows_path.string() + ": AU columns " + join(scan.au_names) + " are not the bundle's " +
-                                 join(au_keys(b)) + " (another model; give it with --model)");
+        throw std::runtime_error(rows_path.string() + ": AU columns " + join(scan.au_names) +
+                                 " are not the bundle's " + join(au_keys(b)) +
+                                 " (another model; give it with --model)");
     std::map<std::uint64_t, const session::FrameRow*> by_seq;
     for (const auto& r : rows) by_seq[r.seq] = &r;
     const RecordedFrames recorded(session, m, rows);
@@ -154,8 +163,9 @@ Take load_session_take(const fs::path& session, const std::string& model) {
         used.insert(stem);
         f.item.stem = stem;
         f.state = row ? state_name(row->state) : "no_row";
-        if (row && (row->state == FrameState::Tracking || row->state == FrameState::Lost ||
-                    row->state == FrameState::Recovering) &&
+        if (row &&
+            (row->state == FrameState::Tracking || row->state == FrameState::Lost ||
+             row->state == FrameState::Recovering) &&
             std::isfinite(row->rx)) {
             ft::FaceParams p;
             p.pose.rx = row->rx;
