@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# CTest entry of the studio browser test: node + playwright-core (npm ci here, done by
-# toolchain/install-deps.sh) + Debian chromium. Usage: run.sh FACECAP_BIN WORKDIR
+# CTest entry of the studio browser tests: node + playwright-core (npm ci here, done by
+# toolchain/install-deps.sh) + Debian chromium. Usage: run.sh [--test NAME.test.mjs] FACECAP_BIN WORKDIR [ARGS...]
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 missing=""
@@ -11,4 +11,6 @@ if [ -n "$missing" ]; then
   if [ "${FACECAP_REQUIRE_DATA:-}" = 1 ]; then echo "FAIL: missing $missing (toolchain/install-deps.sh installs them)"; exit 1; fi
   echo "SKIPPED: missing $missing"; exit 0
 fi
-exec node "$here/studio.test.mjs" "$@"
+test=studio.test.mjs
+if [ "${1:-}" = --test ]; then test="$2"; shift 2; fi
+exec node "$here/$test" "$@"

@@ -4,7 +4,8 @@
 
 const SVGNS = 'http://www.w3.org/2000/svg';
 const $ = (id) => document.getElementById(id);
-const st = { session: null, index: 0, frame: null, edges: [], pending: null, inflight: 0, drag: null };
+const st = { session: null, index: 0, frame: null, edges: [], pending: null, inflight: 0, drag: null, take: null,
+  worstPos: -1 };
 
 // ---- requests: one at a time per kind of edit, the newest wins ------------------------------------------
 // The studio's per-run token (embedded in the page by the server): required on every API call.
@@ -195,6 +196,7 @@ function setFrame(f) {
   status.className = f.status;
   st.session.frames[f.index].status = f.status;
   updateList();
+  if (st.take) showTakeFrame(f);
   if (f.error) {
     showError(`${f.stem}: ${f.error}`);
     $('message').hidden = true;
@@ -221,6 +223,92 @@ function setFrame(f) {
   drawMesh();
   drawPoints();
   setSliders(f.params, f.width, f.height);
+}
+
+
+// ---- reviewing a tracked take: timeline, scrubbing, the worst frames, adding to the training set ---------
+const STATE_CLASS = { tracking: 'tracking', recovering: 'recovering', lost: 'lost' };
+
+function quality(fr) {
+  return fr.relative === null || fr.relative === undefined ? '-' : fr.relative.toFixed(2);
+}
+
+// One bar per frame: height the relative residual on a log scale (1 = as in training), colour the state.
+function drawTimeline() {
+  const frames = st.take.frames;
+  const n = frames.length, H = 64;
+  const svg = $('timeline');
+  svg.setAttribute('viewBox', `0 0 ${n} ${H}`);
+  svg.setAttribute('preserveAspectRatio', 'none');
+  const rel = frames.map((fr) => fr.relative).filter((r) => r !== null && r > 0);
+  const lo = Math.log10(Math.min(1, ...rel)), hi = Math.log10(Math.max(10, ...rel));
+  const bars = $('bars'), marks = $('added-marks');
+  bars.replaceChildren();
+  marks.replaceChildren();
+  frames.forEach((fr, i) => {
+    const fitted = fr.relative !== null && fr.relative > 0;
+    const h = fitted ? 6 + (H - 12) * (Math.log10(fr.relative) - lo) / (hi - lo) : H - 6;
+    const r = el('rect', { x: i + 0.1, y: H - h, width: 0.8, height: h, 'data-index': i,
+      class: fitted ? STATE_CLASS[fr.state] || 'nofit' : 'nofit' });
+    const title = el('title', {});
+    title.textContent = `${fr.stem}: ${fr.state}, view ${fr.view}, quality ${quality(fr)}${fr.added ? ', added' : ''}`;
+    r.appendChild(title);
+    r.addEventListener('click', () => load(i));
+    bars.appendChild(r);
+    if (fr.added) marks.appendChild(el('rect', { x: i + 0.2, y: 0, width: 0.6, height: 4, 'data-index': i }));
+  });
+  const cursor = $('cursor');
+  cursor.setAttribute('x1', st.index + 0.5);
+  cursor.setAttribute('x2', st.index + 0.5);
+}
+
+function showTakeFrame(f) {
+  const fr = st.take.frames[f.index];
+  if (f.track) Object.assign(fr, f.track);
+  $('scrub').value = f.index;
+  $('take-label').textContent = `${f.index + 1} / ${st.take.frames.length}: ${f.stem} · ${fr.state} · quality ` +
+    `${quality(fr)}${fr.added ? ' · in the training set' : ''}`;
+  const li = $('frames').children[f.index];
+  if (li) li.querySelector('.track').textContent = ` ${fr.state} ${quality(fr)}${fr.added ? ' +' : ''}`;
+  drawTimeline();
+}
+
+function nextWorst() {
+  const worst = st.take.worst;
+  if (!worst.length) return;
+  st.worstPos = (st.worstPos + 1) % worst.length;
+  load(worst[st.worstPos]);
+}
+
+async function addToTraining() {
+  if (!st.frame || st.frame.error) return;
+  busy(+1);
+  try {
+    const r = await api('POST', `/api/frame/${st.index}/add`);
+    if (!r.ok) {
+      showError(r.data.error);
+      return;
+    }
+    showError('');
+    setFrame(r.data);
+    $('saved').textContent = `${r.data.stem} added: the training set has ${r.data.training.length} frames`;
+  } finally {
+    busy(-1);
+  }
+}
+
+function setupTake(take) {
+  st.take = take;
+  $('take').hidden = false;
+  $('take-keys').hidden = false;
+  $('where').textContent = `${take.kind} ${take.path} (model ${take.model}) → ${st.session.out}`;
+  const scrub = $('scrub');
+  scrub.max = take.frames.length - 1;
+  scrub.addEventListener('input', () => load(+scrub.value));
+  $('worst').onclick = nextWorst;
+  $('add').onclick = addToTraining;
+  $('train').textContent = 'train on the training set';
+  drawTimeline();
 }
 
 // ---- dragging a point -------------------------------------------------------------------------------------
@@ -351,7 +439,10 @@ async function save() {
 
 function showTrain(t) {
   let text = `training ${t.name}: ${t.state}`;
-  if (t.state === 'done') text += ` in ${t.seconds.toFixed(1)} s, wrote ${t.model}`;
+  if (t.state === 'done') {
+    text += ` in ${t.seconds.toFixed(1)} s on ${t.frames.length} frames, wrote ${t.model}`;
+    text += ` (${t.views.map((v) => `view ${v.yaw}: ${v.images} images`).join(', ')})`;
+  }
   if (t.message) text += ` — ${t.message}`;
   $('train-state').textContent = text;
   const tab = $('residuals');
@@ -407,6 +498,10 @@ function onKey(evt) {
   else if (k === 'r') setStatus('rejected');
   else if (k === 's') save();
   else if (k === 'Escape') submit('reset', {});
+  else if (st.take && k === 'w') nextWorst();
+  else if (st.take && k === 't') addToTraining();
+  else if (st.take && (k === 'ArrowRight' || k === 'ArrowLeft') && !(t && t.type === 'range'))
+    load(st.index + (k === 'ArrowRight' ? 1 : -1));
   else return;
   evt.preventDefault();
 }
@@ -426,10 +521,15 @@ async function main() {
     st.session.frames.forEach((fr, i) => {
       const li = document.createElement('li');
       li.textContent = fr.stem;
+      const tr = document.createElement('span');
+      tr.className = 'track';
+      if (st.session.take) tr.textContent = ` ${st.session.take.frames[i].state} ${quality(st.session.take.frames[i])}`;
+      li.appendChild(tr);
       li.addEventListener('click', () => load(i));
       ol.appendChild(li);
     });
     buildSliders();
+    if (st.session.mode === 'take') setupTake(st.session.take);
     $('prev').onclick = () => load(st.index - 1);
     $('next').onclick = () => load(st.index + 1);
     $('accept').onclick = () => setStatus('accepted');

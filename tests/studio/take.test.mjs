@@ -1,0 +1,219 @@
+// Headless Chromium test of `facecap studio --track` (issue 21 item 8, the post-editing of thesis 5.2): a take
+// of Talking Face frames 300-323 tracked by `facecap track` with the generic IMM bundle (a model of other
+// people, so every frame is tracked worse than 0.05 of the error measure); the actor's training fits are
+// `facecap adapt`'s of frames 0:500:50. The page opens the take, scrubs it, goes to the worst frame, the
+// person drags its points onto the ground truth, adds it to the training set and retrains.
+// Usage: node take.test.mjs FACECAP_BIN WORKDIR GENERIC_MODEL   (env FACECAP_DATA). Prints PASS, FAIL: or SKIPPED:.
+import { spawn, execFileSync } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+import { createRequire } from 'node:module';
+
+const [bin, work, generic] = process.argv.slice(2);
+const data = process.env.FACECAP_DATA;
+const required = process.env.FACECAP_REQUIRE_DATA === '1';
+const CHROMIUM = '/usr/bin/chromium';
+
+function fail(msg) {
+  console.log(`FAIL: ${msg}`);
+  process.exit(1);
+}
+function skip(msg) {
+  if (required) fail(`${msg} (FACECAP_REQUIRE_DATA=1: it must run)`);
+  console.log(`SKIPPED: ${msg}`);
+  process.exit(0);
+}
+function check(cond, msg) {
+  if (!cond) throw new Error(msg);
+  console.log(`ok: ${msg}`);
+}
+
+if (!bin || !work) fail('usage: take.test.mjs FACECAP_BIN WORKDIR GENERIC_MODEL');
+if (!data || !fs.existsSync(path.join(data, 'talking_face/images'))) skip(`${data}/talking_face not found`);
+if (!generic || !fs.existsSync(generic)) skip(`generic model '${generic}' not built (target generic_model)`);
+if (!fs.existsSync(CHROMIUM)) skip(`${CHROMIUM} not found (Debian package chromium, toolchain/install-deps.sh)`);
+let chromium;
+try {
+  chromium = createRequire(import.meta.url)('playwright-core').chromium;
+} catch (e) {
+  skip(`playwright-core not installed (run npm ci in ${path.dirname(new URL(import.meta.url).pathname)})`);
+}
+
+const t0 = Date.now();
+const tf = path.join(data, 'talking_face');
+const stem = (i) => `franck_${String(i).padStart(5, '0')}`;
+const readPts = (file) => {
+  const lines = fs.readFileSync(file, 'utf8').split('\n');
+  const n = +lines[1].split(':')[1];
+  return lines.slice(3, 3 + n).map((l) => l.trim().split(/\s+/).map(Number));
+};
+const run = (args) => execFileSync(bin, args, { stdio: ['ignore', 'pipe', 'pipe'] }).toString();
+
+fs.rmSync(work, { recursive: true, force: true });
+const take = path.join(work, 'take'), fit = path.join(work, 'fit'), trk = path.join(work, 'trk');
+for (const d of [`${take}/images`, `${take}/points`]) fs.mkdirSync(d, { recursive: true });
+const first = 300, count = 24;
+for (let i = first; i < first + count; ++i) {
+  fs.symlinkSync(`${tf}/images/${stem(i)}.jpg`, `${take}/images/${stem(i)}.jpg`);
+  fs.symlinkSync(`${tf}/points/${stem(i)}.pts`, `${take}/points/${stem(i)}.pts`);
+}
+run(['adapt', '--sequence', tf, '--frames', '0:500:50', '--out', fit, '--no-overlays']);
+run(['track', '--sequence', take, '--model', generic, '--out', trk, '--init', 'landmarks']);
+
+// The points.yaml error of frames in a folder with vertices.csv (a track output or the fit folder).
+function errors(folder, stems) {
+  fs.writeFileSync(`${work}/eval.list`, stems.join('\n') + '\n');
+  try {
+    execFileSync(bin, ['eval', '--sequence', take, '--track', folder, '--list', `${work}/eval.list`, '--json', `${work}/eval.json`],
+      { stdio: 'ignore' });
+  } catch (e) { /* exit 1 when a frame has no fit: the JSON names it */ }
+  return JSON.parse(fs.readFileSync(`${work}/eval.json`, 'utf8')).per_frame;
+}
+
+async function startStudio(args) {
+  const child = spawn(bin, ['studio', '--port', '0', ...args], { stdio: ['ignore', 'pipe', 'pipe'] });
+  let err = '';
+  child.stderr.on('data', (d) => { err += d; });
+  const url = await new Promise((ok, ko) => {
+    let out = '';
+    const t = setTimeout(() => ko(new Error(`studio did not start: ${out} ${err}`)), 120000);
+    child.stdout.on('data', (d) => {
+      out += d;
+      const m = out.match(/listening on (http:\/\/127\.0\.0\.1:\d+\/)/);
+      if (m) clearTimeout(t), ok(m[1]);
+    });
+    child.on('exit', (code) => ko(new Error(`studio exited (${code}): ${out} ${err}`)));
+  });
+  const html = await (await fetch(url)).text();
+  const m = html.match(/<meta name="facecap-token" content="([0-9a-f]{32})">/);
+  if (!m) throw new Error(`no token in the page: ${html.slice(0, 300)}`);
+  return { child, url, token: m[1], stderr: () => err };
+}
+
+const browser = await chromium.launchPersistentContext(fs.mkdtempSync(path.join(work, 'chromium-')), {
+  executablePath: CHROMIUM,
+  headless: true,
+  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
+    '--disable-component-update', '--disable-sync'],
+  viewport: { width: 1200, height: 1000 },
+  deviceScaleFactor: 1,
+});
+let studio = null;
+try {
+  const page = browser.pages()[0] || (await browser.newPage());
+  const pageErrors = [];
+  page.on('pageerror', (e) => pageErrors.push(e.message));
+  const idle = () => page.waitForFunction(() => document.body.dataset.busy === '0', null, { timeout: 300000 });
+  const key = async (k) => { await page.keyboard.press(k); await idle(); };
+  const getJson = async (u) => (await fetch(studio.url + u, { headers: { 'X-Facecap-Token': studio.token } })).json();
+  const label = () => page.textContent('#take-label');
+
+  studio = await startStudio(['--track', trk, '--sequence', take, '--model', generic, '--out', fit, '--training', tf]);
+  await page.goto(studio.url);
+  await page.waitForFunction(() => document.body.dataset.ready === '1', null, { timeout: 60000 });
+  await idle();
+  const session = await getJson('api/session');
+  const names = session.points.map((p) => p.name);
+  check(session.mode === 'take' && session.frames.length === count, `the take's ${count} frames are open`);
+  check(!(await page.isHidden('#take')), 'the take timeline is shown');
+  check(await page.locator('#bars rect').count() === count, `a timeline bar per frame (${count})`);
+  const tracked = await page.locator('#bars rect.tracking').count();
+  check(tracked === count, `every bar coloured as tracking (${tracked})`);
+  check((await label()).startsWith(`1 / ${count}: ${stem(first)}`), `frame 1 shown: "${await label()}"`);
+  check((await page.getAttribute('#mesh', 'd')).split('M').length > 200, 'the tracked mesh is drawn');
+
+  // Scrubbing: the arrow keys, then the slider.
+  for (let k = 0; k < 3; ++k) await key('ArrowRight');
+  check((await label()).startsWith(`4 / ${count}: ${stem(first + 3)}`), `ArrowRight x3: "${await label()}"`);
+  await key('ArrowLeft');
+  check((await label()).startsWith(`3 / ${count}`), 'ArrowLeft: back one frame');
+  await page.evaluate(() => {
+    const s = document.getElementById('scrub');
+    s.value = 17;
+    s.dispatchEvent(new Event('input'));
+  });
+  await idle();
+  check((await label()).startsWith(`18 / ${count}: ${stem(first + 17)}`), `the slider scrubbed to frame 18: "${await label()}"`);
+  check(+(await page.getAttribute('#cursor', 'x1')) === 17.5, 'the timeline cursor follows');
+  const f17 = await getJson('api/frame/17');
+  check(f17.source === 'track' && f17.track.state === 'tracking', `frame 18 starts from its tracked parameters (${f17.message})`);
+
+  // The worst frame: w goes to the highest relative residual.
+  const t = await getJson('api/take');
+  const worst = t.worst[0], worstStem = t.frames[worst].stem;
+  const rels = t.frames.map((f) => f.relative);
+  check(rels[worst] === Math.max(...rels), `the worst frame is ${worstStem} (quality ${rels[worst].toFixed(2)}, median ${rels.slice().sort((a, b) => a - b)[12].toFixed(2)})`);
+  await key('w');
+  check((await label()).includes(worstStem), `w shows the worst frame: "${await label()}"`);
+  await key('w');
+  check((await label()).includes(t.frames[t.worst[1]].stem), 'w again: the second worst');
+  await page.click(`#bars rect[data-index="${worst}"]`);
+  await idle();
+  check((await label()).includes(worstStem), 'a click on its bar goes back to it');
+  const before = errors(trk, [worstStem])[worstStem];
+  check(before > 0.05, `as tracked by the generic model, ${worstStem} has the error ${before.toFixed(4)}`);
+
+  // The person corrects it: drags eight points onto their ground-truth positions.
+  const truth = readPts(`${take}/points/${worstStem}.pts`);
+  const moves = ['right_eye_outer', 'left_eye_outer', 'right_eye_inner', 'left_eye_inner', 'right_mouth_corner',
+    'left_mouth_corner', 'nose_tip', 'chin'];
+  for (const name of moves) {
+    const i = names.indexOf(name);
+    const tg = (await getJson(`api/frame/${worst}`)).targets[i];
+    const b = await page.locator(`#handles circle[data-point="${name}"]`).boundingBox();
+    const cx = b.x + b.width / 2, cy = b.y + b.height / 2;
+    const goal = truth[session.points[i].landmark];
+    await page.mouse.move(cx, cy);
+    await page.mouse.down();
+    await page.mouse.move(cx + goal[0] - tg.x, cy + goal[1] - tg.y, { steps: 8 });
+    await page.mouse.up();
+    await idle();
+  }
+  const corrected = await getJson(`api/frame/${worst}`);
+  check(corrected.targets.filter((x) => x.pinned).length === moves.length, `${moves.length} points pinned`);
+  check(!corrected.added, 'not in the training set before it is added');
+
+  // Add it to the training set (t): its fit, points and image are saved into the fit folder.
+  await key('t');
+  check((await label()).includes('in the training set'), `added: "${await label()}"`);
+  check(await page.locator(`#added-marks rect[data-index="${worst}"]`).count() === 1, 'the timeline marks it');
+  check(fs.existsSync(`${fit}/${worstStem}.gsa`) && fs.existsSync(`${fit}/take/${worstStem}.pgm`),
+    `${worstStem}.gsa and take/${worstStem}.pgm in the fit folder`);
+  const pts = readPts(`${fit}/${worstStem}.pts`);
+  for (const name of moves) {
+    const lm = session.points[names.indexOf(name)].landmark;
+    check(Math.hypot(pts[lm][0] - truth[lm][0], pts[lm][1] - truth[lm][1]) < 0.05, `.pts: ${name} where it was dragged`);
+  }
+  const accepted = fs.readFileSync(`${fit}/accepted.txt`, 'utf8').trim().split('\n');
+  check(accepted.length === 11 && accepted.at(-1) === worstStem, `accepted.txt: the 10 training frames and ${worstStem}`);
+  const after = errors(fit, [worstStem])[worstStem];
+  check(after < 0.6 * before && after < 0.035, `the correction lowered the error of ${worstStem}: ${before.toFixed(4)} -> ${after.toFixed(4)}`);
+
+  // Retrain: the Train button trains on the 11 frames; the new bundle has the added frame.
+  await page.fill('#model-name', 'tf_take');
+  await page.click('#train');
+  await page.waitForFunction(() => /: (done|failed)/.test(document.getElementById('train-state').textContent), null,
+    { timeout: 600000 });
+  const state = await page.textContent('#train-state');
+  check(state.includes('done') && state.includes('on 11 frames') && state.includes('11 images'), `training: ${state}`);
+  check(fs.existsSync(`${fit}/tf_take.fcm`), 'the bundle was written into the fit folder');
+  check(/view \+0: 11 images/.test(fs.readFileSync(`${fit}/train.log`, 'utf8')), 'train.log: view +0 trained on 11 images');
+  const rows = await page.locator('#residuals tr').allTextContents();
+  check(rows.length === 2 && rows[1].startsWith(worstStem), `the added frame's residual in the new model: ${rows[1]}`);
+  const status = await getJson('api/train');
+  check(status.frames.includes(worstStem) && status.frames.length === 11, 'trained on the training frames and the added one');
+  check(pageErrors.length === 0, `no script errors in the page (${pageErrors.join('; ')})`);
+  const done = new Promise((ok) => studio.child.on('exit', (code) => ok(code)));
+  studio.child.kill('SIGTERM');
+  check((await done) === 0, 'the studio stopped cleanly');
+  studio = null;
+  console.log(`ok: ${((Date.now() - t0) / 1000).toFixed(1)} s`);
+  console.log('PASS');
+} catch (e) {
+  console.log(`FAIL: ${e.message}`);
+  if (studio) console.log(`studio stderr: ${studio.stderr()}`);
+  process.exitCode = 1;
+} finally {
+  if (studio) studio.child.kill('SIGTERM');
+  await browser.close();
+}
