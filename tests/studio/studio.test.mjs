@@ -1,48 +1,20 @@
 // Headless Chromium test of `facecap studio` (issue 10): Debian chromium driven by playwright-core.
 // Usage: node studio.test.mjs FACECAP_BIN WORKDIR   (env FACECAP_DATA; FACECAP_STUDIO_SCREENSHOTS=DIR keeps
 // the screenshots there, e.g. docs/studio). Prints PASS, or FAIL: / SKIPPED: with the reason.
-import { spawn, execFileSync } from 'node:child_process';
+import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import http from 'node:http';
 import path from 'node:path';
-import { createRequire } from 'node:module';
+import { check, evalErrors, fail, launchBrowser, loadChromium, readPts, skip, startStudio as start, stem, stopStudio } from './harness.mjs';
 
 const [bin, work] = process.argv.slice(2);
 const data = process.env.FACECAP_DATA;
-const required = process.env.FACECAP_REQUIRE_DATA === '1';
-const CHROMIUM = '/usr/bin/chromium';
-
-function fail(msg) {
-  console.log(`FAIL: ${msg}`);
-  process.exit(1);
-}
-function skip(msg) {
-  if (required) fail(`${msg} (FACECAP_REQUIRE_DATA=1: it must run)`);
-  console.log(`SKIPPED: ${msg}`);
-  process.exit(0);
-}
-function check(cond, msg) {
-  if (!cond) throw new Error(msg);
-  console.log(`ok: ${msg}`);
-}
 
 if (!bin || !work) fail('usage: studio.test.mjs FACECAP_BIN WORKDIR');
 if (!data || !fs.existsSync(path.join(data, 'talking_face/images'))) skip(`${data}/talking_face not found`);
-if (!fs.existsSync(CHROMIUM)) skip(`${CHROMIUM} not found (Debian package chromium, toolchain/install-deps.sh)`);
-let chromium;
-try {
-  chromium = createRequire(import.meta.url)('playwright-core').chromium;
-} catch (e) {
-  skip(`playwright-core not installed (run npm ci in ${path.dirname(new URL(import.meta.url).pathname)})`);
-}
+const chromium = loadChromium();
 
 const tf = path.join(data, 'talking_face');
-const stem = (i) => `franck_${String(i).padStart(5, '0')}`;
-const readPts = (file) => {
-  const lines = fs.readFileSync(file, 'utf8').split('\n');
-  const n = +lines[1].split(':')[1];
-  return lines.slice(3, 3 + n).map((l) => l.trim().split(/\s+/).map(Number));
-};
 // Float32 GSA: 9 global values, then the shape units and the animation units with their counts.
 const readGsa = (file) => {
   const nums = fs.readFileSync(file, 'utf8').split('\n').filter((l) => l.trim() && !l.startsWith('#'))
@@ -81,36 +53,8 @@ fs.writeFileSync(`${seq}/images/${stem(corrupt)}.jpg`, fs.readFileSync(`${tf}/im
 fs.writeFileSync(`${seq}/images/zz_blank.pgm`, Buffer.concat([Buffer.from('P5\n720 576\n255\n'), Buffer.alloc(720 * 576, 128)]));
 execFileSync(bin, ['adapt', '--sequence', `${work}/adapt`, '--out', fit, '--no-overlays'], { stdio: 'ignore' });
 
-// The points.yaml error of frames in a fit folder (facecap eval on its vertices.csv).
-function errors(stems) {
-  fs.writeFileSync(`${work}/eval.list`, stems.join('\n') + '\n');
-  try {
-    execFileSync(bin, ['eval', '--sequence', seq, '--track', fit, '--list', `${work}/eval.list`, '--json', `${work}/eval.json`],
-      { stdio: 'ignore' });
-  } catch (e) { /* exit 1 when a frame has no fit: the JSON names it */ }
-  return JSON.parse(fs.readFileSync(`${work}/eval.json`, 'utf8')).per_frame;
-}
-
-async function startStudio(args) {
-  const child = spawn(bin, ['studio', '--port', '0', ...args], { stdio: ['ignore', 'pipe', 'pipe'] });
-  let err = '';
-  child.stderr.on('data', (d) => { err += d; });
-  const url = await new Promise((ok, ko) => {
-    let out = '';
-    const t = setTimeout(() => ko(new Error(`studio did not start: ${out} ${err}`)), 120000);
-    child.stdout.on('data', (d) => {
-      out += d;
-      const m = out.match(/listening on (http:\/\/127\.0\.0\.1:\d+\/)/);
-      if (m) clearTimeout(t), ok(m[1]);
-    });
-    child.on('exit', (code) => ko(new Error(`studio exited (${code}): ${out} ${err}`)));
-  });
-  // The per-run token is embedded in the page; every API call must carry it.
-  const html = await (await fetch(url)).text();
-  const m = html.match(/<meta name="facecap-token" content="([0-9a-f]{32})">/);
-  if (!m) throw new Error(`no token in the page: ${html.slice(0, 300)}`);
-  return { child, url, token: m[1], stderr: () => err };
-}
+const errors = (stems) => evalErrors(bin, work, seq, fit, stems);
+const startStudio = (args) => start(bin, args);
 // A raw HTTP request (any path bytes and headers, as curl --path-as-is or a hostile page would send).
 function raw(url, method, path, headers = {}, body = '') {
   const u = new URL(url);
@@ -124,22 +68,7 @@ function raw(url, method, path, headers = {}, body = '') {
     req.end(body);
   });
 }
-async function stopStudio(s) {
-  const done = new Promise((ok) => s.child.on('exit', (code, sig) => ok({ code, sig })));
-  s.child.kill('SIGTERM');
-  const r = await done;
-  if (r.code !== 0) throw new Error(`studio ended with ${r.code ?? r.sig}: ${s.stderr()}`);
-}
-
-// A fresh profile (--user-data-dir) per run: playwright passes it for a persistent context.
-const browser = await chromium.launchPersistentContext(fs.mkdtempSync(path.join(work, 'chromium-')), {
-  executablePath: CHROMIUM,
-  headless: true,
-  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
-    '--disable-component-update', '--disable-sync'],
-  viewport: { width: 1200, height: 900 },
-  deviceScaleFactor: 1,
-});
+const browser = await launchBrowser(chromium, work, { width: 1200, height: 900 });
 let studio = null;
 try {
   const page = browser.pages()[0] || (await browser.newPage());

@@ -4,49 +4,21 @@
 // `facecap adapt`'s of frames 0:500:50. The page opens the take, scrubs it, goes to the worst frame, the
 // person drags its points onto the ground truth, adds it to the training set and retrains.
 // Usage: node take.test.mjs FACECAP_BIN WORKDIR GENERIC_MODEL   (env FACECAP_DATA). Prints PASS, FAIL: or SKIPPED:.
-import { spawn, execFileSync } from 'node:child_process';
+import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
-import { createRequire } from 'node:module';
+import { check, evalErrors, fail, launchBrowser, loadChromium, readPts, skip, startStudio, stem, stopStudio } from './harness.mjs';
 
 const [bin, work, generic] = process.argv.slice(2);
 const data = process.env.FACECAP_DATA;
-const required = process.env.FACECAP_REQUIRE_DATA === '1';
-const CHROMIUM = '/usr/bin/chromium';
-
-function fail(msg) {
-  console.log(`FAIL: ${msg}`);
-  process.exit(1);
-}
-function skip(msg) {
-  if (required) fail(`${msg} (FACECAP_REQUIRE_DATA=1: it must run)`);
-  console.log(`SKIPPED: ${msg}`);
-  process.exit(0);
-}
-function check(cond, msg) {
-  if (!cond) throw new Error(msg);
-  console.log(`ok: ${msg}`);
-}
 
 if (!bin || !work) fail('usage: take.test.mjs FACECAP_BIN WORKDIR GENERIC_MODEL');
 if (!data || !fs.existsSync(path.join(data, 'talking_face/images'))) skip(`${data}/talking_face not found`);
 if (!generic || !fs.existsSync(generic)) skip(`generic model '${generic}' not built (target generic_model)`);
-if (!fs.existsSync(CHROMIUM)) skip(`${CHROMIUM} not found (Debian package chromium, toolchain/install-deps.sh)`);
-let chromium;
-try {
-  chromium = createRequire(import.meta.url)('playwright-core').chromium;
-} catch (e) {
-  skip(`playwright-core not installed (run npm ci in ${path.dirname(new URL(import.meta.url).pathname)})`);
-}
+const chromium = loadChromium();
 
 const t0 = Date.now();
 const tf = path.join(data, 'talking_face');
-const stem = (i) => `franck_${String(i).padStart(5, '0')}`;
-const readPts = (file) => {
-  const lines = fs.readFileSync(file, 'utf8').split('\n');
-  const n = +lines[1].split(':')[1];
-  return lines.slice(3, 3 + n).map((l) => l.trim().split(/\s+/).map(Number));
-};
 const run = (args) => execFileSync(bin, args, { stdio: ['ignore', 'pipe', 'pipe'] }).toString();
 
 fs.rmSync(work, { recursive: true, force: true });
@@ -60,44 +32,8 @@ for (let i = first; i < first + count; ++i) {
 run(['adapt', '--sequence', tf, '--frames', '0:500:50', '--out', fit, '--no-overlays']);
 run(['track', '--sequence', take, '--model', generic, '--out', trk, '--init', 'landmarks']);
 
-// The points.yaml error of frames in a folder with vertices.csv (a track output or the fit folder).
-function errors(folder, stems) {
-  fs.writeFileSync(`${work}/eval.list`, stems.join('\n') + '\n');
-  try {
-    execFileSync(bin, ['eval', '--sequence', take, '--track', folder, '--list', `${work}/eval.list`, '--json', `${work}/eval.json`],
-      { stdio: 'ignore' });
-  } catch (e) { /* exit 1 when a frame has no fit: the JSON names it */ }
-  return JSON.parse(fs.readFileSync(`${work}/eval.json`, 'utf8')).per_frame;
-}
-
-async function startStudio(args) {
-  const child = spawn(bin, ['studio', '--port', '0', ...args], { stdio: ['ignore', 'pipe', 'pipe'] });
-  let err = '';
-  child.stderr.on('data', (d) => { err += d; });
-  const url = await new Promise((ok, ko) => {
-    let out = '';
-    const t = setTimeout(() => ko(new Error(`studio did not start: ${out} ${err}`)), 120000);
-    child.stdout.on('data', (d) => {
-      out += d;
-      const m = out.match(/listening on (http:\/\/127\.0\.0\.1:\d+\/)/);
-      if (m) clearTimeout(t), ok(m[1]);
-    });
-    child.on('exit', (code) => ko(new Error(`studio exited (${code}): ${out} ${err}`)));
-  });
-  const html = await (await fetch(url)).text();
-  const m = html.match(/<meta name="facecap-token" content="([0-9a-f]{32})">/);
-  if (!m) throw new Error(`no token in the page: ${html.slice(0, 300)}`);
-  return { child, url, token: m[1], stderr: () => err };
-}
-
-const browser = await chromium.launchPersistentContext(fs.mkdtempSync(path.join(work, 'chromium-')), {
-  executablePath: CHROMIUM,
-  headless: true,
-  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run', '--disable-background-networking',
-    '--disable-component-update', '--disable-sync'],
-  viewport: { width: 1200, height: 1000 },
-  deviceScaleFactor: 1,
-});
+const errors = (folder, stems) => evalErrors(bin, work, take, folder, stems);
+const browser = await launchBrowser(chromium, work, { width: 1200, height: 1000 });
 let studio = null;
 try {
   const page = browser.pages()[0] || (await browser.newPage());
@@ -108,7 +44,7 @@ try {
   const getJson = async (u) => (await fetch(studio.url + u, { headers: { 'X-Facecap-Token': studio.token } })).json();
   const label = () => page.textContent('#take-label');
 
-  studio = await startStudio(['--track', trk, '--sequence', take, '--model', generic, '--out', fit, '--training', tf]);
+  studio = await startStudio(bin, ['--track', trk, '--sequence', take, '--model', generic, '--out', fit, '--training', tf]);
   await page.goto(studio.url);
   await page.waitForFunction(() => document.body.dataset.ready === '1', null, { timeout: 60000 });
   await idle();
@@ -203,9 +139,7 @@ try {
   const status = await getJson('api/train');
   check(status.frames.includes(worstStem) && status.frames.length === 11, 'trained on the training frames and the added one');
   check(pageErrors.length === 0, `no script errors in the page (${pageErrors.join('; ')})`);
-  const done = new Promise((ok) => studio.child.on('exit', (code) => ok(code)));
-  studio.child.kill('SIGTERM');
-  check((await done) === 0, 'the studio stopped cleanly');
+  await stopStudio(studio);
   studio = null;
   console.log(`ok: ${((Date.now() - t0) / 1000).toFixed(1)} s`);
   console.log('PASS');

@@ -195,29 +195,20 @@ std::string stamp_of(const fs::path& p) {
 fs::path record_session(const TakeData& t, const std::string& name, const std::string& record_frames) {
     const fs::path sessions = t.dir / name;
     fs::remove_all(sessions);
-    const bool ok = run({FACECAP_FACECAPD,
-                         "--board",
-                         (facecap::test::source_dir() / "board/boards/host-sim.yaml").string(),
-                         "--sessions",
-                         sessions.string(),
-                         "--set",
-                         "model.path=" + t.generic.string(),
-                         "--set",
-                         "camera.sim.path=" + (t.take / "images").string(),
-                         "--set",
-                         "gpio.sim.socket=" + (t.dir / (name + ".sock")).string(),
-                         "--set",
-                         "downstream.modbus.enabled=false",
-                         "--set",
-                         "downstream.udp.enabled=false",
-                         "--set",
-                         "control.modbus.enabled=false",
-                         "--set",
-                         "models.dir=" + (t.dir / "models").string(),
-                         "--virtual-time",
-                         "--set",
-                         "record.frames=" + record_frames},
-                        t.dir / (name + ".log"));
+    std::vector<std::string> args = {FACECAP_FACECAPD,
+                                     "--board",
+                                     (facecap::test::source_dir() / "board/boards/host-sim.yaml").string(),
+                                     "--sessions",
+                                     sessions.string(),
+                                     "--virtual-time"};
+    // Its own socket and models folder, no network peers; the take's frames, the generic model.
+    for (const std::string& kv : {"model.path=" + t.generic.string(), "camera.sim.path=" + (t.take / "images").string(),
+                                  "gpio.sim.socket=" + (t.dir / (name + ".sock")).string(),
+                                  "models.dir=" + (t.dir / "models").string(), std::string("downstream.modbus.enabled=false"),
+                                  std::string("downstream.udp.enabled=false"), std::string("control.modbus.enabled=false"),
+                                  "record.frames=" + record_frames})
+        args.insert(args.end(), {"--set", kv});
+    const bool ok = run(args, t.dir / (name + ".log"));
     if (!ok) return {};
     for (const auto& e : fs::directory_iterator(sessions))
         if (e.is_directory()) return e.path();

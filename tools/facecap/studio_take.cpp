@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "facecap/session/rows_file.hpp"
+#include "facecap/tracker/tracker.hpp"
 #include "recorded_take.hpp"
 #include "track_plot.hpp"
 
@@ -39,20 +40,11 @@ void set_fit(TakeFrame& f, const ft::ModelBundle& b, int view, double residual) 
     if (v.cx * v.train_residual > 0) f.relative = residual / (v.cx * v.train_residual);
 }
 
-const char* state_name(FrameState s) {
-    switch (s) {
-        case FrameState::Tracking:
-            return "tracking";
-        case FrameState::Lost:
-            return "lost";
-        case FrameState::Recovering:
-            return "recovering";
-        case FrameState::Dropped:
-            return "dropped";
-        case FrameState::NotTracked:
-            return "not_tracked";
-    }
-    return "unknown";
+// A frames.csv state as params.csv names it: the tracked states by the tracker's names (FrameState's first
+// three values are TrackState's), the others as in sessions.md.
+std::string state_name(FrameState s) {
+    if (s <= FrameState::Recovering) return ft::to_string(static_cast<ft::TrackState>(s));
+    return s == FrameState::Dropped ? "dropped" : "not_tracked";
 }
 
 }  // namespace

@@ -1,0 +1,94 @@
+// What the studio browser tests share (studio.test.mjs, take.test.mjs): outcome lines (PASS / FAIL: /
+// SKIPPED:), the .pts reader, a studio process on a free port with its page's token, and headless chromium.
+import { execFileSync, spawn } from 'node:child_process';
+import fs from 'node:fs';
+import path from 'node:path';
+import { createRequire } from 'node:module';
+
+export const CHROMIUM = '/usr/bin/chromium';
+
+export function fail(msg) {
+  console.log(`FAIL: ${msg}`);
+  process.exit(1);
+}
+// Skips, or fails when FACECAP_REQUIRE_DATA=1 (CI: it must run).
+export function skip(msg) {
+  if (process.env.FACECAP_REQUIRE_DATA === '1') fail(`${msg} (FACECAP_REQUIRE_DATA=1: it must run)`);
+  console.log(`SKIPPED: ${msg}`);
+  process.exit(0);
+}
+export function check(cond, msg) {
+  if (!cond) throw new Error(msg);
+  console.log(`ok: ${msg}`);
+}
+
+export const stem = (i) => `franck_${String(i).padStart(5, '0')}`;
+// The points of a .pts file, [[x, y], ...].
+export const readPts = (file) => {
+  const lines = fs.readFileSync(file, 'utf8').split('\n');
+  const n = +lines[1].split(':')[1];
+  return lines.slice(3, 3 + n).map((l) => l.trim().split(/\s+/).map(Number));
+};
+
+// playwright-core's chromium driver for Debian's chromium; skips when either is missing.
+export function loadChromium() {
+  if (!fs.existsSync(CHROMIUM)) skip(`${CHROMIUM} not found (Debian package chromium, toolchain/install-deps.sh)`);
+  try {
+    return createRequire(import.meta.url)('playwright-core').chromium;
+  } catch (e) {
+    skip(`playwright-core not installed (run npm ci in ${path.dirname(new URL(import.meta.url).pathname)})`);
+  }
+  return null;
+}
+
+// A fresh profile (--user-data-dir) per run: playwright passes it for a persistent context.
+export function launchBrowser(chromium, work, viewport) {
+  return chromium.launchPersistentContext(fs.mkdtempSync(path.join(work, 'chromium-')), {
+    executablePath: CHROMIUM,
+    headless: true,
+    args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+      '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+    viewport,
+    deviceScaleFactor: 1,
+  });
+}
+
+// `facecap studio --port 0 ARGS...`: its URL and the per-run token the page embeds (every API call needs it).
+export async function startStudio(bin, args) {
+  const child = spawn(bin, ['studio', '--port', '0', ...args], { stdio: ['ignore', 'pipe', 'pipe'] });
+  let err = '';
+  child.stderr.on('data', (d) => { err += d; });
+  const url = await new Promise((ok, ko) => {
+    let out = '';
+    const t = setTimeout(() => ko(new Error(`studio did not start: ${out} ${err}`)), 120000);
+    child.stdout.on('data', (d) => {
+      out += d;
+      const m = out.match(/listening on (http:\/\/127\.0\.0\.1:\d+\/)/);
+      if (m) clearTimeout(t), ok(m[1]);
+    });
+    child.on('exit', (code) => ko(new Error(`studio exited (${code}): ${out} ${err}`)));
+  });
+  const html = await (await fetch(url)).text();
+  const m = html.match(/<meta name="facecap-token" content="([0-9a-f]{32})">/);
+  if (!m) throw new Error(`no token in the page: ${html.slice(0, 300)}`);
+  return { child, url, token: m[1], stderr: () => err };
+}
+
+// SIGTERM; throws unless the studio exits 0.
+export async function stopStudio(s) {
+  const done = new Promise((ok) => s.child.on('exit', (code, sig) => ok({ code, sig })));
+  s.child.kill('SIGTERM');
+  const r = await done;
+  if (r.code !== 0) throw new Error(`studio ended with ${r.code ?? r.sig}: ${s.stderr()}`);
+}
+
+// The points.yaml error per frame of `stems` in `folder` (its vertices.csv: a fit folder or a track output),
+// by `facecap eval` against the ground truth of `seq`.
+export function evalErrors(bin, work, seq, folder, stems) {
+  fs.writeFileSync(`${work}/eval.list`, stems.join('\n') + '\n');
+  try {
+    execFileSync(bin, ['eval', '--sequence', seq, '--track', folder, '--list', `${work}/eval.list`, '--json', `${work}/eval.json`],
+      { stdio: 'ignore' });
+  } catch (e) { /* exit 1 when a frame has no fit: the JSON names it */ }
+  return JSON.parse(fs.readFileSync(`${work}/eval.json`, 'utf8')).per_frame;
+}
