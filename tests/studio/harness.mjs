@@ -92,3 +92,22 @@ export function evalErrors(bin, work, seq, folder, stems) {
   } catch (e) { /* exit 1 when a frame has no fit: the JSON names it */ }
   return JSON.parse(fs.readFileSync(`${work}/eval.json`, 'utf8')).per_frame;
 }
+
+// What a test does with the page: the script errors it raised, waiting until its requests are answered, a key
+// press, and screenshots into `shots` that never show the data's frames (the Talking Face terms forbid
+// redistributing them: the frame image is hidden while the page is captured; wireframe, points and controls stay).
+export function pageTools(page, shots) {
+  const errors = [];
+  page.on('pageerror', (e) => errors.push(e.message));
+  const idle = () => page.waitForFunction(() => document.body.dataset.busy === '0', null, { timeout: 300000 });
+  const key = async (k) => { await page.keyboard.press(k); await idle(); };
+  const shot = async (name, opts = {}) => {
+    await page.evaluate(() => { document.getElementById('frame').style.visibility = 'hidden'; });
+    await page.screenshot({ path: `${shots}/${name}`, ...opts });
+    await page.evaluate(() => { document.getElementById('frame').style.visibility = ''; });
+  };
+  return { errors, idle, key, shot };
+}
+
+// GET an API path of a running studio (with its token), as JSON.
+export const apiGet = async (studio, u) => (await fetch(studio.url + u, { headers: { 'X-Facecap-Token': studio.token } })).json();

@@ -5,7 +5,7 @@ import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import http from 'node:http';
 import path from 'node:path';
-import { check, evalErrors, fail, launchBrowser, loadChromium, readPts, skip, startStudio as start, stem, stopStudio } from './harness.mjs';
+import { apiGet, check, evalErrors, fail, launchBrowser, loadChromium, readPts, pageTools, skip, startStudio as start, stem, stopStudio } from './harness.mjs';
 
 const [bin, work] = process.argv.slice(2);
 const data = process.env.FACECAP_DATA;
@@ -33,13 +33,6 @@ for (const d of [`${seq}/images`, `${seq}/points`, `${work}/adapt/images`, `${wo
   fs.mkdirSync(d, { recursive: true });
 // Frames 0, 40, 80, 120 pre-fitted by `facecap adapt` (as a first pass would leave them); frame 160 without
 // a fit; frame 200 a truncated JPEG; a blank (uniform grey) frame.
-// Screenshots for docs/ never show the data's frames (the Talking Face terms forbid redistribution): the
-// frame image is hidden while the page is captured; wireframe, points and controls stay.
-const shot = async (page, name, opts = {}) => {
-  await page.evaluate(() => { document.getElementById('frame').style.visibility = 'hidden'; });
-  await page.screenshot({ path: `${shots}/${name}`, ...opts });
-  await page.evaluate(() => { document.getElementById('frame').style.visibility = ''; });
-};
 const pre = [0, 40, 80, 120], fresh = 160, corrupt = 200;
 for (const i of [...pre, fresh, corrupt]) {
   fs.symlinkSync(`${tf}/points/${stem(i)}.pts`, `${seq}/points/${stem(i)}.pts`);
@@ -72,11 +65,8 @@ const browser = await launchBrowser(chromium, work, { width: 1200, height: 900 }
 let studio = null;
 try {
   const page = browser.pages()[0] || (await browser.newPage());
-  const pageErrors = [];
-  page.on('pageerror', (e) => pageErrors.push(e.message));
-  const idle = () => page.waitForFunction(() => document.body.dataset.busy === '0', null, { timeout: 300000 });
-  const key = async (k) => { await page.keyboard.press(k); await idle(); };
-  const getJson = async (u) => (await fetch(studio.url + u, { headers: { 'X-Facecap-Token': studio.token } })).json();
+  const { errors: pageErrors, idle, key, shot } = pageTools(page, shots);
+  const getJson = (u) => apiGet(studio, u);
   const post = (u, body) => fetch(studio.url + u,
     { method: 'POST', headers: { 'Content-Type': 'application/json', 'X-Facecap-Token': studio.token }, body });
 
@@ -91,7 +81,7 @@ try {
   check((await page.textContent('#frame-label')).includes(stem(0)), 'the page shows the first frame');
   check(await page.locator('#handles circle').count() === names.length, `${names.length} draggable semantic points drawn`);
   check((await page.getAttribute('#mesh', 'd')).split('M').length > 200, 'the wireframe is drawn');
-  await shot(page, 'studio-frame.png');
+  await shot('studio-frame.png');
 
   // Accept the pre-fitted frames (a, n), save (s): the baseline fit error of frame 0.
   for (let k = 0; k < pre.length; ++k) {
@@ -123,7 +113,7 @@ try {
   const rows = await page.locator('#residuals tr').count();
   check(rows === 1 + pre.length, `a residual row per training frame (${rows - 1})`);
   check(fs.existsSync(`${fit}/tf_actor.fcm`), 'the model bundle was written into the fit folder');
-  await shot(page, 'studio-train.png', { fullPage: true });
+  await shot('studio-train.png', { fullPage: true });
 
   // Frame 0: drag the chin 30 px down (away from the truth), raise an AU slider, save.
   for (let k = 0; k < pre.length; ++k) await key('p');
@@ -152,7 +142,7 @@ try {
   await idle();
   const sliderValue = parseFloat(await slider.inputValue());
   check((await page.getAttribute('#mesh', 'd')) !== meshBefore, `the mesh follows the ${au.key} slider (${sliderValue})`);
-  await shot(page, 'studio-edit.png');
+  await shot('studio-edit.png');
   await key('s');
   const pts0 = readPts(`${fit}/${stem(0)}.pts`);
   check(pts0.length === 68, '.pts holds the 68-point FGNet layout');
@@ -183,7 +173,7 @@ try {
     await idle();
   }
   await key('a');
-  await shot(page, 'studio-placed.png');
+  await shot('studio-placed.png');
   await key('s');
   const ptsF = readPts(`${fit}/${stem(fresh)}.pts`);
   for (const name of moves) {
@@ -203,7 +193,7 @@ try {
   check((await page.textContent('#frame-label')).includes(stem(corrupt)), 'at the corrupt frame');
   const shown = await page.textContent('#error');
   check(/franck_00200\.jpg/.test(shown) && !(await page.isHidden('#error')), `corrupt frame reported in the page: "${shown}"`);
-  await shot(page, 'studio-corrupt.png');
+  await shot('studio-corrupt.png');
   let r = await post(`api/frame/0/fit`, '{"targets": [1, 2');
   check(r.status === 400 && (await r.json()).error.includes('malformed JSON'), 'malformed JSON: 400 with a message');
   r = await post(`api/frame/0/params`, JSON.stringify({ params: { rx: 'x' } }));
@@ -254,7 +244,7 @@ try {
   await idle();
   const blank = await page.textContent('#message');
   check(blank.includes('automatic first fit failed') && !(await page.isHidden('#message')), `blank frame: "${blank}"`);
-  await shot(page, 'studio-unfitted.png');
+  await shot('studio-unfitted.png');
   // Dragging the frame (not a point) moves the whole mesh.
   const blankIdx = frameIndex('zz_blank');
   const p0 = (await getJson(`api/frame/${blankIdx}`)).params;

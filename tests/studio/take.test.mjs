@@ -7,7 +7,7 @@
 import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
-import { check, evalErrors, fail, launchBrowser, loadChromium, readPts, skip, startStudio, stem, stopStudio } from './harness.mjs';
+import { apiGet, check, evalErrors, fail, launchBrowser, loadChromium, readPts, pageTools, skip, startStudio, stem, stopStudio } from './harness.mjs';
 
 const [bin, work, generic] = process.argv.slice(2);
 const data = process.env.FACECAP_DATA;
@@ -33,15 +33,15 @@ run(['adapt', '--sequence', tf, '--frames', '0:500:50', '--out', fit, '--no-over
 run(['track', '--sequence', take, '--model', generic, '--out', trk, '--init', 'landmarks']);
 
 const errors = (folder, stems) => evalErrors(bin, work, take, folder, stems);
+// Screenshots for docs/ with FACECAP_STUDIO_SCREENSHOTS=DIR (without the frame image: harness.mjs pageTools).
+const shots = process.env.FACECAP_STUDIO_SCREENSHOTS || path.join(work, 'screenshots');
+fs.mkdirSync(shots, { recursive: true });
 const browser = await launchBrowser(chromium, work, { width: 1200, height: 1000 });
 let studio = null;
 try {
   const page = browser.pages()[0] || (await browser.newPage());
-  const pageErrors = [];
-  page.on('pageerror', (e) => pageErrors.push(e.message));
-  const idle = () => page.waitForFunction(() => document.body.dataset.busy === '0', null, { timeout: 300000 });
-  const key = async (k) => { await page.keyboard.press(k); await idle(); };
-  const getJson = async (u) => (await fetch(studio.url + u, { headers: { 'X-Facecap-Token': studio.token } })).json();
+  const { errors: pageErrors, idle, key, shot } = pageTools(page, shots);
+  const getJson = (u) => apiGet(studio, u);
   const label = () => page.textContent('#take-label');
 
   studio = await startStudio(bin, ['--track', trk, '--sequence', take, '--model', generic, '--out', fit, '--training', tf]);
@@ -86,6 +86,7 @@ try {
   await page.click(`#bars rect[data-index="${worst}"]`);
   await idle();
   check((await label()).includes(worstStem), 'a click on its bar goes back to it');
+  await shot('studio-take.png');
   const before = errors(trk, [worstStem])[worstStem];
   check(before > 0.05, `as tracked by the generic model, ${worstStem} has the error ${before.toFixed(4)}`);
 
@@ -113,6 +114,7 @@ try {
   await key('t');
   check((await label()).includes('in the training set'), `added: "${await label()}"`);
   check(await page.locator(`#added-marks rect[data-index="${worst}"]`).count() === 1, 'the timeline marks it');
+  await shot('studio-take-added.png');
   check(fs.existsSync(`${fit}/${worstStem}.gsa`) && fs.existsSync(`${fit}/take/${worstStem}.pgm`),
     `${worstStem}.gsa and take/${worstStem}.pgm in the fit folder`);
   const pts = readPts(`${fit}/${worstStem}.pts`);
