@@ -106,8 +106,41 @@ export function pageTools(page, shots) {
     await page.screenshot({ path: `${shots}/${name}`, ...opts });
     await page.evaluate(() => { document.getElementById('frame').style.visibility = ''; });
   };
-  return { errors, idle, key, shot };
+  // Drags the named points of frame `index` onto their positions in `truth` (a .pts file's points) as a
+  // person would: each from its handle by the offset between its target and the truth, in `steps` moves.
+  const dragOnto = async (getJson, session, index, names, truth, steps) => {
+    const all = session.points.map((p) => p.name);
+    for (const name of names) {
+      const i = all.indexOf(name);
+      const t = (await getJson(`api/frame/${index}`)).targets[i];
+      const b = await page.locator(`#handles circle[data-point="${name}"]`).boundingBox();
+      const cx = b.x + b.width / 2, cy = b.y + b.height / 2;
+      const goal = truth[session.points[i].landmark];
+      await page.mouse.move(cx, cy);
+      await page.mouse.down();
+      await page.mouse.move(cx + goal[0] - t.x, cy + goal[1] - t.y, { steps });
+      await page.mouse.up();
+      await idle();
+    }
+  };
+  return { errors, idle, key, shot, dragOnto };
 }
 
 // GET an API path of a running studio (with its token), as JSON.
 export const apiGet = async (studio, u) => (await fetch(studio.url + u, { headers: { 'X-Facecap-Token': studio.token } })).json();
+
+// Runs a test's body: PASS when it returns, FAIL: with the reason (and the studio's stderr) when it throws; the
+// studio `current()` gives is stopped and the browser closed either way.
+export async function outcome(browser, current, body) {
+  try {
+    await body();
+    console.log('PASS');
+  } catch (e) {
+    console.log(`FAIL: ${e.message}`);
+    if (current()) console.log(`studio stderr: ${current().stderr()}`);
+    process.exitCode = 1;
+  } finally {
+    if (current()) current().child.kill('SIGTERM');
+    await browser.close();
+  }
+}

@@ -5,7 +5,7 @@ import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import http from 'node:http';
 import path from 'node:path';
-import { apiGet, check, evalErrors, fail, launchBrowser, loadChromium, readPts, pageTools, skip, startStudio as start, stem, stopStudio } from './harness.mjs';
+import { apiGet, check, evalErrors, fail, outcome, launchBrowser, loadChromium, readPts, pageTools, skip, startStudio as start, stem, stopStudio } from './harness.mjs';
 
 const [bin, work] = process.argv.slice(2);
 const data = process.env.FACECAP_DATA;
@@ -63,9 +63,9 @@ function raw(url, method, path, headers = {}, body = '') {
 }
 const browser = await launchBrowser(chromium, work, { width: 1200, height: 900 });
 let studio = null;
-try {
+await outcome(browser, () => studio, async () => {
   const page = browser.pages()[0] || (await browser.newPage());
-  const { errors: pageErrors, idle, key, shot } = pageTools(page, shots);
+  const { errors: pageErrors, idle, key, shot, dragOnto } = pageTools(page, shots);
   const getJson = (u) => apiGet(studio, u);
   const post = (u, body) => fetch(studio.url + u,
     { method: 'POST', headers: { 'Content-Type': 'application/json', 'X-Facecap-Token': studio.token }, body });
@@ -160,18 +160,7 @@ try {
   check((await page.textContent('#frame-label')).includes(stem(fresh)), 'at frame 160');
   const truth = readPts(`${tf}/points/${stem(fresh)}.pts`);
   const moves = ['right_eye_outer', 'left_eye_outer', 'right_mouth_corner', 'left_mouth_corner', 'nose_tip', 'chin'];
-  for (const name of moves) {
-    const i = names.indexOf(name);
-    const t = (await getJson(`api/frame/${frameIndex(stem(fresh))}`)).targets[i];
-    const b = await page.locator(`#handles circle[data-point="${name}"]`).boundingBox();
-    const cx = b.x + b.width / 2, cy = b.y + b.height / 2;
-    const goal = truth[session.points[i].landmark];
-    await page.mouse.move(cx, cy);
-    await page.mouse.down();
-    await page.mouse.move(cx + goal[0] - t.x, cy + goal[1] - t.y, { steps: 12 });
-    await page.mouse.up();
-    await idle();
-  }
+  await dragOnto(getJson, session, frameIndex(stem(fresh)), moves, truth, 12);
   await key('a');
   await shot('studio-placed.png');
   await key('s');
@@ -260,12 +249,4 @@ try {
   check((await getJson('api/session')).frames.length === 7, 'the server still answers');
   await stopStudio(studio);
   studio = null;
-  console.log('PASS');
-} catch (e) {
-  console.log(`FAIL: ${e.message}`);
-  if (studio) console.log(`studio stderr: ${studio.stderr()}`);
-  process.exitCode = 1;
-} finally {
-  if (studio) studio.child.kill('SIGTERM');
-  await browser.close();
-}
+});

@@ -7,7 +7,7 @@
 import { execFileSync } from 'node:child_process';
 import fs from 'node:fs';
 import path from 'node:path';
-import { apiGet, check, evalErrors, fail, launchBrowser, loadChromium, readPts, pageTools, skip, startStudio, stem, stopStudio } from './harness.mjs';
+import { apiGet, check, evalErrors, fail, outcome, launchBrowser, loadChromium, readPts, pageTools, skip, startStudio, stem, stopStudio } from './harness.mjs';
 
 const [bin, work, generic] = process.argv.slice(2);
 const data = process.env.FACECAP_DATA;
@@ -38,9 +38,9 @@ const shots = process.env.FACECAP_STUDIO_SCREENSHOTS || path.join(work, 'screens
 fs.mkdirSync(shots, { recursive: true });
 const browser = await launchBrowser(chromium, work, { width: 1200, height: 1000 });
 let studio = null;
-try {
+await outcome(browser, () => studio, async () => {
   const page = browser.pages()[0] || (await browser.newPage());
-  const { errors: pageErrors, idle, key, shot } = pageTools(page, shots);
+  const { errors: pageErrors, idle, key, shot, dragOnto } = pageTools(page, shots);
   const getJson = (u) => apiGet(studio, u);
   const label = () => page.textContent('#take-label');
 
@@ -94,18 +94,7 @@ try {
   const truth = readPts(`${take}/points/${worstStem}.pts`);
   const moves = ['right_eye_outer', 'left_eye_outer', 'right_eye_inner', 'left_eye_inner', 'right_mouth_corner',
     'left_mouth_corner', 'nose_tip', 'chin'];
-  for (const name of moves) {
-    const i = names.indexOf(name);
-    const tg = (await getJson(`api/frame/${worst}`)).targets[i];
-    const b = await page.locator(`#handles circle[data-point="${name}"]`).boundingBox();
-    const cx = b.x + b.width / 2, cy = b.y + b.height / 2;
-    const goal = truth[session.points[i].landmark];
-    await page.mouse.move(cx, cy);
-    await page.mouse.down();
-    await page.mouse.move(cx + goal[0] - tg.x, cy + goal[1] - tg.y, { steps: 8 });
-    await page.mouse.up();
-    await idle();
-  }
+  await dragOnto(getJson, session, worst, moves, truth, 8);
   const corrected = await getJson(`api/frame/${worst}`);
   check(corrected.targets.filter((x) => x.pinned).length === moves.length, `${moves.length} points pinned`);
   check(!corrected.added, 'not in the training set before it is added');
@@ -144,12 +133,4 @@ try {
   await stopStudio(studio);
   studio = null;
   console.log(`ok: ${((Date.now() - t0) / 1000).toFixed(1)} s`);
-  console.log('PASS');
-} catch (e) {
-  console.log(`FAIL: ${e.message}`);
-  if (studio) console.log(`studio stderr: ${studio.stderr()}`);
-  process.exitCode = 1;
-} finally {
-  if (studio) studio.child.kill('SIGTERM');
-  await browser.close();
-}
+});
