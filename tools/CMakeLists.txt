@@ -54,6 +54,7 @@ add_executable(facecap
   facecap/cmd_enrol.cpp
   facecap/cmd_replay.cpp
   facecap/cmd_export.cpp
+  facecap/cmd_blend_calibrate.cpp
 )
 # A session facecapd recorded, read with the recorder's own readers (eval --session, export, replay, studio --session).
 add_library(facecap_recorded_take STATIC facecap/session_input.cpp facecap/recorded_take.cpp)

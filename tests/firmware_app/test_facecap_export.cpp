@@ -3,6 +3,7 @@
 // files, the actor's calibration beside the model, and bad input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -75,14 +76,16 @@ CsvTake read_blendshape_csv(const fs::path& file) {
 
 class Export : public test::DaemonTest {
   protected:
-    static void SetUpTestSuite() { set_up_suite({{"first30", 0, 30, 1}}); }
+    static void SetUpTestSuite() {
+        set_up_suite({{"first30", 0, 30, 1}, {"every5", 0, 500, 5}, {"five", 0, 5, 1}});
+    }
 
     // One virtual-time host-sim take of the first 30 frames; its session folder.
-    fs::path record(const std::vector<std::string>& extra = {}) {
+    fs::path record(const std::vector<std::string>& extra = {}, const std::string& frames = "first30") {
         const fs::path sessions = tmp_.file("sessions" + std::to_string(++takes_));
         std::vector<std::string> a = {"--virtual-time", "--set", "tracker.smoothing=none"};
         a.insert(a.end(), extra.begin(), extra.end());
-        const auto run = test::run_command(args(sessions, subset("first30"), a), 900s);
+        const auto run = test::run_command(args(sessions, subset(frames), a), 900s);
         EXPECT_EQ(run.exit_code, 0) << run.output;
         const auto dirs = test::session_dirs(sessions);
         EXPECT_EQ(dirs.size(), 1u) << run.output;
@@ -227,6 +230,54 @@ TEST_F(Export, BadInputGetsAClearError) {
     const auto rate = run_export(s, {"--format", "json", "--out", tmp_.file("z.json"), "--rate", "23.976"});
     EXPECT_EQ(rate.exit_code, 1) << rate.output;
     EXPECT_NE(rate.output.find("'23.976'"), std::string::npos) << rate.output;
+}
+
+// blend-calibrate: a neutral take and a range-of-motion take of the same model give NAME.blend beside it,
+// which export then uses.
+TEST_F(Export, BlendCalibrateStoresTheActorsRangesBesideTheModelForExport) {
+    const fs::path model = tmp_.file("actor2.fcm");
+    fs::copy_file(model_, model);
+    const std::vector<std::string> with_model = {"--set", "model.path=" + model.string()};
+    const fs::path neutral = record(with_model, "first30"), rom = record(with_model, "every5");
+    ASSERT_FALSE(neutral.empty());
+    ASSERT_FALSE(rom.empty());
+    const auto r = test::run_command(
+        {kFacecap, "blend-calibrate", "--neutral", neutral.string(), "--rom", rom.string()}, 300s);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const fs::path file = ft::blend_calibration_path(model);
+    EXPECT_NE(r.output.find("neutral 30 tracked frames, range of motion 100 -> " + file.string()),
+              std::string::npos)
+        << r.output;
+    const ft::BlendCalibration cal = ft::load_blend_calibration(file);
+    EXPECT_EQ(cal.actor, "actor2");
+    ASSERT_EQ(cal.units.size(), 6u);
+    // AUV11's neutral is the median of the neutral take's AUV11 (30 values: the mean of the middle two).
+    session::RowsScan scan;
+    std::vector<float> jaw;
+    for (const auto& row : session::read_rows_file(neutral / "frames.csv", &scan)) jaw.push_back(row.au[0]);
+    ASSERT_EQ(scan.au_names[0], "AUV11");
+    std::sort(jaw.begin(), jaw.end());
+    EXPECT_NEAR(cal.find("AUV11")->neutral, (jaw[14] + jaw[15]) / 2, 1e-6);
+    EXPECT_LT(cal.find("AUV11")->neutral, cal.find("AUV11")->high);
+
+    const fs::path out = tmp_.file("calibrated.json");
+    const auto e = run_export(rom, {"--format", "json", "--out", out.string()});
+    ASSERT_EQ(e.exit_code, 0) << e.output;
+    EXPECT_NE(e.output.find("blendshapes " + file.string()), std::string::npos) << e.output;
+    const auto doc = nlohmann::json::parse(test::slurp(out));
+    const auto weights = expected_weights(rom, cal);
+    ASSERT_EQ(doc["frames"].size(), weights.size());
+    for (std::size_t i = 0; i < weights.size(); ++i)
+        EXPECT_EQ(doc["frames"][i]["blendshapes"].get<std::vector<float>>(), weights[i]) << i;
+
+    // Too short a neutral take is refused, saying why.
+    const fs::path short_take = record(with_model, "five");
+    const auto refused = test::run_command(
+        {kFacecap, "blend-calibrate", "--neutral", short_take.string(), "--rom", rom.string()}, 300s);
+    EXPECT_EQ(refused.exit_code, 1) << refused.output;
+    EXPECT_NE(refused.output.find("the neutral take has 5 tracked frames; at least 10 are needed"),
+              std::string::npos)
+        << refused.output;
 }
 
 }  // namespace

@@ -23,6 +23,7 @@ void register_enrol(CLI::App& app, std::function<int()>& action);
 void register_replay(CLI::App& app, std::function<int()>& action);
 void register_calibrate(CLI::App& app, std::function<int()>& action);  // FACECAP_HAVE_CALIB3D builds only
 void register_export(CLI::App& app, std::function<int()>& action);
+void register_blend_calibrate(CLI::App& app, std::function<int()>& action);
 
 // FACECAP_DATA (environment, else the configure-time default) and the CANDIDE-3 model inside it.
 std::string data_dir();

@@ -75,6 +75,7 @@ int main(int argc, char** argv) {
     t::register_calibrate(app, action);
 #endif
     t::register_export(app, action);
+    t::register_blend_calibrate(app, action);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {  // help and --version are "errors" with code 0
