@@ -148,22 +148,6 @@ Take read_take(const Options& o) {
     return t;
 }
 
-const char* state_name(FrameState s) {
-    switch (s) {
-        case FrameState::Tracking:
-            return "tracking";
-        case FrameState::Lost:
-            return "lost";
-        case FrameState::Recovering:
-            return "recovering";
-        case FrameState::Dropped:
-            return "dropped";
-        case FrameState::NotTracked:
-            return "not_tracked";
-    }
-    return "unknown";
-}
-
 std::string num(double v) {
     char buf[32];
     const auto r = std::to_chars(buf, buf + sizeof buf, v);
@@ -210,7 +194,7 @@ void write_csv(const Take& t, const fs::path& out) {
         s.append(",")
             .append(std::to_string(f.row->seq))
             .append(",")
-            .append(state_name(f.row->state))
+            .append(to_string(f.row->state))
             .append(",");
         s.append(f.held ? "held" : to_string(f.tc.flag));
         if (f.held && f.tc.flag != TimecodeFlag::Ok) s.append("+").append(to_string(f.tc.flag));
@@ -263,7 +247,7 @@ void write_json(const Take& t, const fs::path& out) {
             {{"seq", r.seq},
              {"timecode", to_string(f.tc.tc)},
              {"timecode_flag", to_string(f.tc.flag)},
-             {"state", state_name(r.state)},
+             {"state", to_string(r.state)},
              {"held", f.held},
              {"mono_ns", r.mono_ns},
              {"real_ns", r.real_ns},

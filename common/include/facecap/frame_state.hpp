@@ -22,4 +22,21 @@ inline constexpr bool frame_state_from(unsigned value, FrameState& out, FrameSta
     return true;
 }
 
+// The state's name in files people read (exports, logs): tracking, lost, recovering, dropped, not_tracked.
+inline constexpr const char* to_string(FrameState s) {
+    switch (s) {
+        case FrameState::Tracking:
+            return "tracking";
+        case FrameState::Lost:
+            return "lost";
+        case FrameState::Recovering:
+            return "recovering";
+        case FrameState::Dropped:
+            return "dropped";
+        case FrameState::NotTracked:
+            return "not_tracked";
+    }
+    return "unknown";
+}
+
 }  // namespace facecap
