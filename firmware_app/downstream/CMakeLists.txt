@@ -1,6 +1,7 @@
 # downstream: the parameter packet and its transports (Modbus TCP/RTU client, UDP, Modbus status/control server).
 add_library(facecap_downstream
   src/packet.cpp
+  src/schema.cpp
   src/sender_thread.cpp
   src/modbus_client.cpp
   src/udp_sender.cpp

@@ -146,6 +146,13 @@ void Daemon::build_pipeline() {
     };
     po.long_press_ns = cfg_.long_press_ns;
     po.unit_id = cfg_.unit_id;
+    po.schemas = transports_.schemas;
+    po.schema.unit_id = cfg_.unit_id;
+    po.schema.au_limit = cfg_.tracking.config.au_limit;
+    po.schema.frame_rate = cam_.fps;
+    po.schema.image_width = cam_.width;
+    po.schema.image_height = cam_.height;
+    po.schema.smoothing = cfg_.tracking.smoothing;
     po.log = log_line;
     po.extra_summary = [] {
         return std::vector<std::pair<std::string, double>>{{"vm_hwm_kib", static_cast<double>(peak_resident_kib())}};
@@ -179,7 +186,9 @@ void Daemon::open_control() {
     modbus_handler_ = std::make_unique<ModbusControl>(targets);
     if (cfg_.control) {
         control_server_ = startup_step("control server: ", [&] {
-            return std::make_unique<downstream::ControlServer>(*cfg_.control, *modbus_handler_);
+            downstream::ControlServerConfig sc = *cfg_.control;
+            sc.schemas = transports_.schemas;
+            return std::make_unique<downstream::ControlServer>(sc, *modbus_handler_);
         });
         control_server_->set_models(models_->names());
         downstream::StatusSnapshot first;

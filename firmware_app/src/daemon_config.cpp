@@ -86,6 +86,7 @@ void read_sim(const DaemonArgs& args, const board::BoardConfig& b, DaemonConfig&
 
 TransportsConfig read_transports(const board::BoardConfig& b) {
     TransportsConfig t;
+    t.packet_version = static_cast<int>(b.integer("downstream.packet_version"));
     if (b.boolean("downstream.modbus.enabled")) {
         downstream::ModbusTcpConfig& m = t.modbus_tcp.emplace();
         m.host = b.text("downstream.modbus.host");

@@ -46,6 +46,7 @@ struct TransportsConfig {
     std::optional<downstream::ModbusRtuConfig> modbus_rtu;  // downstream.rtu.*
     double rtu_rate_hz = 25;                                // downstream.rtu.rate_hz
     std::optional<downstream::UdpConfig> udp;               // downstream.udp.*
+    int packet_version = 2;                                 // downstream.packet_version: 1 or 2
 };
 
 // The board file and command line turned into what the daemon needs.

@@ -2,11 +2,14 @@
 #include "pipeline.hpp"
 
 #include <pthread.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -282,6 +285,8 @@ void Pipeline::tracking_loop() {
     wo.luma_in_flight = opt_.luma_in_flight;
     wo.training_luma_in_flight = opt_.training_luma_in_flight;
     wo.lossless_images = opt_.overflow == FrameQueue::Overflow::Block;
+    wo.schemas = opt_.schemas;
+    wo.schema = opt_.schema;
     TrackingWorker worker(wo, processor_, senders_, records_, status_, luma_in_flight_, images_skipped_);
     for (;;) {
         ++hb_tracking_;
@@ -324,6 +329,31 @@ void Pipeline::update_transport_counters(bool final, const std::vector<Transport
     }
 }
 
+namespace {
+constexpr const char* kSchemaFile = "packet_schema.json";
+
+// The manifest's `packet` map: the version the take's packets have, and its schema.
+std::vector<std::pair<std::string, std::string>> packet_section(const downstream::PacketSchema* schema) {
+    if (!schema) return {{"version", "1"}};
+    char id[16];
+    std::snprintf(id, sizeof id, "%08x", static_cast<unsigned>(schema->id()));
+    return {{"version", "2"},
+            {"schema_id", id},
+            {"schema_file", kSchemaFile},
+            {"bytes", std::to_string(schema->packet_size())}};
+}
+}  // namespace
+
+// The take's packet schema beside its rows, so a recording of its packets (a Modbus log) decodes offline.
+void Pipeline::write_schema_file(const downstream::PacketSchema& schema) {
+    const std::filesystem::path file = recorder_->dir() / kSchemaFile;
+    std::FILE* f = std::fopen(file.c_str(), "wb");
+    const bool ok = f && std::fwrite(schema.text().data(), 1, schema.text().size(), f) == schema.text().size() &&
+                    std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
+    if (f) std::fclose(f);
+    if (!ok) recorder_->event(file.string() + ": could not be written: " + std::strerror(errno));
+}
+
 void Pipeline::open_take(std::shared_ptr<const TakeStart> take) {
     take_ = std::move(take);
     const SessionBegin& begin = take_->marker;
@@ -340,6 +370,7 @@ void Pipeline::open_take(std::shared_ptr<const TakeStart> take) {
     recording_writer_.reset();
     info.start_mono_ns = begin.start_mono_ns;
     info.start_real_ns = begin.start_real_ns;
+    if (!begin.training) info.sections.push_back({"packet", packet_section(take_->schema.get())});
     session::RecorderOptions ro = opt_.recorder;
     try {
         if (begin.training) {
@@ -358,6 +389,7 @@ void Pipeline::open_take(std::shared_ptr<const TakeStart> take) {
         fault_reported_ = true;
         return;
     }
+    if (take_->schema) write_schema_file(*take_->schema);
     const std::uint64_t free = recorder_->free_bytes_at_start();
     status_.write([free](downstream::StatusSnapshot& st) { st.free_disk_bytes = free; });
     recorder_->event("free disk space before the take: " + std::to_string(free) + " bytes (" +

@@ -49,6 +49,10 @@ struct PipelineOptions {
     // gpio.button.long_press_ms: a press held this long in Idle starts a training take. 0: no long press.
     std::int64_t long_press_ns = 2'000'000'000;
     std::uint16_t unit_id = 0;                                            // in every packet
+    // Packet version 2: the registry the senders and the Modbus server read the take's schema from, and the
+    // schema's take-independent part (TrackingWorkerOptions). Null: version-1 packets.
+    std::shared_ptr<downstream::SchemaRegistry> schemas;
+    downstream::SchemaInfo schema;
     std::function<void(const std::string&)> log;                          // stderr / journal
     // More summary.json keys at close (e.g. resident memory).
     std::function<std::vector<std::pair<std::string, double>>()> extra_summary;
@@ -107,6 +111,7 @@ class Pipeline {
     void record(RecordRow& r);
     void refresh_disk_and_counters(std::int64_t now, std::int64_t& next_counters, std::int64_t& next_disk);
     void open_take(std::shared_ptr<const TakeStart> take);
+    void write_schema_file(const downstream::PacketSchema& schema);
     void close_take(const TakeEnd& end);
     void update_transport_counters(bool final, const std::vector<TransportTally>& end_tally);
 

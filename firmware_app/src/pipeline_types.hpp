@@ -11,6 +11,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "facecap/downstream/schema.hpp"
 #include "facecap/session/types.hpp"
 
 namespace facecap::daemon {
@@ -66,6 +67,8 @@ struct TakeStart {
     std::string model_path;
     std::vector<std::pair<std::string, std::string>> model_info;
     std::vector<TransportTally> transports;  // one per sender, before the take's first packet
+    // Packet version 2: the take's packet schema (recorded as packet_schema.json); null: version 1.
+    std::shared_ptr<const downstream::PacketSchema> schema;
 };
 
 // The end of a take as the tracking thread saw it, after the take's last packet.

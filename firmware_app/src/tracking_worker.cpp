@@ -105,10 +105,45 @@ void TrackingWorker::on_begin(const SessionBegin& begin) {
     take->model_path = processor_.model_path();
     take->model_info = processor_.model_info();
     take->transports = tally(senders_);
+    if (!begin.training) begin_schema(*take);
     take_ = take;
     note_pending_ = true;
     stats_.begin(*take_, status_);
     records_.push(std::shared_ptr<const TakeStart>(std::move(take)));
+}
+
+// The take's packet schema: the AUs and the model it tracks with.
+void TrackingWorker::begin_schema(TakeStart& take) {
+    schema_.reset();
+    schema_note_.clear();
+    if (!opt_.schemas) return;
+    downstream::SchemaInfo info = opt_.schema;
+    info.au_names = take.au_names;
+    for (const auto& [key, value] : take.model_info) {
+        if (key == "name") info.model_name = value;
+        if (key == "crc32") info.model_crc32 = value;
+    }
+    try {
+        schema_ = std::make_shared<const downstream::PacketSchema>(std::move(info));
+        opt_.schemas->publish(schema_);
+        take.schema = schema_;
+    } catch (const std::exception& e) {  // names the model gives: cannot happen for a valid bundle
+        schema_note_ = std::string(e.what()) + ": this take sends packet version 1";
+    }
+}
+
+void TrackingWorker::send(const downstream::ParamPacket& packet) {
+    std::span<const std::uint8_t> bytes;
+    if (schema_) {
+        const std::size_t size =
+            downstream::encode_v2_into(packet, *schema_, std::span<std::uint8_t, downstream::kMaxPacketSize>(image_));
+        bytes = std::span<const std::uint8_t>(image_.data(), size);
+    } else {
+        downstream::encode_into(packet, std::span<std::uint8_t, downstream::kPacketSize>(image_.data(),
+                                                                                       downstream::kPacketSize));
+        bytes = std::span<const std::uint8_t>(image_.data(), downstream::kPacketSize);
+    }
+    for (const auto& s : senders_) s.sender->offer_encoded(bytes);
 }
 
 void TrackingWorker::on_end(const SessionEnd& end) {
@@ -168,13 +203,13 @@ std::optional<std::int64_t> TrackingWorker::tracking_frame(CapturedFrame& f, Rec
         processor_.track(f.luma, r.row, r.params, packet);
         if (note_pending_) {
             r.event = processor_.init_note();
+            if (!schema_note_.empty()) r.event += (r.event.empty() ? "" : "; ") + schema_note_;
             note_pending_ = false;
         }
         if (opt_.record_images) keep_image(f.luma, r, opt_.luma_in_flight);
     }
     f.drop_image();  // the pooled image is free again before the packet is sent
-    downstream::encode_into(packet, image_);
-    for (const auto& s : senders_) s.sender->offer_encoded(image_);
+    send(packet);
     // Dropped frames' packets are not latency samples (they measure the queue).
     if (was_dropped) return std::nullopt;
     const std::int64_t latency = clock_.monotonic_ns() - f.latency_start_ns;

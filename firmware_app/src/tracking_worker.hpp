@@ -12,6 +12,7 @@
 
 #include "facecap/downstream/control_server.hpp"
 #include "facecap/downstream/packet.hpp"
+#include "facecap/downstream/schema.hpp"
 #include "facecap/downstream/sender_thread.hpp"
 #include "facecap/hal/clock.hpp"
 #include "facecap/session/latency.hpp"
@@ -74,6 +75,10 @@ struct TrackingWorkerOptions {
     // Replays (virtual time, asfast sim: the lossless frame queue): wait for the recorder instead of skipping
     // an image, so a recorded take holds every tracked frame (what `facecap replay` needs).
     bool lossless_images = false;
+    // Packet version 2 (downstream.packet_version): each tracking take's schema is `schema` with the take's
+    // AUs and model, published here before its first packet. Null: version-1 packets.
+    std::shared_ptr<downstream::SchemaRegistry> schemas;
+    downstream::SchemaInfo schema;
 };
 
 class TrackingWorker {
@@ -92,6 +97,8 @@ class TrackingWorker {
     void training_frame(CapturedFrame& f, RecordRow& r);
     std::optional<std::int64_t> tracking_frame(CapturedFrame& f, RecordRow& r);
     void keep_image(const cv::Mat& luma, RecordRow& r, std::size_t limit);
+    void begin_schema(TakeStart& take);
+    void send(const downstream::ParamPacket& packet);
 
     TrackingWorkerOptions opt_;
     FrameProcessor& processor_;
@@ -105,7 +112,9 @@ class TrackingWorker {
     std::shared_ptr<const TakeStart> take_;  // null between takes
     bool note_pending_ = false;              // the initialisation note goes with the take's first tracked row
     TakeStatistics stats_;
-    std::array<std::uint8_t, downstream::kPacketSize> image_{};
+    std::shared_ptr<const downstream::PacketSchema> schema_;  // of the take; null: version 1
+    std::string schema_note_;  // why the take sends version 1 although version 2 is selected
+    std::array<std::uint8_t, downstream::kMaxPacketSize> image_{};
 };
 
 }  // namespace facecap::daemon

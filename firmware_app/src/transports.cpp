@@ -12,6 +12,7 @@ void Transports::stop() {
 Transports make_transports(const DaemonConfig& config) {
     const TransportsConfig& t = config.transports;
     Transports out;
+    if (t.packet_version == 2) out.schemas = std::make_shared<downstream::SchemaRegistry>();
     downstream::SenderConfig unpaced;
     if (config.replay) unpaced.full_wait = std::chrono::milliseconds(1000);
     auto add = [&out](const char* name, std::unique_ptr<downstream::Transport> transport,
@@ -25,7 +26,7 @@ Transports make_transports(const DaemonConfig& config) {
         sc.max_rate_hz = t.rtu_rate_hz;
         add("modbus_rtu", std::make_unique<downstream::ModbusRtuClient>(*t.modbus_rtu), sc);
     }
-    if (t.udp) add("udp", std::make_unique<downstream::UdpSender>(*t.udp), unpaced);
+    if (t.udp) add("udp", std::make_unique<downstream::UdpSender>(*t.udp, out.schemas), unpaced);
     return out;
 }
 

@@ -13,6 +13,8 @@ namespace facecap::daemon {
 struct Transports {
     std::vector<std::unique_ptr<downstream::SenderThread>> senders;
     std::vector<SenderRef> refs;  // the same senders, named for the pipeline and summary.json
+    // Packet version 2: the takes' schemas (the UDP sender announces them, the Modbus server serves them).
+    std::shared_ptr<downstream::SchemaRegistry> schemas;
 
     void stop();  // drains and joins every sender (idempotent)
 };

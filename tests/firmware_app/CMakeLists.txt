@@ -1,4 +1,6 @@
 # Tests of firmware_app/ (facecapd).
+# nlohmann-json (header only): the tests' receivers parse the packet schema (schema_decoder.hpp).
+find_package(nlohmann_json 3 CONFIG REQUIRED)
 facecap_add_test(test_session_state SOURCES test_session_state_machine.cpp LIBS facecap::session LABELS "unit;qemu")
 facecap_add_test(test_session_latency SOURCES test_session_latency.cpp LIBS facecap::session LABELS "unit;qemu")
 facecap_add_test(test_recorder SOURCES test_recorder.cpp LIBS facecap::session LABELS "unit;qemu")
@@ -13,6 +15,10 @@ facecap_add_test(test_downstream_packet
 facecap_add_test(test_downstream_sender
   SOURCES test_downstream_sender.cpp
   LIBS facecap::downstream
+  LABELS "unit;qemu")
+facecap_add_test(test_downstream_schema
+  SOURCES test_downstream_schema.cpp
+  LIBS facecap::downstream PkgConfig::LIBMODBUS nlohmann_json::nlohmann_json
   LABELS "unit;qemu")
 facecap_add_test(test_control_socket
   SOURCES test_control_socket.cpp child_process.cpp
@@ -55,7 +61,7 @@ add_dependencies(test_facecapd_cli facecapd)
 # A model is trained once per build tree by the first test that needs it (about 2 s in release).
 facecap_add_test(test_facecapd_integration
   SOURCES test_facecapd_integration.cpp child_process.cpp
-  LIBS facecap::downstream facecap::control facecap::hal PkgConfig::LIBMODBUS
+  LIBS facecap::downstream facecap::control facecap::hal PkgConfig::LIBMODBUS nlohmann_json::nlohmann_json
   LABELS "data;slow")
 target_compile_definitions(test_facecapd_integration PRIVATE
   FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
@@ -68,6 +74,7 @@ facecap_test_needs("data;slow" facecapd facecap)
 facecap_add_test(test_facecapd_soak
   SOURCES test_facecapd_soak.cpp child_process.cpp
   LIBS facecap::downstream facecap::control facecap::hal facecap::session PkgConfig::LIBMODBUS
+       nlohmann_json::nlohmann_json
   LABELS "")
 target_compile_definitions(test_facecapd_soak PRIVATE
   FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
@@ -85,7 +92,7 @@ set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${_soak_labels_file}"
 # changed, no frames (label data: about 30 s under ASan, so in host-asan).
 facecap_add_test(test_facecap_replay
   SOURCES test_facecap_replay.cpp child_process.cpp
-  LIBS facecap::downstream facecap::control facecap::hal
+  LIBS facecap::downstream facecap::control facecap::hal nlohmann_json::nlohmann_json
   LABELS "data")
 target_compile_definitions(test_facecap_replay PRIVATE
   FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
@@ -105,18 +112,29 @@ add_dependencies(test_facecap_export facecapd facecap)
 if(FACECAP_HAVE_CALIB3D AND NOT CMAKE_CROSSCOMPILING)
   facecap_add_test(test_facecap_calibrate_take
     SOURCES test_facecap_calibrate_take.cpp child_process.cpp
-    LIBS facecap::downstream facecap::control facecap::hal facecap::board
+    LIBS facecap::downstream facecap::control facecap::hal facecap::board nlohmann_json::nlohmann_json
     LABELS "data")
   target_compile_definitions(test_facecap_calibrate_take PRIVATE
     FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
     FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
   add_dependencies(test_facecap_calibrate_take facecapd facecap)
 endif()
+# What receivers get (issue 20): packet version 2 decoded through the take's schema by the documented
+# decoder (UDP, a pymodbus server's log) against frames.csv; version 1 still read by its decoder (label data:
+# two 40-frame virtual-time takes, host-asan).
+facecap_add_test(test_facecapd_schema
+  SOURCES test_facecapd_schema.cpp child_process.cpp
+  LIBS facecap::downstream facecap::control facecap::hal facecap::session nlohmann_json::nlohmann_json
+  LABELS "data")
+target_compile_definitions(test_facecapd_schema PRIVATE
+  FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"
+  FACECAP_TEST_MODEL_CACHE="${CMAKE_CURRENT_BINARY_DIR}/facecapd_test_model")
+add_dependencies(test_facecapd_schema facecapd facecap)
 # facecapd with camera.backend: libcamera against libcamera's virtual camera (libcamera >= 0.4: the trixie stage).
 if(LIBCAMERA_VERSION VERSION_GREATER_EQUAL 0.4)
   facecap_add_test(test_facecapd_libcamera
     SOURCES test_facecapd_libcamera.cpp child_process.cpp
-    LIBS facecapd_core facecap::hal PkgConfig::LIBCAMERA
+    LIBS facecapd_core facecap::hal PkgConfig::LIBCAMERA nlohmann_json::nlohmann_json
     LABELS "trixie;data")
   target_compile_definitions(test_facecapd_libcamera PRIVATE
     FACECAP_FACECAPD="$<TARGET_FILE:facecapd>" FACECAP_CLI="$<TARGET_FILE:facecap>"

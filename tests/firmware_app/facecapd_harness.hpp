@@ -23,6 +23,7 @@
 #include "child_process.hpp"
 #include "facecap/control/control_socket.hpp"
 #include "facecap/downstream/packet.hpp"
+#include "schema_decoder.hpp"
 #include "test_data.hpp"
 #include "test_facecapd_util.hpp"
 
@@ -102,12 +103,17 @@ class UdpReceiver {
         timeval tv{0, 100'000};
         ::setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
         thread_ = std::thread([this] {
-            std::uint8_t buf[2048];
+            std::uint8_t buf[65536];  // a schema datagram is a few KiB
             while (!stop_) {
                 const ssize_t n = ::recv(fd_, buf, sizeof buf, 0);
                 if (n <= 0) continue;
-                auto p = downstream::decode(std::span<const std::uint8_t>(buf, static_cast<std::size_t>(n)));
+                const std::span<const std::uint8_t> bytes(buf, static_cast<std::size_t>(n));
                 std::lock_guard lock(mu_);
+                if (book_.add(bytes)) {  // a schema datagram (packet version 2)
+                    ++schema_datagrams_;
+                    continue;
+                }
+                auto p = book_.decode(bytes);  // version 1, or version 2 through its schema
                 if (p)
                     packets_.push_back(*p);
                 else
@@ -129,9 +135,18 @@ class UdpReceiver {
         std::lock_guard lock(mu_);
         return bad_;
     }
+    int schema_datagrams() {
+        std::lock_guard lock(mu_);
+        return schema_datagrams_;
+    }
+    SchemaBook book() {
+        std::lock_guard lock(mu_);
+        return book_;
+    }
 
   private:
-    int fd_ = -1, port_ = 0, bad_ = 0;
+    int fd_ = -1, port_ = 0, bad_ = 0, schema_datagrams_ = 0;
+    SchemaBook book_;
     std::atomic<bool> stop_{false};
     std::mutex mu_;
     std::vector<downstream::ParamPacket> packets_;

@@ -261,7 +261,7 @@ class Receiver {
 };
 
 // The frame numbers of the packets a receiver process logged (each a valid packet of the take).
-std::vector<std::uint64_t> logged_frames(const fs::path& log, std::uint64_t frames) {
+std::vector<std::uint64_t> logged_frames(const fs::path& log, std::uint64_t frames, const test::SchemaBook& book) {
     std::vector<std::uint64_t> got;
     std::ifstream in(log);
     std::string line;
@@ -270,7 +270,7 @@ std::vector<std::uint64_t> logged_frames(const fs::path& log, std::uint64_t fram
         int unit = 0, address = 0;
         std::string hex;
         f >> unit >> address >> hex;
-        const auto p = downstream::decode(test::from_hex(hex));
+        const auto p = book.decode(test::from_hex(hex));  // version 2 through the schema the UDP receiver got
         EXPECT_TRUE(p.has_value()) << log << ": " << line;
         EXPECT_TRUE(!p || p->frame_seq < frames) << log << ": " << line;
         if (p) got.push_back(p->frame_seq);
@@ -457,8 +457,9 @@ void FacecapdSoak::soak(std::uint64_t frames) {
     // Every receiver process got its frames in order, each once; a slow but live one (the replay waits for
     // it) lost none between its first and its last.
     std::vector<std::uint64_t> got;
+    const test::SchemaBook book = udp.book();
     for (const auto& [log_file, kind] : receiver.logs()) {
-        const std::vector<std::uint64_t> part = logged_frames(log_file, frames);
+        const std::vector<std::uint64_t> part = logged_frames(log_file, frames, book);
         for (std::size_t i = 0; i < part.size(); ++i) {
             if (i > 0 || !got.empty()) {
                 ASSERT_GT(part[i], i > 0 ? part[i - 1] : got.back()) << log_file << ": out of order or twice";

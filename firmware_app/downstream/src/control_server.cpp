@@ -104,6 +104,8 @@ struct ControlServer::Impl {
     // size into `reply_pdu`; returns the Modbus exception code, 0 for none.
     std::uint8_t read_registers(std::uint8_t function, std::span<const std::uint8_t> pdu,
                                 std::array<std::uint8_t, kMaxAduSize>& reply, std::size_t& reply_pdu);
+    std::uint8_t read_schema(int address, int quantity, std::array<std::uint8_t, kMaxAduSize>& reply,
+                             std::size_t& reply_pdu);
     std::uint8_t write_single(std::span<const std::uint8_t> pdu, std::array<std::uint8_t, kMaxAduSize>& reply,
                               std::size_t& reply_pdu);
     std::uint8_t write_multiple(std::span<const std::uint8_t> pdu, std::array<std::uint8_t, kMaxAduSize>& reply,
@@ -290,6 +292,7 @@ std::uint8_t ControlServer::Impl::read_registers(std::uint8_t function, std::spa
     if (pdu.size() != 5) return modbus_exception::kIllegalDataValue;
     const int address = load_be<std::uint16_t>(&pdu[1]), quantity = load_be<std::uint16_t>(&pdu[3]);
     if (quantity < 1 || quantity > 125) return modbus_exception::kIllegalDataValue;
+    if (function == 0x04 && address >= schema_reg::kBase) return read_schema(address, quantity, reply, reply_pdu);
     if (address + quantity > limit) return modbus_exception::kIllegalDataAddress;
     std::array<std::uint16_t, status_reg::kCount> input;
     const std::uint16_t* source = holding.data();
@@ -299,6 +302,20 @@ std::uint8_t ControlServer::Impl::read_registers(std::uint8_t function, std::spa
     }
     reply[kMbapSize + 1] = static_cast<std::uint8_t>(2 * quantity);
     for (int i = 0; i < quantity; ++i) store_be<std::uint16_t>(&reply[kMbapSize + 2 + 2 * i], source[address + i]);
+    reply_pdu = 2 + 2 * static_cast<std::size_t>(quantity);
+    return 0;
+}
+
+// The schema block (version 2 only): the current take's schema, zeros before the first take.
+std::uint8_t ControlServer::Impl::read_schema(int address, int quantity, std::array<std::uint8_t, kMaxAduSize>& reply,
+                                             std::size_t& reply_pdu) {
+    if (!config.schemas || address + quantity > schema_reg::kEnd) return modbus_exception::kIllegalDataAddress;
+    const std::shared_ptr<const PacketSchema> schema = config.schemas->current();
+    reply[kMbapSize + 1] = static_cast<std::uint8_t>(2 * quantity);
+    for (int i = 0; i < quantity; ++i) {
+        const auto index = static_cast<std::size_t>(address - schema_reg::kBase + i);
+        store_be<std::uint16_t>(&reply[kMbapSize + 2 + 2 * i], schema ? schema->schema_register(index) : 0);
+    }
     reply_pdu = 2 + 2 * static_cast<std::size_t>(quantity);
     return 0;
 }
@@ -371,7 +388,7 @@ std::size_t ControlServer::Impl::answer_frame(std::span<const std::uint8_t> fram
 void ControlServer::Impl::fill_input(std::array<std::uint16_t, status_reg::kCount>& input) {
     input.fill(0);
     std::lock_guard lock(mu);
-    input[status_reg::kMapVersion] = status_reg::kMapVersionValue;
+    input[status_reg::kMapVersion] = config.schemas ? status_reg::kMapVersionSchema : status_reg::kMapVersionValue;
     input[status_reg::kUnitId] = config.unit_id;
     input[status_reg::kRunning] = status.running ? 1 : 0;
     input[status_reg::kFrameState] = static_cast<std::uint16_t>(status.frame_state);

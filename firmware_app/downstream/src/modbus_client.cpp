@@ -1,16 +1,21 @@
-// Modbus TCP and RTU clients (libmodbus): one FC16 write of the 70-register packet image per send.
+// Modbus TCP and RTU clients (libmodbus): one FC16 write of the packet image per send (70 registers for
+// version 1, up to 123 for version 2).
 #include "facecap/downstream/modbus_client.hpp"
 
 #include <modbus.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <stdexcept>
 
 #include "facecap/downstream/packet.hpp"
+#include "facecap/downstream/schema.hpp"
 
 namespace facecap::downstream {
 
 namespace {
+
+constexpr int kMaxWriteRegisters = 123;  // one FC16 request (Modbus application protocol, 6.12)
 
 bool is_modbus_exception(int error_number) {
     return error_number >= EMBXILFUN && error_number <= EMBXGTAR;
@@ -57,7 +62,7 @@ ModbusClientBase::ModbusClientBase(int unit_id, int base_register, std::chrono::
     : unit_id_(unit_id),
       base_register_(base_register),
       response_timeout_(response_timeout),
-      registers_(kPacketRegisters) {}
+      registers_(kMaxPacketSize / 2) {}
 
 ModbusClientBase::~ModbusClientBase() {
     ModbusClientBase::disconnect();
@@ -102,14 +107,23 @@ bool ModbusClientBase::send(const std::vector<std::uint8_t>& bytes) {
         last_error_ = name() + ": not connected";
         return false;
     }
-    if (bytes.size() != kPacketSize) {
-        last_error_ = name() + ": packet image of " + std::to_string(bytes.size()) + " bytes";
+    // Version 1 (70 registers) or 2 (its length / 2, at most 182): FC16 writes of at most 123 registers,
+    // in order, so the CRC lands last.
+    const int n = static_cast<int>(bytes.size() / 2);
+    if (!is_packet_image(bytes) || base_register_ + n > 65536) {
+        last_error_ = name() + ": packet image of " + std::to_string(bytes.size()) + " bytes at register " +
+                      std::to_string(base_register_);
         return false;
     }
-    for (std::size_t i = 0; i < kPacketRegisters; ++i)
+    for (std::size_t i = 0; i < static_cast<std::size_t>(n); ++i)
         registers_[i] = static_cast<std::uint16_t>((bytes[2 * i] << 8) | bytes[2 * i + 1]);
-    const int n = static_cast<int>(kPacketRegisters);
-    if (modbus_write_registers(ctx_, base_register_, n, registers_.data()) == n) return true;
+    int done = 0;
+    while (done < n) {
+        const int part = std::min(n - done, kMaxWriteRegisters);
+        if (modbus_write_registers(ctx_, base_register_ + done, part, registers_.data() + done) != part) break;
+        done += part;
+    }
+    if (done == n) return true;
     const int error_number = errno;
     last_error_ = name() + ": write failed: " + modbus_strerror(error_number);
     if (!link_survives(error_number)) disconnect();

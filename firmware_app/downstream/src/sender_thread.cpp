@@ -1,6 +1,8 @@
 // SenderThread: bounded drop-oldest queue, connect with capped exponential backoff, optional rate decimation.
 #include "facecap/downstream/sender_thread.hpp"
 
+#include "facecap/downstream/schema.hpp"
+
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
@@ -63,7 +65,8 @@ SenderThread::SenderThread(std::unique_ptr<Transport> transport, SenderConfig co
     : transport_(non_null(std::move(transport))),
       config_(checked(config)),
       name_(transport_->name()),
-      ring_(config_.queue_capacity) {
+      ring_(config_.queue_capacity),
+      sizes_(config_.queue_capacity, 0) {
     thread_ = std::thread([this] { run(); });
 }
 
@@ -72,7 +75,7 @@ SenderThread::~SenderThread() {
 }
 
 bool SenderThread::offer(const ParamPacket& packet) {
-    Image image;
+    std::array<std::uint8_t, kPacketSize> image;
     encode_into(packet, image);
     return offer_encoded(image);
 }
@@ -81,7 +84,7 @@ bool SenderThread::offer_encoded(std::span<const std::uint8_t> bytes) {
     {
         std::unique_lock lock(mu_);
         ++stats_.offered;
-        if (stopping_ || bytes.size() != kPacketSize) {
+        if (stopping_ || !is_packet_image(bytes)) {
             ++stats_.lost;
             return false;
         }
@@ -100,7 +103,9 @@ bool SenderThread::offer_encoded(std::span<const std::uint8_t> bytes) {
             --count_;
             ++stats_.lost;
         }
-        std::memcpy(ring_[(head_ + count_) % capacity].data(), bytes.data(), kPacketSize);
+        const std::size_t slot = (head_ + count_) % capacity;
+        std::memcpy(ring_[slot].data(), bytes.data(), bytes.size());
+        sizes_[slot] = bytes.size();
         ++count_;
     }
     cv_.notify_one();
@@ -185,7 +190,8 @@ void SenderThread::record_send(bool ok, bool still_up, const std::string& error,
 }
 
 void SenderThread::run() {
-    std::vector<std::uint8_t> buffer(kPacketSize);
+    std::vector<std::uint8_t> buffer;
+    buffer.reserve(kMaxPacketSize);  // resized per packet within this capacity: no allocation
     const auto interval = config_.max_rate_hz > 0
                               ? std::chrono::duration_cast<Clock::duration>(
                                     std::chrono::duration<double>(1.0 / config_.max_rate_hz))
@@ -220,7 +226,8 @@ void SenderThread::run() {
         }
 
         const std::size_t index = take_next(interval > Clock::duration::zero());
-        std::memcpy(buffer.data(), ring_[index].data(), kPacketSize);
+        buffer.resize(sizes_[index]);
+        std::memcpy(buffer.data(), ring_[index].data(), sizes_[index]);
         lock.unlock();
         room_cv_.notify_all();
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "facecap/downstream/packet.hpp"
+#include "facecap/downstream/schema.hpp"
 
 namespace facecap::downstream {
 
@@ -51,7 +52,8 @@ inline constexpr int kModelNames =
 inline constexpr int kModelNameRegisters = 16;
 inline constexpr int kMaxModels = 16;
 inline constexpr int kCount = kModelNames + kMaxModels * kModelNameRegisters;  // 288
-inline constexpr std::uint16_t kMapVersionValue = 1;
+inline constexpr std::uint16_t kMapVersionValue = 1;   // packet version 1 selected: no schema block
+inline constexpr std::uint16_t kMapVersionSchema = 2;  // packet version 2: the schema block (schema_reg) too
 inline constexpr std::uint16_t kModelStateReady = 0;  // a model is loaded or selected: takes track
 inline constexpr std::uint16_t kModelStateNone = 1;   // no model yet: tracking takes are refused
 }  // namespace status_reg
@@ -125,6 +127,9 @@ struct ControlServerConfig {
     int max_clients = 4;
     std::chrono::milliseconds frame_timeout{1000};  // a request not complete by then closes its connection
     std::chrono::milliseconds idle_timeout{60000};  // a connection silent this long is closed
+    // Packet version 2: the current take's schema in input registers schema_reg::kBase.. (MAP_VERSION 2).
+    // Null (version 1): no such block (exception 02), MAP_VERSION 1.
+    std::shared_ptr<const SchemaRegistry> schemas;
 };
 
 struct ControlServerStats {

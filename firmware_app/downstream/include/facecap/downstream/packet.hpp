@@ -21,6 +21,10 @@ inline constexpr std::uint32_t kPacketMagic = 0x46434150;  // "FCAP"
 inline constexpr std::uint16_t kPacketVersion = 1;
 inline constexpr std::size_t kPacketSize = 140;                   // bytes, CRC included
 inline constexpr std::size_t kPacketRegisters = kPacketSize / 2;  // 16-bit Modbus registers
+// Packet version 2 (schema.hpp): 64 bytes + 4 per value (pose, residual, up to 16 AUs and 52 blendshapes).
+inline constexpr std::uint16_t kPacketVersion2 = 2;
+inline constexpr std::size_t kMaxBlendshapes = 52;  // ARKit's set; the schema says how many are sent
+inline constexpr std::size_t kMaxPacketSize = 64 + 4 * (7 + kMaxAus + kMaxBlendshapes);  // 364 bytes
 
 // Byte offsets of the fields in the image (docs/protocol.md, "Packet layout").
 namespace offset {
@@ -45,6 +49,13 @@ struct ParamPacket {
     std::array<float, kMaxAus> au{};
     float residual = 0;
     std::uint16_t iterations = 0;
+    // Version 2 only (version 1 has no room for them and leaves them out).
+    std::uint8_t tc_hours = 0, tc_minutes = 0, tc_seconds = 0, tc_frames = 0;  // SMPTE timecode of the frame
+    std::uint32_t tc_label = 0;     // frames since 00:00:00:00 at the timecode rate
+    std::uint8_t tc_flag = 0;       // 0 ok, 1 repeated, 2 skipped (facecap::TimecodeFlag)
+    bool tc_drop_frame = false;     // 29.97 / 59.94 drop-frame counting
+    std::uint8_t blend_count = 0;   // values blend[0..blend_count) are meaningful (the schema's names)
+    std::array<float, kMaxBlendshapes> blend{};
 
     bool operator==(const ParamPacket&) const = default;
 };

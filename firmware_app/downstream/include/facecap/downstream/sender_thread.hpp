@@ -67,8 +67,8 @@ class SenderThread {
     // sender (with full_wait > 0 a full queue first waits at most full_wait for room). Returns false (and
     // counts the packet lost) only after stop(). No allocation.
     bool offer(const ParamPacket& packet);
-    // Same for an image already made by encode()/encode_into() (encode once, offer to every transport).
-    // Images of another size are refused (false, counted lost).
+    // Same for an image already made by encode()/encode_into() or encode_v2_into() (encode once, offer to
+    // every transport). Anything else (is_packet_image() false) is refused (false, counted lost).
     bool offer_encoded(std::span<const std::uint8_t> bytes);
 
     // Stops accepting, sends what is queued for at most drain_timeout (only while the link is up), counts
@@ -79,7 +79,7 @@ class SenderThread {
     const std::string& name() const { return name_; }
 
   private:
-    using Image = std::array<std::uint8_t, kPacketSize>;
+    using Image = std::array<std::uint8_t, kMaxPacketSize>;  // a version-1 or -2 image, its size beside
     using TimePoint = std::chrono::steady_clock::time_point;
     void run();
     // The pieces of run(), each called with mu_ held through `lock`:
@@ -99,6 +99,7 @@ class SenderThread {
     std::condition_variable cv_;       // the sender: a packet is queued, or stop
     std::condition_variable room_cv_;  // offer() under full_wait: a slot was freed, or stop
     std::vector<Image> ring_;  // capacity queue_capacity, preallocated
+    std::vector<std::size_t> sizes_;  // bytes of each ring slot
     std::size_t head_ = 0, count_ = 0;
     bool stopping_ = false;
     int failures_ = 0;  // consecutive failed connects and sends (a send that goes through resets it)
