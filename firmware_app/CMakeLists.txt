@@ -21,6 +21,7 @@ add_library(facecapd_core STATIC
   src/frame_writers.cpp
   src/pipeline.cpp
   src/tracking_worker.cpp
+  src/clock_sync.cpp
   src/daemon_config.cpp
   src/check_config.cpp
   src/transports.cpp

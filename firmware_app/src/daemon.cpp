@@ -87,6 +87,7 @@ void Daemon::log_start() const {
         log_line(no_model_text(cfg_) + "; until then tracking takes are refused (training takes work)");
         return;
     }
+    if (!cfg_.timecode_note.empty()) log_line(cfg_.timecode_note);
     if (!cfg_.tracking.smoothing) return;
     const std::vector<double> lag = slot_->output_lag_frames();
     char buf[200];
@@ -153,6 +154,10 @@ void Daemon::build_pipeline() {
     po.schema.image_width = cam_.width;
     po.schema.image_height = cam_.height;
     po.schema.smoothing = cfg_.tracking.smoothing;
+    po.schema.timecode_rate = to_string(cfg_.timecode_rate);
+    po.schema.drop_frame = cfg_.timecode_rate.drop_frame;
+    po.timecode_rate = cfg_.timecode_rate;
+    po.timecode_offset_ns = cfg_.timecode_offset_ns;
     po.log = log_line;
     po.extra_summary = [] {
         return std::vector<std::pair<std::string, double>>{{"vm_hwm_kib", static_cast<double>(peak_resident_kib())}};

@@ -2,6 +2,7 @@
 #include "daemon_config.hpp"
 
 #include <cctype>
+#include <cmath>
 #include <charconv>
 #include <system_error>
 
@@ -82,6 +83,29 @@ void read_sim(const DaemonArgs& args, const board::BoardConfig& b, DaemonConfig&
         const std::string socket = b.text_or("gpio.sim.socket", "");
         if (!socket.empty()) c.control_socket = fs::path(socket);
     }
+}
+
+// timecode.rate: auto takes camera.fps when it is one of the rates (within 0.01 %), else 25.
+void read_timecode(const board::BoardConfig& b, DaemonConfig& c) {
+    c.timecode_offset_ns = b.integer("timecode.offset_ms") * 1'000'000;
+    const std::string& rate = b.text("timecode.rate");
+    if (rate != "auto") {
+        c.timecode_rate = *parse_timecode_rate(rate);  // the key's choices are the rates
+        return;
+    }
+    const double fps = b.number("camera.fps");
+    for (const char* r : {"24", "25", "30", "50", "60", "29.97", "59.94"}) {
+        const TimecodeRate t = *parse_timecode_rate(r);
+        if (std::abs(fps * t.den / t.num - 1.0) <= 1e-4) {
+            c.timecode_rate = t;
+            return;
+        }
+    }
+    c.timecode_rate = *parse_timecode_rate("25");
+    char text[32];
+    std::snprintf(text, sizeof text, "%g", fps);
+    c.timecode_note = std::string("timecode.rate auto: camera.fps ") + text +
+                      " is no timecode rate, so 25 (frames will be flagged repeated or skipped; set timecode.rate)";
 }
 
 TransportsConfig read_transports(const board::BoardConfig& b) {
@@ -189,6 +213,7 @@ DaemonConfig resolve_config(const DaemonArgs& args) {
         read_identity(args, b, c);
         read_tracking(args, b, c.tracking);
         read_sim(args, b, c);
+        read_timecode(b, c);
         c.transports = read_transports(b);
         c.control = read_control(b, c.unit_id);
         c.manifest_sections = manifest_sections(c);

@@ -15,6 +15,7 @@
 #include "facecap/downstream/modbus_client.hpp"
 #include "facecap/downstream/udp_sender.hpp"
 #include "facecap/hal/gpio.hpp"
+#include "facecap/timecode.hpp"
 #include "tracking_stage.hpp"
 
 namespace facecap::daemon {
@@ -61,6 +62,9 @@ struct DaemonConfig {
     std::string session_unit;   // unit.id made a valid session unit name ([A-Za-z0-9_], '-' -> '_')
     std::uint16_t unit_id = 0;  // packets and status registers: the number unit.id ends with, else 0
     TrackingOptions tracking;
+    TimecodeRate timecode_rate;           // timecode.rate (auto resolved from camera.fps)
+    std::int64_t timecode_offset_ns = 0;  // timecode.offset_ms
+    std::string timecode_note;            // how an `auto` rate was chosen ("" when given)
     std::string record_frames = "none";
     std::uint64_t min_free_mib = 64;          // a take needs this much free disk space
     std::uint64_t keep_free_mib = 0;          // sessions.keep_free_mib: retention goal, 0 = off

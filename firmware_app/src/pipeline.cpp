@@ -1,6 +1,8 @@
 // Pipeline: the capture, tracking and recording threads of facecapd.
 #include "pipeline.hpp"
 
+#include "clock_sync.hpp"
+
 #include <pthread.h>
 #include <unistd.h>
 
@@ -287,6 +289,8 @@ void Pipeline::tracking_loop() {
     wo.lossless_images = opt_.overflow == FrameQueue::Overflow::Block;
     wo.schemas = opt_.schemas;
     wo.schema = opt_.schema;
+    wo.timecode_rate = opt_.timecode_rate;
+    wo.timecode_offset_ns = opt_.timecode_offset_ns;
     TrackingWorker worker(wo, processor_, senders_, records_, status_, luma_in_flight_, images_skipped_);
     for (;;) {
         ++hb_tracking_;
@@ -371,6 +375,11 @@ void Pipeline::open_take(std::shared_ptr<const TakeStart> take) {
     info.start_mono_ns = begin.start_mono_ns;
     info.start_real_ns = begin.start_real_ns;
     if (!begin.training) info.sections.push_back({"packet", packet_section(take_->schema.get())});
+    const ClockSync sync = probe_clock_sync();  // the clock as the take starts (docs/daemon.md, "Timecode")
+    info.sections.push_back({"clock", clock_section(sync)});
+    info.sections.back().second.emplace_back("timecode_rate", to_string(opt_.timecode_rate));
+    info.sections.back().second.emplace_back("timecode_offset_ms", std::to_string(opt_.timecode_offset_ns / 1'000'000));
+    info.summary_text = {{"clock_sync", sync.state}, {"clock_source", sync.source}};
     session::RecorderOptions ro = opt_.recorder;
     try {
         if (begin.training) {

@@ -13,6 +13,15 @@ constexpr std::int64_t kSecond = 1'000'000'000;
 
 bool is(const session::FrameRow& row, FrameState s) { return row.state == s; }
 
+void put_timecode(const session::FrameRow& row, downstream::ParamPacket& p) {
+    p.tc_hours = row.timecode.hours;
+    p.tc_minutes = row.timecode.minutes;
+    p.tc_seconds = row.timecode.seconds;
+    p.tc_frames = row.timecode.frames;
+    p.tc_drop_frame = row.timecode.drop_frame;
+    p.tc_flag = static_cast<std::uint8_t>(row.tc_flag);
+}
+
 
 }  // namespace
 
@@ -106,6 +115,7 @@ void TrackingWorker::on_begin(const SessionBegin& begin) {
     take->model_info = processor_.model_info();
     take->transports = tally(senders_);
     if (!begin.training) begin_schema(*take);
+    stamper_.emplace(opt_.timecode_rate, opt_.timecode_offset_ns);
     take_ = take;
     note_pending_ = true;
     stats_.begin(*take_, status_);
@@ -159,6 +169,11 @@ void TrackingWorker::on_frame(CapturedFrame& f) {
     r.row.mono_ns = f.mono_ns;
     r.row.real_ns = f.real_ns;
     r.row.stem = f.stem;
+    const TimecodeStamp tc = stamper_->stamp(f.seq, f.real_ns);
+    r.row.has_timecode = true;
+    r.row.timecode = tc.tc;
+    r.row.tc_flag = tc.flag;
+    tc_label_ = tc.label;
     std::optional<std::int64_t> latency;
     if (take_->marker.training)
         training_frame(f, r);
@@ -195,6 +210,8 @@ std::optional<std::int64_t> TrackingWorker::tracking_frame(CapturedFrame& f, Rec
     packet.frame_seq = f.seq;
     packet.mono_ns = f.mono_ns;
     packet.real_ns = f.real_ns;
+    put_timecode(r.row, packet);
+    packet.tc_label = tc_label_;
     const bool was_dropped = f.dropped;
     if (was_dropped) {
         r.row.state = FrameState::Dropped;

@@ -16,6 +16,7 @@
 #include "facecap/downstream/sender_thread.hpp"
 #include "facecap/hal/clock.hpp"
 #include "facecap/session/latency.hpp"
+#include "facecap/timecode.hpp"
 #include "frame_queue.hpp"
 #include "pipeline_types.hpp"
 #include "tracking_stage.hpp"
@@ -79,6 +80,9 @@ struct TrackingWorkerOptions {
     // AUs and model, published here before its first packet. Null: version-1 packets.
     std::shared_ptr<downstream::SchemaRegistry> schemas;
     downstream::SchemaInfo schema;
+    // Every frame's SMPTE timecode (rows and packets), from its realtime capture stamp.
+    TimecodeRate timecode_rate;
+    std::int64_t timecode_offset_ns = 0;
 };
 
 class TrackingWorker {
@@ -110,6 +114,8 @@ class TrackingWorker {
     hal::SystemClock clock_;  // latency is real time, whatever clock the devices run on
 
     std::shared_ptr<const TakeStart> take_;  // null between takes
+    std::optional<TimecodeStamper> stamper_;  // the take's: repeats and skips are judged within a take
+    std::uint32_t tc_label_ = 0;              // the current frame's timecode label
     bool note_pending_ = false;              // the initialisation note goes with the take's first tracked row
     TakeStatistics stats_;
     std::shared_ptr<const downstream::PacketSchema> schema_;  // of the take; null: version 1

@@ -74,14 +74,20 @@ class CountingMeasure final : public ErrorMeasure {
 
 class RecordingTransport final : public downstream::Transport {
   public:
-    explicit RecordingTransport(std::shared_ptr<std::vector<downstream::ParamPacket>> out)
-        : out_(std::move(out)) {}
+    explicit RecordingTransport(std::shared_ptr<std::vector<downstream::ParamPacket>> out,
+                                std::shared_ptr<const downstream::SchemaRegistry> schemas = nullptr)
+        : out_(std::move(out)), schemas_(std::move(schemas)) {}
     std::string name() const override { return "memory"; }
     bool connect() override { return true; }
     void disconnect() override {}
     bool connected() const override { return true; }
     bool send(const std::vector<std::uint8_t>& bytes) override {
-        auto p = downstream::decode(bytes);
+        std::optional<downstream::ParamPacket> p;
+        if (const auto pre = downstream::read_v2_preamble(bytes); pre && schemas_) {
+            if (const auto schema = schemas_->find(pre->schema_id)) p = downstream::decode_v2(bytes, *schema);
+        } else {
+            p = downstream::decode(bytes);
+        }
         if (!p) return false;
         std::lock_guard lock(mu_);
         out_->push_back(*p);
@@ -92,6 +98,7 @@ class RecordingTransport final : public downstream::Transport {
   private:
     std::mutex mu_;
     std::shared_ptr<std::vector<downstream::ParamPacket>> out_;
+    std::shared_ptr<const downstream::SchemaRegistry> schemas_;
 };
 
 struct PipelineRun {
@@ -117,7 +124,7 @@ void write_frames(const fs::path& dir, int n) {
 // `corrupt` frames are cut-off PGM files the sim camera cannot read.
 struct SimRig {
     SimRig(const test::TempDir& tmp, int frames, const std::string& script,
-           const std::vector<int>& corrupt = {})
+           const std::vector<int>& corrupt = {}, double fps = 25)
         : clock(1'000'000'000, 1'717'236'000'000'000'000LL, true) {
         write_frames(fs::path(tmp.path()) / "frames", frames);
         for (int i : corrupt) {
@@ -135,7 +142,7 @@ struct SimRig {
         go.sim_timeline = std::make_shared<hal::SimTimeline>();  // the sim board's link, as board::make_devices
         camera = hal::announce_frames(hal::create_camera("sim", co), go.sim_timeline);
         hal::CameraConfig cc;
-        cc.fps = 25;
+        cc.fps = fps;
         cc.buffer_count = 4;
         camera->configure(cc);
         gpio = hal::make_sim_gpio(go);
@@ -148,8 +155,9 @@ struct SimRig {
 PipelineRun run_pipeline(const test::TempDir& tmp, int frames, FrameQueue::Overflow overflow,
                          std::chrono::milliseconds delay, const std::string& record = "none",
                          const std::vector<int>& corrupt = {},
-                         const std::string& script = "start@frame:0, stop@end") {
-    SimRig rig(tmp, frames, script, corrupt);
+                         const std::string& script = "start@frame:0, stop@end", double fps = 25,
+                         std::shared_ptr<downstream::SchemaRegistry> schemas = nullptr) {
+    SimRig rig(tmp, frames, script, corrupt, fps);
     auto& clock = rig.clock;
     auto& camera = rig.camera;
     auto& gpio = rig.gpio;
@@ -163,7 +171,7 @@ PipelineRun run_pipeline(const test::TempDir& tmp, int frames, FrameQueue::Overf
     auto packets = std::make_shared<std::vector<downstream::ParamPacket>>();
     downstream::SenderConfig sc;
     sc.queue_capacity = 4096;
-    downstream::SenderThread sender(std::make_unique<RecordingTransport>(packets), sc);
+    downstream::SenderThread sender(std::make_unique<RecordingTransport>(packets, schemas), sc);
 
     PipelineOptions po;
     po.overflow = overflow;
@@ -175,6 +183,9 @@ PipelineRun run_pipeline(const test::TempDir& tmp, int frames, FrameQueue::Overf
     po.recorder.real_clock = [&clock] { return clock.realtime_ns(); };
     if (record != "none") po.frame_writer = [record] { return make_frame_writer(record, 32, 24, 25); };
     po.unit_id = 9;
+    po.schemas = schemas;
+    po.timecode_rate = *facecap::parse_timecode_rate("25");
+    po.schema.timecode_rate = "25";
     FakeProcessor processor(delay);
     CountingMeasure measure;
     Pipeline pipeline(po, *camera, *gpio, clock, controller, processor, &measure, {{"memory", &sender}});
@@ -501,4 +512,47 @@ TEST(FacecapdTraining, DiskGuardStopsATrainingTakeWithAClearErrorAndKeepsTheFram
     EXPECT_NE(m.find("status: closed"), std::string::npos) << m;
     // The frames of the first second are complete and readable (25 of them).
     expect_training_frames_match(r, fs::path(tmp.path()) / "frames", 25);
+}
+
+// Timecode (issue 20 item 4): every row and packet of a take at the nominal rate advances by one label per
+// frame, unflagged; a camera 0.1 % fast (25.025 fps against timecode 25) repeats a label about once every
+// 1000 frames, and each repeat is flagged in its row and packet and counted in the summary.
+TEST(FacecapdPipeline, TimecodeAdvancesOncePerFrameAndACameraRunningFastIsFlagged) {
+    for (const double fps : {25.0, 25.025}) {
+        SCOPED_TRACE("camera at " + std::to_string(fps) + " fps");
+        test::TempDir tmp;
+        constexpr int kFrames = 2500;
+        auto schemas = std::make_shared<downstream::SchemaRegistry>();
+        const PipelineRun r = run_pipeline(tmp, kFrames, FrameQueue::Overflow::Block, 0ms, "none", {},
+                                           "start@frame:0, stop@end", fps, schemas);
+        ASSERT_EQ(r.rows.size(), static_cast<std::size_t>(kFrames));
+        ASSERT_EQ(r.packets.size(), static_cast<std::size_t>(kFrames));
+        const facecap::TimecodeRate rate = *facecap::parse_timecode_rate("25");
+        std::uint64_t repeated = 0;
+        for (std::size_t i = 0; i < r.rows.size(); ++i) {
+            const auto& row = r.rows[i];
+            ASSERT_TRUE(row.has_timecode) << i;
+            const std::uint32_t label = *facecap::timecode_label(row.timecode, rate);
+            EXPECT_EQ(r.packets[i].tc_label, label) << i;
+            EXPECT_EQ(r.packets[i].tc_flag, static_cast<std::uint8_t>(row.tc_flag)) << i;
+            EXPECT_EQ(r.packets[i].tc_frames, row.timecode.frames) << i;
+            EXPECT_NE(row.tc_flag, facecap::TimecodeFlag::Skipped) << i;
+            if (i == 0) continue;
+            const std::uint32_t prev = *facecap::timecode_label(r.rows[i - 1].timecode, rate);
+            if (row.tc_flag == facecap::TimecodeFlag::Repeated) {
+                ++repeated;
+                EXPECT_EQ(label, prev) << i;
+            } else {
+                EXPECT_EQ(label, prev + 1) << i;  // the virtual clock starts far from midnight
+            }
+        }
+        EXPECT_EQ(r.summary.timecode_repeated, repeated);
+        EXPECT_EQ(r.summary.timecode_skipped, 0u);
+        if (fps == 25.0) {
+            EXPECT_EQ(repeated, 0u);
+        } else {  // 2500 frames 0.1 % fast: 2.5 periods of drift, a repeat after each whole one
+            EXPECT_GE(repeated, 2u);
+            EXPECT_LE(repeated, 3u);
+        }
+    }
 }

@@ -68,6 +68,14 @@ void expect_packet_is_row(const json& p, const session::FrameRow& row,
         EXPECT_EQ(f32(p.at("au").at(au_names[i])), row.au[i]) << au_names[i];
     EXPECT_EQ(f32(p.at("residual")), row.residual);
     EXPECT_EQ(p.at("iterations").get<int>(), row.iterations);
+    ASSERT_TRUE(row.has_timecode);
+    EXPECT_EQ(p.at("tc_hours").get<int>(), row.timecode.hours);
+    EXPECT_EQ(p.at("tc_minutes").get<int>(), row.timecode.minutes);
+    EXPECT_EQ(p.at("tc_seconds").get<int>(), row.timecode.seconds);
+    EXPECT_EQ(p.at("tc_frames").get<int>(), row.timecode.frames);
+    EXPECT_EQ(p.at("tc_flag").get<int>(), static_cast<int>(row.tc_flag));
+    EXPECT_EQ(p.at("tc_drop_frame").get<int>(), 0);
+    EXPECT_EQ(p.at("tc_label").get<std::uint32_t>(), *facecap::timecode_label(row.timecode, {25, 1, false}));
 }
 
 class FacecapdSchema : public test::DaemonTest {
@@ -113,6 +121,21 @@ TEST_F(FacecapdSchema, PacketsDecodedThroughTheSchemaReproduceFramesCsv) {
         scan, dir);
     ASSERT_EQ(rows.size(), static_cast<std::size_t>(kFrames));
     for (const auto& r : rows) ASSERT_EQ(r.state, facecap::FrameState::Tracking) << r.seq;
+    // Timecode at the camera's nominal 25 fps (virtual time): one label more per frame, never flagged.
+    ASSERT_TRUE(scan.timecode_columns);
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+        ASSERT_TRUE(rows[i].has_timecode) << i;
+        EXPECT_EQ(rows[i].tc_flag, facecap::TimecodeFlag::Ok) << i;
+        if (i == 0) continue;
+        const facecap::TimecodeRate rate{25, 1, false};  // +1 modulo a day (a take across midnight)
+        EXPECT_EQ(*facecap::timecode_label(rows[i].timecode, rate),
+                  (*facecap::timecode_label(rows[i - 1].timecode, rate) + 1) % rate.labels_per_day())
+            << i;
+    }
+    const std::string summary = test::slurp(dir / "summary.json");
+    EXPECT_NE(summary.find("\"timecode_repeated\": 0,"), std::string::npos) << summary;
+    EXPECT_NE(summary.find("\"timecode_skipped\": 0,"), std::string::npos) << summary;
+    EXPECT_NE(summary.find("\"clock_sync\": \""), std::string::npos) << summary;
 
     // The manifest names the schema; its file is the text whose CRC-32 is that id.
     const std::string schema_text = test::slurp(dir / "packet_schema.json");
@@ -126,6 +149,8 @@ TEST_F(FacecapdSchema, PacketsDecodedThroughTheSchemaReproduceFramesCsv) {
     EXPECT_EQ(schema.at("model").at("name"), "talking_face");
     EXPECT_EQ(schema.at("frame_rate").get<double>(), 25.0);
     EXPECT_EQ(schema.at("smoothing"), "none");
+    EXPECT_EQ(schema.at("timecode").at("rate"), "25");
+    EXPECT_NE(manifest.find("clock:\n  sync: \""), std::string::npos) << manifest;
 
     // UDP: the schema came first, then every packet; each decodes to its row.
     const std::string out = udp->read_all(120s);

@@ -59,6 +59,9 @@ void expect_same_row(const FrameRow& want, const FrameRow& got) {
     EXPECT_EQ(got.mono_ns, want.mono_ns);
     EXPECT_EQ(got.real_ns, want.real_ns);
     EXPECT_EQ(got.done_ns, want.done_ns);
+    EXPECT_EQ(got.has_timecode, want.has_timecode);
+    EXPECT_EQ(got.timecode, want.timecode);
+    EXPECT_EQ(got.tc_flag, want.tc_flag);
     ASSERT_EQ(got.au.size(), want.au.size());
     if (want.state == FrameState::Dropped) {  // dropped: no parameters recorded
         EXPECT_TRUE(std::isnan(got.rx) && std::isnan(got.scale) && std::isnan(got.residual));
@@ -110,7 +113,7 @@ TEST(SessionRecorder, RecordsRowsManifestEventsAndSummary) {
     EXPECT_EQ(
         csv.substr(0, csv.find('\n')),
         "seq,stem,state,view,mono_ns,real_ns,rx,ry,rz,scale,tx,ty,AU10,AU20,AU23_24,AU41,residual,iterations,"
-        "latency_ms");
+        "latency_ms,timecode,tc_flag");
     RowsScan scan;
     std::vector<FrameRow> back = read_rows_file(dir / "frames.csv", &scan);
     EXPECT_EQ(scan.lines_dropped, 0u);
@@ -122,10 +125,13 @@ TEST(SessionRecorder, RecordsRowsManifestEventsAndSummary) {
     }
     // A stem with ',' and '"' is quoted CSV; a latency is exact in ms.
     EXPECT_NE(csv.find("\n3,\"take,\"\"odd\"\"_3\","), std::string::npos);
-    EXPECT_NE(csv.find(",15.919000\n"), std::string::npos) << "seq 1: 8 ms + 7919 us";
+    EXPECT_NE(csv.find(",15.919000,01:07:13;01,1\n"), std::string::npos)
+        << "seq 1: 8 ms + 7919 us, drop-frame timecode, flag repeated";
+    EXPECT_NE(csv.find("\n5,,"), std::string::npos);
+    EXPECT_NE(csv.find(",,\n6,"), std::string::npos) << "seq 5 has no timecode: both columns empty";
     EXPECT_EQ(csv.find("\n0,,0,0,5000000000,"), csv.find('\n'));  // seq 0: empty stem
     std::string row0 = csv.substr(csv.find('\n') + 1, csv.find("\n1,") - csv.find('\n'));
-    EXPECT_EQ(row0.substr(row0.size() - 2), ",\n") << "seq 0 never reached a transport: empty latency";
+    EXPECT_EQ(row0.substr(row0.size() - 16), ",,00:00:00:00,0\n") << "seq 0 never reached a transport: empty latency";
 
     // Counters, computed here from the inputs.
     std::uint64_t tracked = 0, dropped = 0;
@@ -137,6 +143,14 @@ TEST(SessionRecorder, RecordsRowsManifestEventsAndSummary) {
     EXPECT_EQ(sum.frames_captured, 100u);
     EXPECT_EQ(sum.frames_tracked, tracked);
     EXPECT_EQ(sum.frames_dropped, dropped);
+    std::uint64_t repeated = 0, skipped = 0;
+    for (const auto& r : rows) {
+        repeated += r.has_timecode && r.tc_flag == facecap::TimecodeFlag::Repeated;
+        skipped += r.has_timecode && r.tc_flag == facecap::TimecodeFlag::Skipped;
+    }
+    EXPECT_GT(repeated, 0u);
+    EXPECT_EQ(sum.timecode_repeated, repeated);
+    EXPECT_EQ(sum.timecode_skipped, skipped);
     EXPECT_NEAR(sum.fps, 30.0, 1e-6);
     EXPECT_DOUBLE_EQ(sum.latency_ms_p50, reference_quantile_ms(rows, 500));
     EXPECT_DOUBLE_EQ(sum.latency_ms_p99, reference_quantile_ms(rows, 990));
@@ -570,4 +584,47 @@ TEST(ManifestYaml, RoundTripAndEveryPrefixIsIncompleteButSafe) {
         EXPECT_FALSE(q.complete) << cut;
         EXPECT_FALSE(q.problem.empty());
     }
+}
+
+TEST(RowsFile, FilesFromBeforeTimecodesStillReadAndBadTimecodesAreDamage) {
+    ScratchDir tmp("rows");
+    const fs::path file = tmp.path() / "frames.csv";
+    // The format before the timecode columns: the rows read, without a timecode.
+    spit(file,
+         "seq,stem,state,view,mono_ns,real_ns,rx,ry,rz,scale,tx,ty,AU1,residual,iterations,latency_ms\n"
+         "7,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000\n");
+    RowsScan scan;
+    auto rows = read_rows_file(file, &scan);
+    ASSERT_EQ(rows.size(), 1u);
+    EXPECT_TRUE(scan.header_ok);
+    EXPECT_FALSE(scan.timecode_columns);
+    EXPECT_FALSE(rows[0].has_timecode);
+    EXPECT_EQ(rows[0].au, std::vector<float>{0.5f});
+    // The current format: good timecodes read; out-of-range fields, a flag without a timecode, a flag of 3 or a
+    // timecode without its flag are damaged lines.
+    spit(file,
+         "seq,stem,state,view,mono_ns,real_ns,rx,ry,rz,scale,tx,ty,AU1,residual,iterations,latency_ms,timecode,tc_flag\n"
+         "1,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000,23:59:59:24,0\n"
+         "2,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000,10:00:00;02,2\n"
+         "3,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000,,\n"
+         "4,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000,24:00:00:00,0\n"
+         "5,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000,,1\n"
+         "6,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000,10:00:00:00,3\n"
+         "7,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000,10:00:00:00,\n"
+         "8,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000,10:00:00-00,0\n");
+    rows = read_rows_file(file, &scan);
+    EXPECT_TRUE(scan.timecode_columns);
+    ASSERT_EQ(rows.size(), 3u);
+    EXPECT_EQ(scan.lines_dropped, 5u);
+    EXPECT_EQ(facecap::to_string(rows[0].timecode), "23:59:59:24");
+    EXPECT_EQ(facecap::to_string(rows[1].timecode), "10:00:00;02");
+    EXPECT_EQ(rows[1].tc_flag, facecap::TimecodeFlag::Skipped);
+    EXPECT_FALSE(rows[2].has_timecode);
+    // A damaged header: the timecode columns are learned from the first row that parses.
+    spit(file, "garbage\n1,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000,23:59:59:24,1\n");
+    rows = read_rows_file(file, &scan);
+    ASSERT_EQ(rows.size(), 1u);
+    EXPECT_TRUE(scan.timecode_columns);
+    EXPECT_EQ(scan.au_names, std::vector<std::string>{"au1"});
+    EXPECT_EQ(rows[0].tc_flag, facecap::TimecodeFlag::Repeated);
 }

@@ -78,6 +78,13 @@ inline session::FrameRow test_row(std::uint64_t seq, std::size_t au_count = 4) {
     // Latency 8..40 ms in 1 us steps; some frames never reached a transport.
     r.done_ns =
         seq % 19 == 0 ? 0 : r.mono_ns + 8'000'000 + static_cast<std::int64_t>((seq * 7919) % 32'000) * 1000;
+    // A timecode on most rows (drop-frame on some), every flag; none on a few (a file from before them).
+    r.has_timecode = seq % 23 != 5;
+    if (r.has_timecode) {
+        r.timecode = {static_cast<std::uint8_t>(seq % 24), static_cast<std::uint8_t>(seq * 7 % 60),
+                      static_cast<std::uint8_t>(seq * 13 % 60), static_cast<std::uint8_t>(seq % 30), seq % 4 == 1};
+        r.tc_flag = static_cast<facecap::TimecodeFlag>(seq % 3);
+    }
     return r;
 }
 

@@ -149,7 +149,15 @@ std::string summary_json(const Summary& s) {
     uint_field("frames_lost", s.frames_lost);
     uint_field("frames_recovering", s.frames_recovering);
     uint_field("latency_samples", s.latency_samples);
+    if (s.timecode_rows) {  // rows whose timecode repeats or skips one (docs/daemon.md, "Timecode")
+        uint_field("timecode_repeated", s.timecode_repeated);
+        uint_field("timecode_skipped", s.timecode_skipped);
+    }
     for (const auto& [k, v] : s.extra) real_field(k, v);
+    for (const auto& [k, v] : s.extra_text) {
+        key(k);
+        j += internal::quote_string(v) + ",\n";
+    }
     key("error");
     j += internal::quote_string(s.error);
     j += "\n}\n";
@@ -430,6 +438,8 @@ struct SessionRecorder::Impl {
                 write_event("summary: extra key '" + k + "' ignored (needs [a-z0-9_] and no standard name)");
             }
         }
+        for (const auto& [k, v] : info.summary_text)
+            if (valid_extra_key(k)) s.extra_text.emplace_back(k, v);
         tally.fill(s);
         s.transports = transports;
         s.error = error;

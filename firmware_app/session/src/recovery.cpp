@@ -41,13 +41,10 @@ std::optional<std::vector<std::string>> column_names(const YamlNode* list) {
 bool rewrite_rows(const internal::Io& io, const fs::path& rows, const std::vector<std::string>& au_names,
                   std::vector<std::string>& notes) {
     std::string text = rows_header(au_names) + "\n";
+    // Each row formatted again (the same text for a row of the current format; the timecode columns empty
+    // for a row of a file from before them), so every line matches the new header.
     scan_rows_file(
-        rows,
-        [&](const FrameRow&, std::string_view line) {
-            text.append(line);
-            text += '\n';
-        },
-        &au_names);
+        rows, [&](const FrameRow& row, std::string_view) { append_row(text, row, au_names.size()); }, &au_names);
     fs::path damaged = rows;
     damaged += ".damaged";
     ::unlink(damaged.c_str());

@@ -12,9 +12,12 @@ namespace {
 
 constexpr const char* kLeadColumns[] = {"seq", "stem", "state", "view",  "mono_ns", "real_ns",
                                         "rx",  "ry",   "rz",    "scale", "tx",      "ty"};
-constexpr const char* kTailColumns[] = {"residual", "iterations", "latency_ms"};
+constexpr const char* kTailColumns[] = {"residual", "iterations", "latency_ms", "timecode", "tc_flag"};
 constexpr std::size_t kLead = std::size(kLeadColumns);
 constexpr std::size_t kTail = std::size(kTailColumns);
+constexpr std::size_t kOldTail = 3;  // files from before timecodes end at latency_ms
+
+std::size_t tail_of(bool timecode_columns) { return timecode_columns ? kTail : kOldTail; }
 constexpr std::size_t kMaxNotes = 8;
 
 template <typename T>
@@ -137,21 +140,56 @@ bool parse_latency(const std::string& s, std::int64_t& ns) {
     return true;
 }
 
-bool parse_header(std::string_view line, std::vector<std::string>& au_names) {
+bool tail_matches(const std::vector<std::string>& f, std::size_t tail) {
+    if (f.size() < kLead + tail) return false;
+    for (std::size_t i = 0; i < tail; ++i)
+        if (f[f.size() - tail + i] != kTailColumns[i]) return false;
+    return true;
+}
+
+bool parse_header(std::string_view line, std::vector<std::string>& au_names, bool& timecode_columns) {
     std::vector<std::string> f;
-    if (!split_csv(line, f) || f.size() < kLead + kTail) return false;
+    if (!split_csv(line, f) || f.size() < kLead + kOldTail) return false;
     for (std::size_t i = 0; i < kLead; ++i)
         if (f[i] != kLeadColumns[i]) return false;
-    for (std::size_t i = 0; i < kTail; ++i)
-        if (f[f.size() - kTail + i] != kTailColumns[i]) return false;
-    au_names.assign(f.begin() + kLead, f.end() - kTail);
+    timecode_columns = tail_matches(f, kTail);
+    if (!timecode_columns && !tail_matches(f, kOldTail)) return false;
+    au_names.assign(f.begin() + kLead, f.end() - static_cast<std::ptrdiff_t>(tail_of(timecode_columns)));
     for (const auto& n : au_names)
         if (n.empty()) return false;
     return true;
 }
 
-bool parse_row(std::string_view line, std::size_t au_count, std::vector<std::string>& f, FrameRow& row) {
-    if (!split_csv(line, f) || f.size() != kLead + au_count + kTail) return false;
+// "HH:MM:SS:FF" or "HH:MM:SS;FF" (drop-frame), fields in range; empty: no timecode.
+bool parse_timecode_field(const std::string& s, FrameRow& row) {
+    row.has_timecode = !s.empty();
+    row.timecode = {};
+    if (s.empty()) return true;
+    auto digits = [&](std::size_t at, unsigned max, std::uint8_t& v) {
+        if (s[at] < '0' || s[at] > '9' || s[at + 1] < '0' || s[at + 1] > '9') return false;
+        v = static_cast<std::uint8_t>((s[at] - '0') * 10 + (s[at + 1] - '0'));
+        return v <= max;
+    };
+    Timecode& t = row.timecode;
+    t.drop_frame = s.size() == 11 && s[8] == ';';
+    return s.size() == 11 && s[2] == ':' && s[5] == ':' && (s[8] == ':' || s[8] == ';') &&
+           digits(0, 23, t.hours) && digits(3, 59, t.minutes) && digits(6, 59, t.seconds) && digits(9, 59, t.frames);
+}
+
+bool parse_timecode_flag(const std::string& s, FrameRow& row) {
+    unsigned flag = 0;
+    if (s.empty()) {
+        row.tc_flag = TimecodeFlag::Ok;
+        return !row.has_timecode;  // a timecode always has its flag
+    }
+    if (!parse_int(s, flag) || flag > 2 || !row.has_timecode) return false;
+    row.tc_flag = static_cast<TimecodeFlag>(flag);
+    return true;
+}
+
+bool parse_row(std::string_view line, std::size_t au_count, bool timecode_columns, std::vector<std::string>& f,
+               FrameRow& row) {
+    if (!split_csv(line, f) || f.size() != kLead + au_count + tail_of(timecode_columns)) return false;
     unsigned state = 0, view = 0, iterations = 0;
     if (!parse_int(f[0], row.seq)) return false;
     row.stem = f[1];
@@ -180,7 +218,34 @@ bool parse_row(std::string_view line, std::size_t au_count, std::vector<std::str
         if (!parse_latency(f[t + 2], lat)) return false;
         row.done_ns = row.mono_ns + lat;
     }
-    return true;
+    if (!timecode_columns) {
+        row.has_timecode = false;
+        row.timecode = {};
+        row.tc_flag = TimecodeFlag::Ok;
+        return true;
+    }
+    return parse_timecode_field(f[t + 3], row) && parse_timecode_flag(f[t + 4], row);
+}
+
+// The columns of a file whose header was lost, from its first row that parses: the AU count (unless the
+// caller gave the names) and whether the timecode columns are there (tried first: the current format).
+bool learn_columns(std::string_view line, bool au_given, RowsScan& scan, std::vector<std::string>& fields,
+                   FrameRow& row) {
+    if (!split_csv(line, fields)) return false;
+    const std::size_t size = fields.size();
+    for (bool tc : {true, false}) {
+        const std::size_t tail = tail_of(tc);
+        if (size < kLead + tail) continue;
+        const std::size_t n = au_given ? scan.au_names.size() : size - kLead - tail;
+        if (!parse_row(line, n, tc, fields, row)) continue;
+        if (!au_given) {
+            scan.au_names.clear();
+            for (std::size_t i = 0; i < n; ++i) scan.au_names.push_back("au" + std::to_string(i + 1));
+        }
+        scan.timecode_columns = tc;
+        return true;
+    }
+    return false;
 }
 
 }  // namespace
@@ -195,7 +260,7 @@ std::string rows_header(const std::vector<std::string>& au_names) {
         h += n;
         h += ',';
     }
-    h += "residual,iterations,latency_ms";
+    h += "residual,iterations,latency_ms,timecode,tc_flag";
     return h;
 }
 
@@ -227,6 +292,14 @@ void append_row(std::string& out, const FrameRow& row, std::size_t au_count) {
     if (!dropped) put_int(out, static_cast<unsigned>(row.iterations));
     out += ',';
     if (row.done_ns != 0) put_latency(out, row.done_ns - row.mono_ns);
+    out += ',';
+    if (row.has_timecode) {
+        out += to_string(row.timecode);
+        out += ',';
+        put_int(out, static_cast<unsigned>(row.tc_flag));
+    } else {
+        out += ',';
+    }
     out += '\n';
 }
 
@@ -234,7 +307,8 @@ RowsScan scan_rows_file(const std::filesystem::path& file,
                         const std::function<void(const FrameRow&, std::string_view line)>& on_row,
                         const std::vector<std::string>* au_names_if_no_header) {
     RowsScan scan;
-    bool columns_known = false;  // the header, or the fallback after a damaged one, gave the AU count
+    bool columns_known = false;  // the header, or the fallback after a damaged one, gave the columns
+    bool au_given = false;       // the header was damaged and the caller named the AU columns
     try {
         std::ifstream in(file, std::ios::binary);
         if (!in) {
@@ -262,7 +336,7 @@ RowsScan scan_rows_file(const std::filesystem::path& file,
                 break;
             }
             if (line_no == 1) {
-                if (parse_header(line, scan.au_names)) {
+                if (parse_header(line, scan.au_names, scan.timecode_columns)) {
                     scan.header_ok = columns_known = true;
                     scan.valid_end = offset + line_bytes;
                 } else {
@@ -273,20 +347,14 @@ RowsScan scan_rows_file(const std::filesystem::path& file,
                     note(file.filename().string() + ": line 1: not a frames.csv header");
                     if (au_names_if_no_header) {
                         scan.au_names = *au_names_if_no_header;
-                        columns_known = true;
+                        au_given = true;
                     }
                 }
                 offset += line_bytes;
                 continue;
             }
-            if (!columns_known && split_csv(line, fields) && fields.size() >= kLead + kTail &&
-                parse_row(line, fields.size() - kLead - kTail, fields, row)) {
-                const std::size_t n = fields.size() - kLead - kTail;
-                scan.au_names.clear();
-                for (std::size_t i = 0; i < n; ++i) scan.au_names.push_back("au" + std::to_string(i + 1));
-                columns_known = true;
-            }
-            if (columns_known && parse_row(line, scan.au_names.size(), fields, row)) {
+            if (!columns_known) columns_known = learn_columns(line, au_given, scan, fields, row);
+            if (columns_known && parse_row(line, scan.au_names.size(), scan.timecode_columns, fields, row)) {
                 if (scan.valid_end < offset) scan.damage_before_end = true;
                 ++scan.rows;
                 scan.valid_end = offset + line_bytes;

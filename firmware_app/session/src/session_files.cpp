@@ -111,6 +111,11 @@ void RowTally::add(const FrameRow& row) {
             break;
     }
     if (row.done_ns != 0) latency.add_ns(row.done_ns - row.mono_ns);
+    if (row.has_timecode) {
+        ++timecode_rows;
+        timecode_repeated += row.tc_flag == TimecodeFlag::Repeated;
+        timecode_skipped += row.tc_flag == TimecodeFlag::Skipped;
+    }
 }
 
 YamlNode RowTally::frames_map() const {
@@ -130,6 +135,9 @@ void RowTally::fill(Summary& s) const {
     s.frames_recovering = recovering;
     s.frames_dropped = dropped;
     s.frames_not_tracked = not_tracked;
+    s.timecode_rows = timecode_rows;
+    s.timecode_repeated = timecode_repeated;
+    s.timecode_skipped = timecode_skipped;
     s.fps = 0;
     if (rows >= 2 && last_mono > first_mono)
         s.fps = static_cast<double>(rows - 1) / (static_cast<double>(last_mono - first_mono) / 1e9);
@@ -146,6 +154,10 @@ void put_summary_in_manifest(YamlNode& manifest, const Summary& s) {
     counters.set("frames_recovering", YamlNode::uinteger(s.frames_recovering));
     counters.set("frames_dropped", YamlNode::uinteger(s.frames_dropped));
     if (s.frames_not_tracked) counters.set("frames_not_tracked", YamlNode::uinteger(s.frames_not_tracked));
+    if (s.timecode_rows) {
+        counters.set("timecode_repeated", YamlNode::uinteger(s.timecode_repeated));
+        counters.set("timecode_skipped", YamlNode::uinteger(s.timecode_skipped));
+    }
     counters.set("fps", YamlNode::real(s.fps));
     counters.set("latency_samples", YamlNode::uinteger(s.latency_samples));
     counters.set("latency_ms_p50", YamlNode::real(s.latency_ms_p50));

@@ -13,7 +13,7 @@
 namespace facecap::session {
 
 // Header line (without newline): seq,stem,state,view,mono_ns,real_ns,rx,ry,rz,scale,tx,ty,<au>,residual,
-// iterations,latency_ms.
+// iterations,latency_ms,timecode,tc_flag. (Files from before timecodes end at latency_ms; they still read.)
 std::string rows_header(const std::vector<std::string>& au_names);
 
 // Appends one row and its newline. Doubles and floats are written in shortest round-trip form, latency
@@ -26,6 +26,7 @@ struct RowsScan {
     bool file_found = false;
     bool header_ok = false;
     std::vector<std::string> au_names;
+    bool timecode_columns = false;    // the file has the timecode and tc_flag columns
     std::uint64_t rows = 0;           // valid rows
     std::uint64_t lines_dropped = 0;  // complete lines that did not parse (damage)
     std::uint64_t bytes_dropped = 0;  // bytes of dropped lines plus an unterminated tail

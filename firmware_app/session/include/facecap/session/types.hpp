@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "facecap/frame_state.hpp"
+#include "facecap/timecode.hpp"
 
 namespace facecap::session {
 
@@ -30,6 +31,11 @@ struct FrameRow {
     float residual = 0;
     std::uint16_t iterations = 0;
     std::int64_t done_ns = 0;  // CLOCK_MONOTONIC when the packet was handed to the transports; 0 = never
+    // SMPTE timecode of the frame (from its realtime capture stamp) and how it follows the previous row's;
+    // has_timecode false: none (rows of files from before timecodes; written empty).
+    bool has_timecode = false;
+    Timecode timecode;
+    TimecodeFlag tc_flag = TimecodeFlag::Ok;
 };
 
 // Take metadata set by the operator or over Modbus before a take; lands in the manifest.
@@ -53,6 +59,9 @@ struct SessionInfo {
     // `tracker`, `calibration`, what `facecap replay` needs). Names [a-z0-9_]+, none a standard key.
     std::vector<std::pair<std::string, std::vector<std::pair<std::string, std::string>>>> sections;
     TakeMetadata take;
+    // Text keys summary.json repeats from the start of the take (facecapd: clock_sync, clock_source), names
+    // [a-z0-9_]+ and no standard key.
+    std::vector<std::pair<std::string, std::string>> summary_text;
     std::vector<std::string> au_names;  // one rows-file column per name: [A-Za-z0-9_.-]{1,32}
     std::int64_t start_real_ns = 0;     // CLOCK_REALTIME at start; also gives the session id's time
     std::int64_t start_mono_ns = 0;     // CLOCK_MONOTONIC at start
@@ -74,12 +83,16 @@ struct Summary {
     std::uint64_t frames_recovering = 0;  // rows with state recovering
     std::uint64_t frames_dropped = 0;     // rows with state dropped
     std::uint64_t frames_not_tracked = 0;  // rows with state not tracked (training takes)
+    std::uint64_t timecode_rows = 0;       // rows with a timecode
+    std::uint64_t timecode_repeated = 0;   // of them, flagged repeated (the camera ran fast)
+    std::uint64_t timecode_skipped = 0;    // flagged skipped (slow, or frames the camera lost)
     double fps = 0;                       // (rows - 1) / (last - first capture time), 0 below 2 rows
     double latency_ms_p50 = 0;
     double latency_ms_p99 = 0;
     std::uint64_t latency_samples = 0;
     std::map<std::string, TransportCounters> transports;
     std::vector<std::pair<std::string, double>> extra;  // extra numeric keys added by the app
+    std::vector<std::pair<std::string, std::string>> extra_text;  // extra text keys (e.g. clock_sync)
     std::string error;     // why recording stopped early (write error), empty if it did not
     bool files_ok = true;  // summary.json and the final manifest were written and synced
 };

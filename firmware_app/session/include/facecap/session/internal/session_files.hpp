@@ -35,6 +35,7 @@ std::map<std::string, TransportCounters> read_transports(const std::filesystem::
 // Counters and latency over a sequence of rows.
 struct RowTally {
     std::uint64_t rows = 0, tracked = 0, lost = 0, recovering = 0, dropped = 0, not_tracked = 0;
+    std::uint64_t timecode_rows = 0, timecode_repeated = 0, timecode_skipped = 0;
     std::uint64_t first_seq = 0, last_seq = 0;
     std::int64_t first_mono = 0, last_mono = 0, first_real = 0, last_real = 0;
     LatencyStats latency;
