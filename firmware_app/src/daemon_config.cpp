@@ -2,8 +2,8 @@
 #include "daemon_config.hpp"
 
 #include <cctype>
-#include <cmath>
 #include <charconv>
+#include <cmath>
 #include <system_error>
 
 #include "facecap/board/calibration.hpp"
@@ -104,8 +104,9 @@ void read_timecode(const board::BoardConfig& b, DaemonConfig& c) {
     c.timecode_rate = *parse_timecode_rate("25");
     char text[32];
     std::snprintf(text, sizeof text, "%g", fps);
-    c.timecode_note = std::string("timecode.rate auto: camera.fps ") + text +
-                      " is no timecode rate, so 25 (frames will be flagged repeated or skipped; set timecode.rate)";
+    c.timecode_note =
+        std::string("timecode.rate auto: camera.fps ") + text +
+        " is no timecode rate, so 25 (frames will be flagged repeated or skipped; set timecode.rate)";
 }
 
 TransportsConfig read_transports(const board::BoardConfig& b) {

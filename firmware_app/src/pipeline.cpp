@@ -8,8 +8,8 @@
 
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -352,7 +352,8 @@ std::vector<std::pair<std::string, std::string>> packet_section(const downstream
 void Pipeline::write_schema_file(const downstream::PacketSchema& schema) {
     const std::filesystem::path file = recorder_->dir() / kSchemaFile;
     std::FILE* f = std::fopen(file.c_str(), "wb");
-    const bool ok = f && std::fwrite(schema.text().data(), 1, schema.text().size(), f) == schema.text().size() &&
+    const bool ok = f &&
+                    std::fwrite(schema.text().data(), 1, schema.text().size(), f) == schema.text().size() &&
                     std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
     if (f) std::fclose(f);
     if (!ok) recorder_->event(file.string() + ": could not be written: " + std::strerror(errno));
@@ -378,7 +379,8 @@ void Pipeline::open_take(std::shared_ptr<const TakeStart> take) {
     const ClockSync sync = probe_clock_sync();  // the clock as the take starts (docs/daemon.md, "Timecode")
     info.sections.push_back({"clock", clock_section(sync)});
     info.sections.back().second.emplace_back("timecode_rate", to_string(opt_.timecode_rate));
-    info.sections.back().second.emplace_back("timecode_offset_ms", std::to_string(opt_.timecode_offset_ns / 1'000'000));
+    info.sections.back().second.emplace_back("timecode_offset_ms",
+                                             std::to_string(opt_.timecode_offset_ns / 1'000'000));
     info.summary_text = {{"clock_sync", sync.state}, {"clock_source", sync.source}};
     session::RecorderOptions ro = opt_.recorder;
     try {

@@ -53,7 +53,8 @@ struct PipelineOptions {
     // schema's take-independent part (TrackingWorkerOptions). Null: version-1 packets.
     std::shared_ptr<downstream::SchemaRegistry> schemas;
     downstream::SchemaInfo schema;
-    TimecodeRate timecode_rate;  // every row's and packet's SMPTE timecode (timecode.rate, timecode.offset_ms)
+    TimecodeRate
+        timecode_rate;  // every row's and packet's SMPTE timecode (timecode.rate, timecode.offset_ms)
     std::int64_t timecode_offset_ns = 0;
     std::function<void(const std::string&)> log;                          // stderr / journal
     // More summary.json keys at close (e.g. resident memory).

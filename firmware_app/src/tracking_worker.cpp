@@ -22,7 +22,6 @@ void put_timecode(const session::FrameRow& row, downstream::ParamPacket& p) {
     p.tc_flag = static_cast<std::uint8_t>(row.tc_flag);
 }
 
-
 }  // namespace
 
 std::vector<TransportTally> tally(const std::vector<SenderRef>& senders) {
@@ -145,12 +144,12 @@ void TrackingWorker::begin_schema(TakeStart& take) {
 void TrackingWorker::send(const downstream::ParamPacket& packet) {
     std::span<const std::uint8_t> bytes;
     if (schema_) {
-        const std::size_t size =
-            downstream::encode_v2_into(packet, *schema_, std::span<std::uint8_t, downstream::kMaxPacketSize>(image_));
+        const std::size_t size = downstream::encode_v2_into(
+            packet, *schema_, std::span<std::uint8_t, downstream::kMaxPacketSize>(image_));
         bytes = std::span<const std::uint8_t>(image_.data(), size);
     } else {
-        downstream::encode_into(packet, std::span<std::uint8_t, downstream::kPacketSize>(image_.data(),
-                                                                                       downstream::kPacketSize));
+        downstream::encode_into(
+            packet, std::span<std::uint8_t, downstream::kPacketSize>(image_.data(), downstream::kPacketSize));
         bytes = std::span<const std::uint8_t>(image_.data(), downstream::kPacketSize);
     }
     for (const auto& s : senders_) s.sender->offer_encoded(bytes);

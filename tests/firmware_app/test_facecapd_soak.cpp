@@ -261,7 +261,8 @@ class Receiver {
 };
 
 // The frame numbers of the packets a receiver process logged (each a valid packet of the take).
-std::vector<std::uint64_t> logged_frames(const fs::path& log, std::uint64_t frames, const test::SchemaBook& book) {
+std::vector<std::uint64_t> logged_frames(const fs::path& log, std::uint64_t frames,
+                                         const test::SchemaBook& book) {
     std::vector<std::uint64_t> got;
     std::ifstream in(log);
     std::string line;

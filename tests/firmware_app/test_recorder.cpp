@@ -131,7 +131,8 @@ TEST(SessionRecorder, RecordsRowsManifestEventsAndSummary) {
     EXPECT_NE(csv.find(",,\n6,"), std::string::npos) << "seq 5 has no timecode: both columns empty";
     EXPECT_EQ(csv.find("\n0,,0,0,5000000000,"), csv.find('\n'));  // seq 0: empty stem
     std::string row0 = csv.substr(csv.find('\n') + 1, csv.find("\n1,") - csv.find('\n'));
-    EXPECT_EQ(row0.substr(row0.size() - 16), ",,00:00:00:00,0\n") << "seq 0 never reached a transport: empty latency";
+    EXPECT_EQ(row0.substr(row0.size() - 16), ",,00:00:00:00,0\n")
+        << "seq 0 never reached a transport: empty latency";
 
     // Counters, computed here from the inputs.
     std::uint64_t tracked = 0, dropped = 0;
@@ -600,10 +601,11 @@ TEST(RowsFile, FilesFromBeforeTimecodesStillReadAndBadTimecodesAreDamage) {
     EXPECT_FALSE(scan.timecode_columns);
     EXPECT_FALSE(rows[0].has_timecode);
     EXPECT_EQ(rows[0].au, std::vector<float>{0.5f});
-    // The current format: good timecodes read; out-of-range fields, a flag without a timecode, a flag of 3 or a
-    // timecode without its flag are damaged lines.
+    // The current format: good timecodes read; out-of-range fields, a flag without a timecode, a flag of 3 or
+    // a timecode without its flag are damaged lines.
     spit(file,
-         "seq,stem,state,view,mono_ns,real_ns,rx,ry,rz,scale,tx,ty,AU1,residual,iterations,latency_ms,timecode,tc_flag\n"
+         "seq,stem,state,view,mono_ns,real_ns,rx,ry,rz,scale,tx,ty,AU1,residual,iterations,latency_ms,"
+         "timecode,tc_flag\n"
          "1,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000,23:59:59:24,0\n"
          "2,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000,10:00:00;02,2\n"
          "3,a,0,0,100,200,1,2,3,4,5,6,0.5,0.25,3,1.000000,,\n"

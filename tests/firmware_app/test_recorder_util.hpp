@@ -82,7 +82,8 @@ inline session::FrameRow test_row(std::uint64_t seq, std::size_t au_count = 4) {
     r.has_timecode = seq % 23 != 5;
     if (r.has_timecode) {
         r.timecode = {static_cast<std::uint8_t>(seq % 24), static_cast<std::uint8_t>(seq * 7 % 60),
-                      static_cast<std::uint8_t>(seq * 13 % 60), static_cast<std::uint8_t>(seq % 30), seq % 4 == 1};
+                      static_cast<std::uint8_t>(seq * 13 % 60), static_cast<std::uint8_t>(seq % 30),
+                      seq % 4 == 1};
         r.tc_flag = static_cast<facecap::TimecodeFlag>(seq % 3);
     }
     return r;

@@ -292,7 +292,8 @@ std::uint8_t ControlServer::Impl::read_registers(std::uint8_t function, std::spa
     if (pdu.size() != 5) return modbus_exception::kIllegalDataValue;
     const int address = load_be<std::uint16_t>(&pdu[1]), quantity = load_be<std::uint16_t>(&pdu[3]);
     if (quantity < 1 || quantity > 125) return modbus_exception::kIllegalDataValue;
-    if (function == 0x04 && address >= schema_reg::kBase) return read_schema(address, quantity, reply, reply_pdu);
+    if (function == 0x04 && address >= schema_reg::kBase)
+        return read_schema(address, quantity, reply, reply_pdu);
     if (address + quantity > limit) return modbus_exception::kIllegalDataAddress;
     std::array<std::uint16_t, status_reg::kCount> input;
     const std::uint16_t* source = holding.data();
@@ -307,9 +308,11 @@ std::uint8_t ControlServer::Impl::read_registers(std::uint8_t function, std::spa
 }
 
 // The schema block (version 2 only): the current take's schema, zeros before the first take.
-std::uint8_t ControlServer::Impl::read_schema(int address, int quantity, std::array<std::uint8_t, kMaxAduSize>& reply,
-                                             std::size_t& reply_pdu) {
-    if (!config.schemas || address + quantity > schema_reg::kEnd) return modbus_exception::kIllegalDataAddress;
+std::uint8_t ControlServer::Impl::read_schema(int address, int quantity,
+                                              std::array<std::uint8_t, kMaxAduSize>& reply,
+                                              std::size_t& reply_pdu) {
+    if (!config.schemas || address + quantity > schema_reg::kEnd)
+        return modbus_exception::kIllegalDataAddress;
     const std::shared_ptr<const PacketSchema> schema = config.schemas->current();
     reply[kMbapSize + 1] = static_cast<std::uint8_t>(2 * quantity);
     for (int i = 0; i < quantity; ++i) {
@@ -388,7 +391,8 @@ std::size_t ControlServer::Impl::answer_frame(std::span<const std::uint8_t> fram
 void ControlServer::Impl::fill_input(std::array<std::uint16_t, status_reg::kCount>& input) {
     input.fill(0);
     std::lock_guard lock(mu);
-    input[status_reg::kMapVersion] = config.schemas ? status_reg::kMapVersionSchema : status_reg::kMapVersionValue;
+    input[status_reg::kMapVersion] =
+        config.schemas ? status_reg::kMapVersionSchema : status_reg::kMapVersionValue;
     input[status_reg::kUnitId] = config.unit_id;
     input[status_reg::kRunning] = status.running ? 1 : 0;
     input[status_reg::kFrameState] = static_cast<std::uint16_t>(status.frame_state);

@@ -120,7 +120,8 @@ bool ModbusClientBase::send(const std::vector<std::uint8_t>& bytes) {
     int done = 0;
     while (done < n) {
         const int part = std::min(n - done, kMaxWriteRegisters);
-        if (modbus_write_registers(ctx_, base_register_ + done, part, registers_.data() + done) != part) break;
+        if (modbus_write_registers(ctx_, base_register_ + done, part, registers_.data() + done) != part)
+            break;
         done += part;
     }
     if (done == n) return true;

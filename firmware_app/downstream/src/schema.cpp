@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "facecap/downstream/internal/big_endian.hpp"
+#include "facecap/downstream/internal/json_text.hpp"
 
 namespace facecap::downstream {
 
@@ -20,20 +21,7 @@ using internal::store_f32_be;
 namespace {
 
 void put_string(std::string& out, std::string_view s) {
-    out += '"';
-    for (char c : s) {
-        if (c == '"' || c == '\\') {
-            out += '\\';
-            out += c;
-        } else if (static_cast<unsigned char>(c) < 0x20) {
-            char buffer[8];
-            std::snprintf(buffer, sizeof buffer, "\\u%04x", static_cast<unsigned>(c));
-            out += buffer;
-        } else {
-            out += c;
-        }
-    }
-    out += '"';
+    internal::append_json_string(out, s);
 }
 
 void put_number(std::string& out, double v) {

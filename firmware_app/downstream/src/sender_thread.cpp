@@ -1,6 +1,7 @@
 // SenderThread: bounded drop-oldest queue, connect with capped exponential backoff, optional rate decimation.
 #include "facecap/downstream/sender_thread.hpp"
 
+#include "facecap/downstream/internal/json_text.hpp"
 #include "facecap/downstream/schema.hpp"
 
 #include <algorithm>
@@ -20,19 +21,8 @@ std::chrono::milliseconds backoff_delay(int failures, std::chrono::milliseconds 
 }
 
 std::string to_json(const std::string& name, const SenderStats& stats) {
-    std::string escaped;
-    for (char c : name) {
-        if (c == '"' || c == '\\') {
-            escaped += '\\';
-            escaped += c;
-        } else if (static_cast<unsigned char>(c) < 0x20) {
-            char buffer[8];
-            std::snprintf(buffer, sizeof buffer, "\\u%04x", static_cast<unsigned>(c));
-            escaped += buffer;
-        } else {
-            escaped += c;
-        }
-    }
+    std::string quoted;
+    internal::append_json_string(quoted, name);
     char numbers[320];
     std::snprintf(numbers, sizeof numbers,
                   "\"sent\":%llu,\"lost\":%llu,\"decimated\":%llu,\"offered\":%llu,\"connects\":%llu,"
@@ -42,7 +32,7 @@ std::string to_json(const std::string& name, const SenderStats& stats) {
                   static_cast<unsigned long long>(stats.offered),
                   static_cast<unsigned long long>(stats.connects),
                   static_cast<unsigned long long>(stats.connect_failures));
-    return "{\"name\":\"" + escaped + "\"," + numbers;
+    return "{\"name\":" + quoted + "," + numbers;
 }
 
 namespace {

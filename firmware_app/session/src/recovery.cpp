@@ -44,7 +44,8 @@ bool rewrite_rows(const internal::Io& io, const fs::path& rows, const std::vecto
     // Each row formatted again (the same text for a row of the current format; the timecode columns empty
     // for a row of a file from before them), so every line matches the new header.
     scan_rows_file(
-        rows, [&](const FrameRow& row, std::string_view) { append_row(text, row, au_names.size()); }, &au_names);
+        rows, [&](const FrameRow& row, std::string_view) { append_row(text, row, au_names.size()); },
+        &au_names);
     fs::path damaged = rows;
     damaged += ".damaged";
     ::unlink(damaged.c_str());

@@ -17,7 +17,9 @@ constexpr std::size_t kLead = std::size(kLeadColumns);
 constexpr std::size_t kTail = std::size(kTailColumns);
 constexpr std::size_t kOldTail = 3;  // files from before timecodes end at latency_ms
 
-std::size_t tail_of(bool timecode_columns) { return timecode_columns ? kTail : kOldTail; }
+std::size_t tail_of(bool timecode_columns) {
+    return timecode_columns ? kTail : kOldTail;
+}
 constexpr std::size_t kMaxNotes = 8;
 
 template <typename T>
@@ -173,7 +175,8 @@ bool parse_timecode_field(const std::string& s, FrameRow& row) {
     Timecode& t = row.timecode;
     t.drop_frame = s.size() == 11 && s[8] == ';';
     return s.size() == 11 && s[2] == ':' && s[5] == ':' && (s[8] == ':' || s[8] == ';') &&
-           digits(0, 23, t.hours) && digits(3, 59, t.minutes) && digits(6, 59, t.seconds) && digits(9, 59, t.frames);
+           digits(0, 23, t.hours) && digits(3, 59, t.minutes) && digits(6, 59, t.seconds) &&
+           digits(9, 59, t.frames);
 }
 
 bool parse_timecode_flag(const std::string& s, FrameRow& row) {
@@ -187,8 +190,8 @@ bool parse_timecode_flag(const std::string& s, FrameRow& row) {
     return true;
 }
 
-bool parse_row(std::string_view line, std::size_t au_count, bool timecode_columns, std::vector<std::string>& f,
-               FrameRow& row) {
+bool parse_row(std::string_view line, std::size_t au_count, bool timecode_columns,
+               std::vector<std::string>& f, FrameRow& row) {
     if (!split_csv(line, f) || f.size() != kLead + au_count + tail_of(timecode_columns)) return false;
     unsigned state = 0, view = 0, iterations = 0;
     if (!parse_int(f[0], row.seq)) return false;

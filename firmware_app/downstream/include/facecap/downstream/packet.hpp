@@ -51,10 +51,10 @@ struct ParamPacket {
     std::uint16_t iterations = 0;
     // Version 2 only (version 1 has no room for them and leaves them out).
     std::uint8_t tc_hours = 0, tc_minutes = 0, tc_seconds = 0, tc_frames = 0;  // SMPTE timecode of the frame
-    std::uint32_t tc_label = 0;     // frames since 00:00:00:00 at the timecode rate
-    std::uint8_t tc_flag = 0;       // 0 ok, 1 repeated, 2 skipped (facecap::TimecodeFlag)
-    bool tc_drop_frame = false;     // 29.97 / 59.94 drop-frame counting
-    std::uint8_t blend_count = 0;   // values blend[0..blend_count) are meaningful (the schema's names)
+    std::uint32_t tc_label = 0;    // frames since 00:00:00:00 at the timecode rate
+    std::uint8_t tc_flag = 0;      // 0 ok, 1 repeated, 2 skipped (facecap::TimecodeFlag)
+    bool tc_drop_frame = false;    // 29.97 / 59.94 drop-frame counting
+    std::uint8_t blend_count = 0;  // values blend[0..blend_count) are meaningful (the schema's names)
     std::array<float, kMaxBlendshapes> blend{};
 
     bool operator==(const ParamPacket&) const = default;
