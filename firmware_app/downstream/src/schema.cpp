@@ -94,7 +94,7 @@ std::vector<Field> value_fields(const SchemaInfo& in) {
     const double lim = in.au_limit > 0 ? in.au_limit : kNone;
     auto at = [](std::size_t k) { return offset2::values + 4 * k; };
     std::vector<Field> f = {
-        {"rx", at(0), "f32", "deg", -180, 180, "pose", "+rx: head tilts back"},
+        {"rx", at(0), "f32", "deg", -180, 180, "pose", "+rx: the head nods down"},
         {"ry", at(1), "f32", "deg", -180, 180, "pose", "+ry: subject turns to their own left"},
         {"rz", at(2), "f32", "deg", -180, 180, "pose", "+rz: face turns counter-clockwise in the image"},
         {"scale", at(3), "f32", "px/unit", 0, kNone, "pose", "image pixels per CANDIDE-3 model unit"},
