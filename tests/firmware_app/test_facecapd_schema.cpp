@@ -199,7 +199,10 @@ TEST_F(FacecapdSchema, VersionOneReceiverDecodesATakeSentWithVersionOne) {
     for (std::size_t i = 0; i < rows.size(); ++i) {
         const auto& r = rows[i];
         std::string aus;
-        for (float a : r.au) aus += (aus.empty() ? "" : ",") + bits(a);
+        for (float a : r.au) {  // appended in pieces: GCC 12 -O3 -Wrestrict misreads "," + std::string
+            if (!aus.empty()) aus += ',';
+            aus += bits(a);
+        }
         const std::string want =
             std::to_string(r.seq) + " unit=0 session=1 mono=" + std::to_string(r.mono_ns) +
             " real=" + std::to_string(r.real_ns) + " state=tracking view=" + std::to_string(r.view) +
